@@ -1,0 +1,1 @@
+//! Front end of the pipeline: the .flex grammar, AST, checks and diagnostics.

@@ -1,0 +1,1 @@
+//! The `model!` procedural macro: a thin shim (code generation arrives with issue 5).

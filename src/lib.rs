@@ -1,0 +1,4 @@
+//! The flexdyn facade: re-exports the language, the runtime and the macro.
+pub use flexdyn_dsl as dsl;
+pub use flexdyn_runtime as runtime;
+pub use nalgebra;
