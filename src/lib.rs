@@ -2,3 +2,5 @@
 pub use flexdyn_dsl as dsl;
 pub use flexdyn_runtime as runtime;
 pub use nalgebra;
+
+pub mod summary;

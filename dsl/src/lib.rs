@@ -1,1 +1,92 @@
 //! Front end of the pipeline: the .flex grammar, AST, checks and diagnostics.
+//!
+//! ```
+//! let src = include_str!("../../examples/seed_arm.flex");
+//! let model = flexdyn_dsl::load_str("seed_arm.flex", src).expect("the seed's arm checks clean");
+//! assert_eq!(model.model.dof(), 4);
+//! ```
+
+pub mod ast;
+pub mod check;
+pub mod diag;
+pub mod model;
+pub mod parse;
+mod shape;
+pub mod units;
+
+pub use diag::{Diagnostic, Diagnostics, Severity, SourceFile};
+pub use model::Model;
+
+/// A checked model together with its source (for later diagnostics) and its warnings.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    pub model: Model,
+    pub source: SourceFile,
+    pub warnings: Diagnostics,
+}
+
+/// A model that failed to load: the source and every diagnostic.
+#[derive(Clone, Debug)]
+pub struct LoadError {
+    pub source: SourceFile,
+    pub diagnostics: Diagnostics,
+}
+
+impl LoadError {
+    /// Every diagnostic rendered with file:line:col, the line and a caret.
+    pub fn render(&self, color: bool) -> String {
+        self.source.render_all(&self.diagnostics, color)
+    }
+}
+
+/// Parse and check a model from raw bytes (the file as read): non-UTF-8 input is refused
+/// with a located error, not a panic.
+pub fn load_bytes(name: &str, bytes: &[u8]) -> Result<Loaded, LoadError> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => load_str(name, text),
+        Err(e) => {
+            let at = e.valid_up_to();
+            let text = String::from_utf8_lossy(bytes).into_owned();
+            // Offsets in the lossy text differ after the bad byte; the valid prefix is identical.
+            let d = Diagnostic::error(
+                diag::Span::new(at, at + 1),
+                format!("the file is not valid UTF-8 (invalid byte at offset {at})"),
+                "invalid UTF-8 here",
+            )
+            .with_help("save the model as UTF-8 text");
+            Err(LoadError {
+                source: SourceFile::new(name, text),
+                diagnostics: Diagnostics(vec![d]),
+            })
+        }
+    }
+}
+
+/// Parse and check a model from text.
+pub fn load_str(name: &str, text: &str) -> Result<Loaded, LoadError> {
+    let source = SourceFile::new(name, text);
+    let (file, mut diags) = parse::parse(text);
+    let (model, check_diags) = check::check(&file);
+    // Syntax errors in one statement make names defined there unknown elsewhere; report
+    // the check's findings only where they do not echo a syntax error.
+    if diags.has_errors() {
+        let syntax_only = check_diags.0.into_iter().filter(|d| {
+            !d.message.starts_with("unknown name") && !d.message.contains("is not in the chain")
+                && !d.message.starts_with("missing `model")
+                && !d.message.starts_with("the model has no `chain`")
+        });
+        diags.0.extend(syntax_only);
+        diags.sort();
+        return Err(LoadError { source, diagnostics: diags });
+    }
+    diags.extend(check_diags);
+    diags.sort();
+    match model {
+        Some(model) if !diags.has_errors() => Ok(Loaded {
+            model,
+            source,
+            warnings: diags,
+        }),
+        _ => Err(LoadError { source, diagnostics: diags }),
+    }
+}

@@ -1,0 +1,259 @@
+//! Diagnostics of every stage: located messages about the model file, rendered with ariadne.
+
+pub use crate::ast::Span;
+use ariadne::{CharSet, Config, IndexType, Label, Report, ReportKind, Source};
+use std::fmt;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+/// One message about the model file: what is wrong, where, and what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    pub message: String,
+    pub span: Span,
+    /// Text under the caret; usually what was expected.
+    pub label: String,
+    /// Secondary locations (e.g. the first definition of a duplicate).
+    pub related: Vec<(Span, String)>,
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    pub fn error(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic {
+            severity: Severity::Error,
+            message: message.into(),
+            span,
+            label: label.into(),
+            related: Vec::new(),
+            help: None,
+        }
+    }
+    pub fn warning(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(span, message, label)
+        }
+    }
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
+    pub fn with_related(mut self, span: Span, label: impl Into<String>) -> Self {
+        self.related.push((span, label.into()));
+        self
+    }
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+}
+
+/// A set of diagnostics; the stages collect into one so that every error is reported at once.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    pub fn push(&mut self, d: Diagnostic) {
+        self.0.push(d);
+    }
+    pub fn has_errors(&self) -> bool {
+        self.0.iter().any(Diagnostic::is_error)
+    }
+    pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.0.iter().filter(|d| d.is_error())
+    }
+    pub fn warnings(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.0.iter().filter(|d| !d.is_error())
+    }
+    pub fn extend(&mut self, other: Diagnostics) {
+        self.0.extend(other.0);
+    }
+    /// Source order, errors before warnings at the same place.
+    pub fn sort(&mut self) {
+        self.0
+            .sort_by_key(|d| (d.span.start, d.span.end, d.severity));
+        self.0.dedup();
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+}
+
+/// A source file as the diagnostics see it.
+#[derive(Clone, Debug)]
+pub struct SourceFile {
+    pub name: String,
+    pub text: String,
+}
+
+impl SourceFile {
+    pub fn new(name: impl Into<String>, text: impl Into<String>) -> Self {
+        SourceFile {
+            name: name.into(),
+            text: text.into(),
+        }
+    }
+
+    /// 1-based line and column (in characters) of a byte offset.
+    pub fn line_col(&self, offset: usize) -> (usize, usize) {
+        let offset = offset.min(self.text.len());
+        let before = &self.text[..floor_char_boundary(&self.text, offset)];
+        let line = before.matches('\n').count() + 1;
+        let col = before
+            .rfind('\n')
+            .map_or(before, |i| &before[i + 1..])
+            .chars()
+            .count()
+            + 1;
+        (line, col)
+    }
+
+    /// `file:line:col: message` — one line per diagnostic, for compile errors and logs.
+    pub fn short(&self, d: &Diagnostic) -> String {
+        let (line, col) = self.line_col(d.span.start);
+        let kind = match d.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        format!("{}:{line}:{col}: {kind}: {}", self.name, d.message)
+    }
+
+    /// The full report: header, `file:line:col`, the line, a caret under the text, expected.
+    pub fn render(&self, d: &Diagnostic, color: bool) -> String {
+        let id = self.name.as_str();
+        let clamp = |s: Span| {
+            let start = floor_char_boundary(&self.text, s.start.min(self.text.len()));
+            let end = floor_char_boundary(&self.text, s.end.min(self.text.len())).max(start);
+            start..end
+        };
+        let kind = match d.severity {
+            Severity::Error => ReportKind::Error,
+            Severity::Warning => ReportKind::Warning,
+        };
+        let config = Config::default()
+            .with_color(color)
+            .with_char_set(if color {
+                CharSet::Unicode
+            } else {
+                CharSet::Ascii
+            })
+            .with_index_type(IndexType::Byte);
+        let mut report = Report::build(kind, (id, clamp(d.span)))
+            .with_config(config)
+            .with_message(&d.message)
+            .with_label(Label::new((id, clamp(d.span))).with_message(&d.label));
+        for (s, l) in &d.related {
+            report = report.with_label(Label::new((id, clamp(*s))).with_message(l));
+        }
+        if let Some(h) = &d.help {
+            report = report.with_help(h);
+        }
+        let mut out = Vec::new();
+        let written = report
+            .finish()
+            .write((id, Source::from(self.text.as_str())), &mut out);
+        match written {
+            Ok(()) => String::from_utf8_lossy(&out)
+                .lines()
+                .map(str::trim_end)
+                .collect::<Vec<_>>()
+                .join("\n"),
+            // ariadne only fails on I/O, which a Vec cannot do; keep a plain fallback anyway.
+            Err(_) => self.short(d),
+        }
+    }
+
+    /// Every diagnostic, in source order, followed by a count line.
+    pub fn render_all(&self, ds: &Diagnostics, color: bool) -> String {
+        let mut ds = ds.clone();
+        ds.sort();
+        let mut out = String::new();
+        for d in &ds.0 {
+            out.push_str(&self.render(d, color));
+            out.push('\n');
+        }
+        let (e, w) = (ds.errors().count(), ds.warnings().count());
+        if e > 0 {
+            out.push_str(&format!(
+                "{}: {e} error{} found\n",
+                self.name,
+                if e == 1 { "" } else { "s" }
+            ));
+        } else if w > 0 {
+            out.push_str(&format!(
+                "{}: {w} warning{}\n",
+                self.name,
+                if w == 1 { "" } else { "s" }
+            ));
+        }
+        out
+    }
+}
+
+fn floor_char_boundary(s: &str, mut i: usize) -> usize {
+    while i > 0 && !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.message)
+    }
+}
+
+/// "did you mean `x`?" for a misspelt name: the closest candidate within edit distance 2.
+pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, c)| *d <= 2 && *d < c.len().max(2))
+        .min()
+        .map(|(_, c)| format!("did you mean `{c}`?"))
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_col_counts_characters() {
+        let f = SourceFile::new("a.flex", "model x\nparam é = 1 [m]\n");
+        assert_eq!(f.line_col(0), (1, 1));
+        assert_eq!(f.line_col(8), (2, 1));
+        // byte 15 is after "param é " (é is two bytes): column 9.
+        assert_eq!(f.line_col(17), (2, 10));
+    }
+
+    #[test]
+    fn suggestions() {
+        assert_eq!(
+            did_you_mean("lenght", ["length", "mass"]).as_deref(),
+            Some("did you mean `length`?")
+        );
+        assert_eq!(did_you_mean("zzz", ["length", "mass"]), None);
+    }
+}
