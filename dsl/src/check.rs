@@ -75,7 +75,9 @@ pub fn check(file: &ast::File) -> (Option<Model>, Diagnostics) {
 /// The type of an expression as the checker sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Ty {
-    /// A number; `None` dimension is a plain number, compatible with anything.
+    /// A number. `Some(Dim::NONE)` is a pure number (a literal, `pi`, `l1/l2`): dimensionless
+    /// in a product, and SI in whatever field it is given to (`torque = 8`). `None` is a
+    /// parameter written without a unit: its dimension is that of its use, so it is not checked.
     Num(Option<Dim>),
     Bool,
 }
@@ -418,7 +420,8 @@ impl Checker {
                         self.failed[i] = true;
                     } else {
                         self.values[i] = v;
-                        self.dims[i] = d;
+                        // `param n = 80`: no unit, so SI in whatever role it plays.
+                        self.dims[i] = d.filter(|d| !d.is_none());
                     }
                 }
                 (Ty::Bool, _) => {
@@ -475,7 +478,7 @@ fn collect_names<'a>(e: &'a ast::Expr, out: &mut Vec<&'a Ident>) {
 fn dim_text(d: Option<Dim>) -> String {
     match d {
         Some(d) => d.to_string(),
-        None => "a plain number".into(),
+        None => "unknown (a parameter without a unit)".into(),
     }
 }
 
@@ -483,16 +486,6 @@ impl Checker {
     /// Evaluate an expression and infer its dimension. `numeric` asks for the value too
     /// (false inside experiments, where `t` varies and only the dimension is checked here).
     fn eval(&mut self, e: &ast::Expr, scope: Scope, numeric: bool) -> Val {
-        let mut v = self.eval_raw(e, scope, numeric);
-        // A dimensionless value is a pure number, and a pure number is SI in any field:
-        // `0.5 * sin(w*t)` may be a torque just as `8` may.
-        if v.ty == Ty::Num(Some(Dim::NONE)) {
-            v.ty = Ty::Num(None);
-        }
-        v
-    }
-
-    fn eval_raw(&mut self, e: &ast::Expr, scope: Scope, numeric: bool) -> Val {
         let num = |v: Option<f64>, d: Option<Dim>| Val { v, ty: Ty::Num(d) };
         let bad = Val {
             v: None,
@@ -500,7 +493,7 @@ impl Checker {
         };
         match &e.kind {
             ExprKind::Num(s) => match s.parse::<f64>() {
-                Ok(v) if v.is_finite() => num(Some(v), None),
+                Ok(v) if v.is_finite() => num(Some(v), Some(Dim::NONE)),
                 _ => {
                     self.err(e.span, "number out of range", "expected a finite number");
                     bad
@@ -635,10 +628,14 @@ impl Checker {
     }
 
     /// Dimensions of a sum: a plain number adopts the other side's.
+    /// Dimensions of a sum: a pure number adopts the other side's (`l + 0.1`), and so does a
+    /// parameter without a unit.
     fn unify(&self, a: Option<Dim>, b: Option<Dim>) -> Result<Option<Dim>, ()> {
         match (a, b) {
             (None, d) | (d, None) => Ok(d),
             (Some(x), Some(y)) if x == y => Ok(Some(x)),
+            (Some(x), Some(y)) if x.is_none() => Ok(Some(y)),
+            (Some(x), Some(y)) if y.is_none() => Ok(Some(x)),
             _ => Err(()),
         }
     }
@@ -978,7 +975,7 @@ impl Checker {
                 self.err(e.span, format!("`{field}` is a number, not a condition"), "expected a number");
                 None
             }
-            Ty::Num(Some(d)) if d != want => {
+            Ty::Num(Some(d)) if d != want && !d.is_none() => {
                 self.err(
                     e.span,
                     format!("`{field}` must have dimension {want}, found {d}"),
@@ -1050,13 +1047,8 @@ impl Checker {
 }
 
 fn mul_dims(a: Option<Dim>, b: Option<Dim>, div: bool) -> Option<Dim> {
-    match (a, b) {
-        (None, None) => None,
-        (a, b) => {
-            let (a, b) = (a.unwrap_or(Dim::NONE), b.unwrap_or(Dim::NONE));
-            Some(if div { a.div(b) } else { a.mul(b) })
-        }
-    }
+    let (a, b) = (a?, b?);
+    Some(if div { a.div(b) } else { a.mul(b) })
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1991,7 +1983,7 @@ impl Checker {
                             let v = self.eval(e, time, false);
                             if self.diags.errors().count() == before {
                                 match v.ty {
-                                    Ty::Num(Some(d)) if d != Dim::TORQUE => self.err(
+                                    Ty::Num(Some(d)) if d != Dim::TORQUE && !d.is_none() => self.err(
                                         e.span,
                                         format!("input `{}` is a torque: dimension N*m, found {d}", input.name),
                                         "expected N*m",

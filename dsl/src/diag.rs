@@ -244,8 +244,8 @@ mod tests {
         let f = SourceFile::new("a.flex", "model x\nparam é = 1 [m]\n");
         assert_eq!(f.line_col(0), (1, 1));
         assert_eq!(f.line_col(8), (2, 1));
-        // byte 15 is after "param é " (é is two bytes): column 9.
-        assert_eq!(f.line_col(17), (2, 10));
+        // byte 17 is `=`, after the 8 characters (9 bytes) of "param é ".
+        assert_eq!(f.line_col(17), (2, 9));
     }
 
     #[test]

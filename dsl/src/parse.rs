@@ -24,7 +24,8 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
     // Track the tokens each failed attempt expected, for "expected `=`" messages.
     pest::set_error_detail(true);
     for (start, end) in split_statements(src, &mut diags) {
-        let text = &src[start..end];
+        let flat = flatten_brackets(&src[start..end]);
+        let text = flat.as_str();
         match FlexParser::parse(Rule::statement_only, text) {
             Ok(mut pairs) => {
                 let Some(top) = pairs.next() else { continue };
@@ -96,6 +97,47 @@ fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<(usize, usize)> {
     }
     if too_deep_reported {
         out.clear();
+    }
+    out
+}
+
+/// Inside `( )` and `[ ]` a line break is only layout: turn it (and any comment) into spaces,
+/// byte for byte, so that spans stay valid. Inside `{ }` line breaks separate fields.
+fn flatten_brackets(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut stack: Vec<char> = Vec::new();
+    let mut in_comment = false;
+    for c in text.chars() {
+        let inside = matches!(stack.last(), Some('(' | '['));
+        if in_comment {
+            if c == '\n' {
+                in_comment = false;
+            } else {
+                if inside {
+                    out.extend(std::iter::repeat_n(' ', c.len_utf8()));
+                } else {
+                    out.push(c);
+                }
+                continue;
+            }
+        }
+        match c {
+            '#' => {
+                in_comment = true;
+                out.push(if inside { ' ' } else { c });
+                continue;
+            }
+            '(' | '[' | '{' => stack.push(c),
+            ')' | ']' | '}' => {
+                stack.pop();
+            }
+            '\n' | '\r' if inside => {
+                out.push(' ');
+                continue;
+            }
+            _ => {}
+        }
+        out.push(c);
     }
     out
 }
