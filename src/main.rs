@@ -1,7 +1,6 @@
 //! The `flexdyn` command: wires the stages together and renders their results.
 
 use clap::{Parser, Subcommand};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -109,7 +108,9 @@ fn main() -> ExitCode {
 }
 
 fn not_built(verb: &str) -> ExitCode {
-    eprintln!("flexdyn {verb}: not built yet in this version of flexdyn (only `check` is); nothing was computed.");
+    eprintln!(
+        "flexdyn {verb}: not built yet in this version of flexdyn (only `check` is); nothing was computed."
+    );
     ExitCode::from(2)
 }
 
@@ -123,16 +124,15 @@ fn load(path: &Path) -> Option<flexdyn::dsl::Loaded> {
             return None;
         }
     };
-    let color = std::io::stderr().is_terminal();
     match flexdyn::dsl::load_bytes(&name, &bytes) {
         Ok(l) => {
             if !l.warnings.is_empty() {
-                eprint!("{}", l.source.render_all(&l.warnings, color));
+                eprint!("{}", l.source.render_all(&l.warnings));
             }
             Some(l)
         }
         Err(e) => {
-            eprint!("{}", e.render(color));
+            eprint!("{}", e.render());
             None
         }
     }

@@ -7,7 +7,12 @@ use std::fmt::Write as _;
 /// chain, inputs, outputs and experiments.
 pub fn summary(m: &Model, file: &str) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "model {} ({file}): {} degrees of freedom", m.name, m.dof());
+    let _ = writeln!(
+        s,
+        "model {} ({file}): {} degrees of freedom",
+        m.name,
+        m.dof()
+    );
     if !m.params.is_empty() {
         let _ = writeln!(s, "\nparameters (SI)");
         let w = m.params.iter().map(|p| p.name.len()).max().unwrap_or(0);
@@ -84,11 +89,15 @@ pub fn summary(m: &Model, file: &str) -> String {
             }
             ChainItem::Payload(i) => {
                 let p = &m.payloads[i];
-                let inertia = p
-                    .inertia
-                    .as_ref()
-                    .map_or(String::new(), |q| format!(", inertia {} kg*m^2", fmt_num(q.value)));
-                let _ = writeln!(s, "  payload {}: mass {} kg{inertia}", p.name, fmt_num(p.mass.value));
+                let inertia = p.inertia.as_ref().map_or(String::new(), |q| {
+                    format!(", inertia {} kg*m^2", fmt_num(q.value))
+                });
+                let _ = writeln!(
+                    s,
+                    "  payload {}: mass {} kg{inertia}",
+                    p.name,
+                    fmt_num(p.mass.value)
+                );
             }
         }
     }
@@ -182,7 +191,10 @@ fn method_text(d: &Discretization) -> String {
             } else {
                 ""
             };
-            format!("lumped, {joints} joint{} ({layout} layout, {k} stiffness{ri})", if *joints == 1 { "" } else { "s" })
+            format!(
+                "lumped, {joints} joint{} ({layout} layout, {k} stiffness{ri})",
+                if *joints == 1 { "" } else { "s" }
+            )
         }
         Discretization::Modes(n) => format!("assumed modes, {n} flexible"),
         Discretization::RitzDegree(d) => format!("Rayleigh–Ritz, polynomial degree {d}"),

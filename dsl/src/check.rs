@@ -155,7 +155,9 @@ impl Checker {
 
         let params = self.params(stmts);
         for s in stmts {
-            if let StmtKind::Link(id, _) | StmtKind::Actuator(id, _) | StmtKind::Input(id, _) = &s.kind {
+            if let StmtKind::Link(id, _) | StmtKind::Actuator(id, _) | StmtKind::Input(id, _) =
+                &s.kind
+            {
                 self.declared.push(id.name.clone());
             }
         }
@@ -215,9 +217,8 @@ impl Checker {
                 }
                 gravity = self
                     .quantity(e, "gravity", Dim::ACCELERATION, Scope::default())
-                    .map(|q| {
-                        self.nonneg(&q, "gravity");
-                        q
+                    .inspect(|q| {
+                        self.nonneg(q, "gravity");
                     });
             }
         }
@@ -322,10 +323,10 @@ impl Checker {
             let mut names = Vec::new();
             collect_names(e, &mut names);
             for id in names {
-                if let Some(&j) = self.param_index.get(&id.name) {
-                    if !deps[i].contains(&j) {
-                        deps[i].push(j);
-                    }
+                if let Some(&j) = self.param_index.get(&id.name)
+                    && !deps[i].contains(&j)
+                {
+                    deps[i].push(j);
                 }
             }
         }
@@ -368,13 +369,17 @@ impl Checker {
             let first = cyc[0];
             let mut d = Diagnostic::error(
                 defs[first].0.span,
-                format!("parameters depend on each other in a cycle: {}", path.join(" → ")),
+                format!(
+                    "parameters depend on each other in a cycle: {}",
+                    path.join(" → ")
+                ),
                 "this parameter is part of a cycle",
             );
             for &k in &cyc[1..] {
                 d = d.with_related(defs[k].0.span, "in the cycle");
             }
-            self.diags.push(d.with_help("define one of them by a number"));
+            self.diags
+                .push(d.with_help("define one of them by a number"));
             for &k in cyc {
                 in_cycle[k] = true;
             }
@@ -553,7 +558,11 @@ impl Checker {
                         return bad;
                     }
                     Ty::Bool => {
-                        self.err(unit.span, "a unit cannot follow a condition", "unexpected unit");
+                        self.err(
+                            unit.span,
+                            "a unit cannot follow a condition",
+                            "unexpected unit",
+                        );
                         return bad;
                     }
                 }
@@ -567,7 +576,11 @@ impl Checker {
                 match a.ty {
                     Ty::Num(d) => num(a.v.map(|v| -v), d),
                     Ty::Bool => {
-                        self.err(e.span, "cannot negate a condition", "use `not` for conditions");
+                        self.err(
+                            e.span,
+                            "cannot negate a condition",
+                            "use `not` for conditions",
+                        );
                         bad
                     }
                 }
@@ -612,7 +625,11 @@ impl Checker {
                         }
                     },
                     _ => {
-                        self.err(e.span, "the branches of `if` must be numbers", "expected numbers");
+                        self.err(
+                            e.span,
+                            "the branches of `if` must be numbers",
+                            "expected numbers",
+                        );
                         return bad;
                     }
                 };
@@ -825,7 +842,11 @@ impl Checker {
             match v.ty {
                 Ty::Num(d) => dims.push(d),
                 Ty::Bool => {
-                    self.err(a.span, format!("`{}` needs a number", f.name), "found a condition");
+                    self.err(
+                        a.span,
+                        format!("`{}` needs a number", f.name),
+                        "found a condition",
+                    );
                     return bad;
                 }
             }
@@ -850,20 +871,22 @@ impl Checker {
             },
             "abs" => dims[0],
             "sign" => Some(Dim::NONE),
-            "sqrt" => match dims[0] {
-                None => None,
-                Some(d) => match d.sqrt() {
-                    Some(h) => Some(h),
-                    None => {
-                        self.err(
+            "sqrt" => {
+                match dims[0] {
+                    None => None,
+                    Some(d) => match d.sqrt() {
+                        Some(h) => Some(h),
+                        None => {
+                            self.err(
                             args[0].span,
                             format!("the square root of a quantity of dimension {d} has no dimension"),
                             "expected a dimension with even exponents",
                         );
-                        return bad;
-                    }
-                },
-            },
+                            return bad;
+                        }
+                    },
+                }
+            }
             _ => {
                 if let Some(d) = dims[0].filter(|d| !d.is_none()) {
                     self.err(
@@ -927,7 +950,7 @@ impl Checker {
                 Some(def) => {
                     factor *= def.factor.value().powi(t.exp);
                     match def.dim.pow(t.exp) {
-                        Some(d) => dim = dim.mul(d),
+                        Some(d) => dim = dim.times(d),
                         None => ok = false,
                     }
                 }
@@ -946,7 +969,11 @@ impl Checker {
                 }
             }
         }
-        if ok { (Some(factor), Some(dim)) } else { (None, None) }
+        if ok {
+            (Some(factor), Some(dim))
+        } else {
+            (None, None)
+        }
     }
 
     /// A field value: evaluate it, check its dimension against the field's.
@@ -961,7 +988,13 @@ impl Checker {
         })
     }
 
-    fn quantity(&mut self, e: &ast::Expr, field: &str, want: Dim, scope: Scope) -> Option<Quantity> {
+    fn quantity(
+        &mut self,
+        e: &ast::Expr,
+        field: &str,
+        want: Dim,
+        scope: Scope,
+    ) -> Option<Quantity> {
         if self.poisoned(e) {
             return None;
         }
@@ -972,7 +1005,11 @@ impl Checker {
         }
         match v.ty {
             Ty::Bool => {
-                self.err(e.span, format!("`{field}` is a number, not a condition"), "expected a number");
+                self.err(
+                    e.span,
+                    format!("`{field}` is a number, not a condition"),
+                    "expected a number",
+                );
                 None
             }
             Ty::Num(Some(d)) if d != want && !d.is_none() => {
@@ -986,7 +1023,11 @@ impl Checker {
             Ty::Num(_) => {
                 let value = v.v?;
                 if !value.is_finite() {
-                    self.err(e.span, format!("`{field}` is not a finite number"), "expected a finite value");
+                    self.err(
+                        e.span,
+                        format!("`{field}` is not a finite number"),
+                        "expected a finite value",
+                    );
                     return None;
                 }
                 Some(Quantity {
@@ -1023,15 +1064,30 @@ impl Checker {
     }
 
     /// A positive integer argument within a bound.
-    fn count(&mut self, e: &ast::Expr, what: &str, min: usize, max: usize, bound: &str) -> Option<usize> {
+    fn count(
+        &mut self,
+        e: &ast::Expr,
+        what: &str,
+        min: usize,
+        max: usize,
+        bound: &str,
+    ) -> Option<usize> {
         let q = self.quantity(e, what, Dim::NONE, Scope::default())?;
         let v = q.value;
         if v.fract() != 0.0 {
-            self.err(e.span, format!("{what} must be a whole number, found {v}"), "expected an integer");
+            self.err(
+                e.span,
+                format!("{what} must be a whole number, found {v}"),
+                "expected an integer",
+            );
             return None;
         }
         if v < min as f64 {
-            self.err(e.span, format!("{what} must be at least {min}, found {v}"), format!("expected ≥ {min}"));
+            self.err(
+                e.span,
+                format!("{what} must be at least {min}, found {v}"),
+                format!("expected ≥ {min}"),
+            );
             return None;
         }
         if v > max as f64 {
@@ -1048,7 +1104,7 @@ impl Checker {
 
 fn mul_dims(a: Option<Dim>, b: Option<Dim>, div: bool) -> Option<Dim> {
     let (a, b) = (a?, b?);
-    Some(if div { a.div(b) } else { a.mul(b) })
+    Some(if div { a.per(b) } else { a.times(b) })
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1098,7 +1154,11 @@ impl Checker {
         match &f.value {
             Value::Expr(e) => self.quantity(e, name, want, Scope::default()),
             other => {
-                self.err(other.span(), format!("`{name}` takes a single value"), format!("expected a value in {want}"));
+                self.err(
+                    other.span(),
+                    format!("`{name}` takes a single value"),
+                    format!("expected a value in {want}"),
+                );
                 None
             }
         }
@@ -1125,14 +1185,24 @@ impl Checker {
         }
         let mass = match (f.get("mass"), f.get("density")) {
             (Some(_), Some(d)) => {
-                self.err(d.name.span, format!("{what} gives both `mass` and `density`"), "give only one");
+                self.err(
+                    d.name.span,
+                    format!("{what} gives both `mass` and `density`"),
+                    "give only one",
+                );
                 None
             }
             (None, None) => {
-                self.err(id.span, format!("{what} has no `mass` or `density`"), "one of them is required");
+                self.err(
+                    id.span,
+                    format!("{what} has no `mass` or `density`"),
+                    "one of them is required",
+                );
                 None
             }
-            (Some(_), None) => self.expr_field(f.get("mass"), "mass", Dim::MASS).map(MassSpec::Total),
+            (Some(_), None) => self
+                .expr_field(f.get("mass"), "mass", Dim::MASS)
+                .map(MassSpec::Total),
             (None, Some(_)) => self
                 .expr_field(f.get("density"), "density", Dim::LINEAR_DENSITY)
                 .map(MassSpec::PerLength),
@@ -1145,7 +1215,11 @@ impl Checker {
             Some(field) => match &field.value {
                 Value::Method(m) => self.method(m, length.as_ref()),
                 other => {
-                    self.err(other.span(), "`discretize` takes a method", "expected lumped, modes, ritz, elements or rigid");
+                    self.err(
+                        other.span(),
+                        "`discretize` takes a method",
+                        "expected lumped, modes, ritz, elements or rigid",
+                    );
                     None
                 }
             },
@@ -1155,10 +1229,15 @@ impl Checker {
         if let Some(q) = &ei {
             self.positive(q, "EI");
         }
-        if !rigid && f.get("EI").is_none() {
-            self.err(id.span, format!("flexible {what} has no `EI`"), "bending stiffness `EI` is required unless the link is rigid");
+        if !rigid && !f.contains_key("EI") {
+            self.err(
+                id.span,
+                format!("flexible {what} has no `EI`"),
+                "bending stiffness `EI` is required unless the link is rigid",
+            );
         }
-        let joint_damping = self.expr_field(f.get("joint_damping"), "joint_damping", Dim::ROTARY_DAMPING);
+        let joint_damping =
+            self.expr_field(f.get("joint_damping"), "joint_damping", Dim::ROTARY_DAMPING);
         if let Some(q) = &joint_damping {
             self.nonneg(q, "joint_damping");
             if !matches!(method, Some(Discretization::Lumped { .. }) | None) {
@@ -1175,19 +1254,30 @@ impl Checker {
                 Value::List(items, _) => items.iter().collect(),
                 Value::Expr(e) => vec![e],
                 Value::Method(m) => {
-                    self.err(m.span, "`modal_damping` is a list of damping ratios", "expected e.g. [0.01, 0.02]");
+                    self.err(
+                        m.span,
+                        "`modal_damping` is a list of damping ratios",
+                        "expected e.g. [0.01, 0.02]",
+                    );
                     Vec::new()
                 }
             };
             for e in items {
                 if let Some(q) = self.quantity(e, "modal_damping", Dim::NONE, Scope::default()) {
                     if !(0.0..1.0).contains(&q.value) {
-                        self.err(q.span, format!("a damping ratio must be in [0, 1), found {}", q.value), "expected 0 ≤ ζ < 1");
+                        self.err(
+                            q.span,
+                            format!("a damping ratio must be in [0, 1), found {}", q.value),
+                            "expected 0 ≤ ζ < 1",
+                        );
                     }
                     modal_damping.push(q);
                 }
             }
-            if matches!(method, Some(Discretization::Lumped { .. } | Discretization::Rigid)) {
+            if matches!(
+                method,
+                Some(Discretization::Lumped { .. } | Discretization::Rigid)
+            ) {
                 self.err(
                     field.name.span,
                     "`modal_damping` applies to modes, ritz and elements links",
@@ -1230,7 +1320,11 @@ impl Checker {
             match m.args.as_slice() {
                 [MethodArg::Positional(e)] => c.count(e, what, min, max, bound),
                 _ => {
-                    c.err(m.span, format!("`{name}` takes one number, the {what}"), format!("expected `{name}(N)`"));
+                    c.err(
+                        m.span,
+                        format!("`{name}` takes one number, the {what}"),
+                        format!("expected `{name}(N)`"),
+                    );
                     None
                 }
             }
@@ -1242,19 +1336,41 @@ impl Checker {
                 }
                 Some(Discretization::Rigid)
             }
-            "modes" => positional(self, "number of modes", 1, limits::MAX_MODES, "modes per link")
-                .map(Discretization::Modes),
-            "elements" => positional(self, "number of elements", 1, limits::MAX_ELEMENTS, "elements per link")
-                .map(Discretization::Elements),
+            "modes" => positional(
+                self,
+                "number of modes",
+                1,
+                limits::MAX_MODES,
+                "modes per link",
+            )
+            .map(Discretization::Modes),
+            "elements" => positional(
+                self,
+                "number of elements",
+                1,
+                limits::MAX_ELEMENTS,
+                "elements per link",
+            )
+            .map(Discretization::Elements),
             "ritz" => match m.args.as_slice() {
                 [MethodArg::Named(n, Value::Expr(e))] if n.name == "degree" => self
-                    .count(e, "degree", 3, limits::MAX_RITZ_DEGREE, "(polynomial degree)")
+                    .count(
+                        e,
+                        "degree",
+                        3,
+                        limits::MAX_RITZ_DEGREE,
+                        "(polynomial degree)",
+                    )
                     .map(Discretization::RitzDegree),
-                [MethodArg::Named(n, Value::List(items, lspan))] if n.name == "shapes" => {
-                    self.shapes(items, *lspan, length).map(Discretization::RitzShapes)
-                }
+                [MethodArg::Named(n, Value::List(items, lspan))] if n.name == "shapes" => self
+                    .shapes(items, *lspan, length)
+                    .map(Discretization::RitzShapes),
                 _ => {
-                    self.err(m.span, "`ritz` takes `degree = D` or `shapes = [...]`", "expected `ritz(degree = 5)` or `ritz(shapes = [x^2, x^3])`");
+                    self.err(
+                        m.span,
+                        "`ritz` takes `degree = D` or `shapes = [...]`",
+                        "expected `ritz(degree = 5)` or `ritz(shapes = [x^2, x^3])`",
+                    );
                     None
                 }
             },
@@ -1284,13 +1400,23 @@ impl Checker {
             let (n, span) = match a {
                 MethodArg::Named(n, _) | MethodArg::At(n, _, _) => (n.name.as_str(), n.span),
                 MethodArg::Positional(e) => {
-                    self.err(e.span, "`lumped` takes named arguments", "expected e.g. `joints = 3`");
+                    self.err(
+                        e.span,
+                        "`lumped` takes named arguments",
+                        "expected e.g. `joints = 3`",
+                    );
                     ok = false;
                     continue;
                 }
             };
-            let key = if matches!(a, MethodArg::At(..)) { "joints at" } else { n };
-            if seen.contains(&key) || (n == "joints" && seen.iter().any(|s| s.starts_with("joints"))) {
+            let key = if matches!(a, MethodArg::At(..)) {
+                "joints at"
+            } else {
+                n
+            };
+            if seen.contains(&key)
+                || (n == "joints" && seen.iter().any(|s| s.starts_with("joints")))
+            {
                 self.err(span, format!("`{key}` given twice"), "remove one");
                 ok = false;
                 continue;
@@ -1298,7 +1424,13 @@ impl Checker {
             seen.push(key);
             match (n, a) {
                 ("joints", MethodArg::Named(_, Value::Expr(e))) => {
-                    joints = self.count(e, "number of joints", 1, limits::MAX_JOINTS, "joints per link");
+                    joints = self.count(
+                        e,
+                        "number of joints",
+                        1,
+                        limits::MAX_JOINTS,
+                        "joints per link",
+                    );
                     ok &= joints.is_some();
                 }
                 ("joints", MethodArg::At(_, items, s)) => {
@@ -1309,7 +1441,11 @@ impl Checker {
                     Some("midpoints") => layout = Some(Layout::Midpoints),
                     Some("uniform") => layout = Some(Layout::Uniform),
                     _ => {
-                        self.err(v.span(), "unknown layout", "expected `midpoints` or `uniform`");
+                        self.err(
+                            v.span(),
+                            "unknown layout",
+                            "expected `midpoints` or `uniform`",
+                        );
                         ok = false;
                     }
                 },
@@ -1317,7 +1453,11 @@ impl Checker {
                     Some("seed") => stiffness = StiffnessRule::Seed,
                     Some("local") => stiffness = StiffnessRule::Local,
                     _ => {
-                        self.err(v.span(), "unknown stiffness rule", "expected `seed` or `local`");
+                        self.err(
+                            v.span(),
+                            "unknown stiffness rule",
+                            "expected `seed` or `local`",
+                        );
                         ok = false;
                     }
                 },
@@ -1325,7 +1465,11 @@ impl Checker {
                     Some("true") => rotary_inertia = true,
                     Some("false") => rotary_inertia = false,
                     _ => {
-                        self.err(v.span(), "`rotary_inertia` is `true` or `false`", "expected `true` or `false`");
+                        self.err(
+                            v.span(),
+                            "`rotary_inertia` is `true` or `false`",
+                            "expected `true` or `false`",
+                        );
                         ok = false;
                     }
                 },
@@ -1352,13 +1496,21 @@ impl Checker {
             (Some(n), None) => (n, layout.unwrap_or(Layout::Midpoints), Vec::new()),
             (None, Some(p)) => {
                 if layout.is_some() {
-                    self.err(m.span, "`layout` cannot be combined with `joints at [...]`", "the positions are given explicitly");
+                    self.err(
+                        m.span,
+                        "`layout` cannot be combined with `joints at [...]`",
+                        "the positions are given explicitly",
+                    );
                     return None;
                 }
                 (p.len(), Layout::Explicit, p)
             }
             (None, None) => {
-                self.err(m.span, "`lumped` needs the number of joints", "expected `joints = N` or `joints at [...]`");
+                self.err(
+                    m.span,
+                    "`lumped` needs the number of joints",
+                    "expected `joints = N` or `joints at [...]`",
+                );
                 return None;
             }
         };
@@ -1385,13 +1537,30 @@ impl Checker {
     }
 
     /// `joints at [...]`: lengths strictly increasing inside (0, length).
-    fn positions(&mut self, items: &[ast::Expr], span: Span, length: Option<&Quantity>) -> Option<Vec<Quantity>> {
+    fn positions(
+        &mut self,
+        items: &[ast::Expr],
+        span: Span,
+        length: Option<&Quantity>,
+    ) -> Option<Vec<Quantity>> {
         if items.is_empty() {
-            self.err(span, "`joints at` needs at least one position", "expected e.g. `[l/2]`");
+            self.err(
+                span,
+                "`joints at` needs at least one position",
+                "expected e.g. `[l/2]`",
+            );
             return None;
         }
         if items.len() > limits::MAX_JOINTS {
-            self.err(span, format!("{} joints given, over the limit of {} joints per link", items.len(), limits::MAX_JOINTS), "too many joints");
+            self.err(
+                span,
+                format!(
+                    "{} joints given, over the limit of {} joints per link",
+                    items.len(),
+                    limits::MAX_JOINTS
+                ),
+                "too many joints",
+            );
             return None;
         }
         let qs: Vec<Option<Quantity>> = items
@@ -1407,9 +1576,16 @@ impl Checker {
                 let msg = if q.value <= prev {
                     "joint positions must increase strictly from the root".to_string()
                 } else {
-                    format!("joint position {} is not inside the link (length {l})", q.value)
+                    format!(
+                        "joint position {} is not inside the link (length {l})",
+                        q.value
+                    )
                 };
-                self.err(q.span, msg, "expected a position between the previous joint and the tip");
+                self.err(
+                    q.span,
+                    msg,
+                    "expected a position between the previous joint and the tip",
+                );
                 ok = false;
             }
             prev = q.value;
@@ -1418,16 +1594,36 @@ impl Checker {
     }
 
     /// `ritz(shapes = [...])`: functions of `x` with w(0) = w'(0) = 0 (checked numerically).
-    fn shapes(&mut self, items: &[ast::Expr], span: Span, length: Option<&Quantity>) -> Option<Vec<ast::Expr>> {
+    fn shapes(
+        &mut self,
+        items: &[ast::Expr],
+        span: Span,
+        length: Option<&Quantity>,
+    ) -> Option<Vec<ast::Expr>> {
         if items.is_empty() {
-            self.err(span, "`shapes` needs at least one function of `x`", "expected e.g. `[x^2, x^3]`");
+            self.err(
+                span,
+                "`shapes` needs at least one function of `x`",
+                "expected e.g. `[x^2, x^3]`",
+            );
             return None;
         }
         if items.len() > limits::MAX_SHAPES {
-            self.err(span, format!("{} shapes given, over the limit of {}", items.len(), limits::MAX_SHAPES), "too many shapes");
+            self.err(
+                span,
+                format!(
+                    "{} shapes given, over the limit of {}",
+                    items.len(),
+                    limits::MAX_SHAPES
+                ),
+                "too many shapes",
+            );
             return None;
         }
-        let scope = Scope { x: true, time: false };
+        let scope = Scope {
+            x: true,
+            time: false,
+        };
         let mut ok = true;
         for e in items {
             let before = self.diags.errors().count();
@@ -1437,7 +1633,11 @@ impl Checker {
                 continue;
             }
             if v.ty == Ty::Bool {
-                self.err(e.span, "a shape function is a number, not a condition", "expected a function of x");
+                self.err(
+                    e.span,
+                    "a shape function is a number, not a condition",
+                    "expected a function of x",
+                );
                 ok = false;
                 continue;
             }
@@ -1448,16 +1648,24 @@ impl Checker {
             let fails = if !w0.is_finite() || !dw0.is_finite() {
                 Some("it is not defined at x = 0".to_string())
             } else if w0.abs() > 1e-12 * scale {
-                Some(format!("w(0) = {w0:.4e}, but it must be 0 (clamped to the rotor frame)"))
+                Some(format!(
+                    "w(0) = {w0:.4e}, but it must be 0 (clamped to the rotor frame)"
+                ))
             } else if (dw0 * l).abs() > 1e-12 * scale {
-                Some(format!("w'(0) = {dw0:.4e}, but it must be 0: the rigid rotation is the link's own coordinate"))
+                Some(format!(
+                    "w'(0) = {dw0:.4e}, but it must be 0: the rigid rotation is the link's own coordinate"
+                ))
             } else if wl == 0.0 || !wl.is_finite() {
                 Some("it is zero or undefined at the tip, so it carries no deflection".to_string())
             } else {
                 None
             };
             if let Some(msg) = fails {
-                self.err(e.span, format!("invalid shape function: {msg}"), "this shape function");
+                self.err(
+                    e.span,
+                    format!("invalid shape function: {msg}"),
+                    "this shape function",
+                );
                 ok = false;
             }
         }
@@ -1475,14 +1683,21 @@ impl Checker {
         let gear = self.expr_field(f.get("gear"), "gear", Dim::NONE);
         let stiffness = self.expr_field(f.get("stiffness"), "stiffness", Dim::ROTARY_STIFFNESS);
         let mass = self.expr_field(f.get("mass"), "mass", Dim::MASS);
-        for (q, n) in [(&viscous, "viscous friction"), (&coulomb, "coulomb friction"), (&mass, "mass")] {
+        for (q, n) in [
+            (&viscous, "viscous friction"),
+            (&coulomb, "coulomb friction"),
+            (&mass, "mass"),
+        ] {
             if let Some(q) = q {
                 self.nonneg(q, n);
             }
         }
         if let Some(q) = &inertia {
             if stiffness.is_some() {
-                self.positive(q, "rotor inertia (with internal elasticity the rotor has its own coordinate)");
+                self.positive(
+                    q,
+                    "rotor inertia (with internal elasticity the rotor has its own coordinate)",
+                );
             } else {
                 self.nonneg(q, "inertia");
             }
@@ -1566,26 +1781,49 @@ impl Checker {
         let Some(&(ids, cspan)) = chains.first() else {
             let end = stmts.last().map_or(0, |s| s.span.end);
             self.diags.push(
-                Diagnostic::error(Span::new(end, end), "the model has no `chain`", "expected `chain = ground, ACTUATOR, LINK, …`")
-                    .with_help("e.g. `chain = ground, motor, blade, load`"),
+                Diagnostic::error(
+                    Span::new(end, end),
+                    "the model has no `chain`",
+                    "expected `chain = ground, ACTUATOR, LINK, …`",
+                )
+                .with_help("e.g. `chain = ground, motor, blade, load`"),
             );
             return None;
         };
         for (_, s) in &chains[1..] {
-            self.err(*s, "`chain` given more than once", "a model has one serial chain");
+            self.err(
+                *s,
+                "`chain` given more than once",
+                "a model has one serial chain",
+            );
         }
         let lookup = |name: &str| -> Option<(Kind, usize)> {
             let find = |v: Vec<&str>| v.iter().position(|n| *n == name);
-            find(links.iter().map(|l| l.as_ref().map_or("", |l| l.name.as_str())).collect())
-                .map(|i| (Kind::Link, i))
-                .or_else(|| {
-                    find(actuators.iter().map(|a| a.as_ref().map_or("", |a| a.name.as_str())).collect())
-                        .map(|i| (Kind::Actuator, i))
-                })
-                .or_else(|| {
-                    find(payloads.iter().map(|p| p.as_ref().map_or("", |p| p.name.as_str())).collect())
-                        .map(|i| (Kind::Payload, i))
-                })
+            find(
+                links
+                    .iter()
+                    .map(|l| l.as_ref().map_or("", |l| l.name.as_str()))
+                    .collect(),
+            )
+            .map(|i| (Kind::Link, i))
+            .or_else(|| {
+                find(
+                    actuators
+                        .iter()
+                        .map(|a| a.as_ref().map_or("", |a| a.name.as_str()))
+                        .collect(),
+                )
+                .map(|i| (Kind::Actuator, i))
+            })
+            .or_else(|| {
+                find(
+                    payloads
+                        .iter()
+                        .map(|p| p.as_ref().map_or("", |p| p.name.as_str()))
+                        .collect(),
+                )
+                .map(|i| (Kind::Payload, i))
+            })
         };
         // Declared names (even of blocks that failed) so that they are not "unknown".
         let declared: Vec<(&str, Kind, Span)> = stmts
@@ -1599,11 +1837,13 @@ impl Checker {
             .collect();
         let mut ok = true;
         let mut items = Vec::new();
-        let Some(first) = ids.first() else {
-            return None;
-        };
+        let first = ids.first()?;
         if first.name != "ground" {
-            self.err(first.span, "the chain must start at `ground`", "expected `ground`");
+            self.err(
+                first.span,
+                "the chain must start at `ground`",
+                "expected `ground`",
+            );
             ok = false;
         }
         let mut used: HashMap<String, Span> = HashMap::new();
@@ -1613,7 +1853,11 @@ impl Checker {
         let start = usize::from(first.name == "ground");
         for id in &ids[start..] {
             if id.name == "ground" {
-                self.err(id.span, "`ground` can only start the chain", "unexpected `ground`");
+                self.err(
+                    id.span,
+                    "`ground` can only start the chain",
+                    "unexpected `ground`",
+                );
                 ok = false;
                 continue;
             }
@@ -1648,8 +1892,12 @@ impl Checker {
             };
             if let Some(prev_span) = used.get(&id.name) {
                 self.diags.push(
-                    Diagnostic::error(id.span, format!("`{}` appears twice in the chain", id.name), "second use")
-                        .with_related(*prev_span, "first used here"),
+                    Diagnostic::error(
+                        id.span,
+                        format!("`{}` appears twice in the chain", id.name),
+                        "second use",
+                    )
+                    .with_related(*prev_span, "first used here"),
                 );
                 ok = false;
             }
@@ -1670,14 +1918,22 @@ impl Checker {
                     Kind::Actuator => "actuator",
                     Kind::Payload => "payload",
                 };
-                self.err(id.span, format!("{name} `{}` is out of place in the chain", id.name), format!("expected {expected}"));
+                self.err(
+                    id.span,
+                    format!("{name} `{}` is out of place in the chain", id.name),
+                    format!("expected {expected}"),
+                );
                 ok = false;
             }
             prev = kind;
         }
         if prev == Kind::Actuator {
             let last = ids.last().map_or(cspan, |i| i.span);
-            self.err(last, "the chain ends with an actuator", "an actuator must drive a link");
+            self.err(
+                last,
+                "the chain ends with an actuator",
+                "an actuator must drive a link",
+            );
             ok = false;
         }
         for (name, kind, span) in &declared {
@@ -1688,8 +1944,12 @@ impl Checker {
                     Kind::Payload => "payload",
                 };
                 self.diags.push(
-                    Diagnostic::error(*span, format!("{what} `{name}` is not in the chain"), "defined but never used")
-                        .with_related(cspan, "the chain"),
+                    Diagnostic::error(
+                        *span,
+                        format!("{what} `{name}` is not in the chain"),
+                        "defined but never used",
+                    )
+                    .with_related(cspan, "the chain"),
                 );
                 ok = false;
             }
@@ -1699,42 +1959,81 @@ impl Checker {
 
     /// Resolve a signal path: `motor.angle`, `blade.tip.position`, `blade.joint(2).deflection`,
     /// each with an optional `.rate`.
-    fn signal(&mut self, p: &ast::Path, links: &[Option<Link>], actuators: &[Option<Actuator>]) -> Option<(Signal, bool)> {
+    fn signal(
+        &mut self,
+        p: &ast::Path,
+        links: &[Option<Link>],
+        actuators: &[Option<Actuator>],
+    ) -> Option<(Signal, bool)> {
         let segs = &p.segs;
-        let rate = segs.len() > 1 && segs.last().is_some_and(|s| s.name.name == "rate" && s.arg.is_none());
+        let rate = segs.len() > 1
+            && segs
+                .last()
+                .is_some_and(|s| s.name.name == "rate" && s.arg.is_none());
         let core = &segs[..segs.len() - usize::from(rate)];
         let head = &core[0].name;
         let names: Vec<String> = core[1..]
             .iter()
-            .map(|s| if s.arg.is_some() { format!("{}()", s.name.name) } else { s.name.name.clone() })
+            .map(|s| {
+                if s.arg.is_some() {
+                    format!("{}()", s.name.name)
+                } else {
+                    s.name.name.clone()
+                }
+            })
             .collect();
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
         let bad = |c: &mut Checker, what: &str, expected: &str| {
-            c.err(p.span, format!("`{p}` is not a valid {what} path"), expected.to_string());
+            c.err(
+                p.span,
+                format!("`{p}` is not a valid {what} path"),
+                expected.to_string(),
+            );
         };
-        if let Some(ai) = actuators.iter().position(|a| a.as_ref().is_some_and(|a| a.name == head.name)) {
+        if let Some(ai) = actuators
+            .iter()
+            .position(|a| a.as_ref().is_some_and(|a| a.name == head.name))
+        {
             let a = actuators[ai].as_ref()?;
             return match names.as_slice() {
                 ["angle"] => Some((Signal::ActuatorAngle(ai), rate)),
                 ["output_torque"] => {
                     if a.stiffness.is_none() {
-                        self.err(p.span, format!("`{p}` needs internal elasticity"), format!("actuator `{}` has no `stiffness`, so it has no reducer torque", a.name));
+                        self.err(
+                            p.span,
+                            format!("`{p}` needs internal elasticity"),
+                            format!(
+                                "actuator `{}` has no `stiffness`, so it has no reducer torque",
+                                a.name
+                            ),
+                        );
                         None
                     } else {
                         Some((Signal::OutputTorque(ai), rate))
                     }
                 }
                 ["torque"] => {
-                    self.err(p.span, format!("`{p}` is an input, not an output"), "expected `.angle` or `.output_torque`");
+                    self.err(
+                        p.span,
+                        format!("`{p}` is an input, not an output"),
+                        "expected `.angle` or `.output_torque`",
+                    );
                     None
                 }
                 _ => {
-                    bad(self, "actuator", "expected ACTUATOR.angle or ACTUATOR.output_torque (with .rate for the rate)");
+                    bad(
+                        self,
+                        "actuator",
+                        "expected ACTUATOR.angle or ACTUATOR.output_torque (with .rate for the rate)",
+                    );
                     None
                 }
             };
         }
-        if let Some(li) = links.iter().position(|l| l.as_ref().is_some_and(|l| l.name == head.name)) {
+        if let Some(li) = links
+            .iter()
+            .position(|l| l.as_ref().is_some_and(|l| l.name == head.name))
+        {
             let l = links[li].as_ref()?;
             return match names.as_slice() {
                 ["tip", "position"] => Some((Signal::TipPosition(li), rate)),
@@ -1742,14 +2041,22 @@ impl Checker {
                 ["joint()", "deflection"] => {
                     let arg = core[1].arg.as_ref()?;
                     let Discretization::Lumped { joints, .. } = l.method else {
-                        self.err(p.span, format!("`{p}`: joints exist only in lumped links"), format!("link `{}` is {}", l.name, l.method.label()));
+                        self.err(
+                            p.span,
+                            format!("`{p}`: joints exist only in lumped links"),
+                            format!("link `{}` is {}", l.name, l.method.label()),
+                        );
                         return None;
                     };
                     let i = self.count(arg, "joint number", 1, joints, "(the link's joints)")?;
                     Some((Signal::JointDeflection(li, i - 1), rate))
                 }
                 _ => {
-                    bad(self, "link", "expected LINK.tip.position, LINK.tip.slope or LINK.joint(i).deflection (with .rate for the rate)");
+                    bad(
+                        self,
+                        "link",
+                        "expected LINK.tip.position, LINK.tip.slope or LINK.joint(i).deflection (with .rate for the rate)",
+                    );
                     None
                 }
             };
@@ -1764,7 +2071,11 @@ impl Checker {
             .map(|l| l.name.as_str())
             .chain(actuators.iter().flatten().map(|a| a.name.as_str()))
             .collect();
-        let mut d = Diagnostic::error(head.span, format!("unknown name `{}`", head.name), "no link or actuator has this name");
+        let mut d = Diagnostic::error(
+            head.span,
+            format!("unknown name `{}`", head.name),
+            "no link or actuator has this name",
+        );
         if let Some(h) = did_you_mean(&head.name, known) {
             d = d.with_help(h);
         }
@@ -1790,35 +2101,60 @@ impl Checker {
             };
             if let Some(prev) = names.get(&id.name) {
                 self.diags.push(
-                    Diagnostic::error(id.span, format!("signal name `{}` is used twice", id.name), "second definition")
-                        .with_related(*prev, "first defined here"),
+                    Diagnostic::error(
+                        id.span,
+                        format!("signal name `{}` is used twice", id.name),
+                        "second definition",
+                    )
+                    .with_related(*prev, "first defined here"),
                 );
                 ok = false;
                 continue;
             }
             if ["duration", "sample", "t", "initial"].contains(&id.name.as_str()) {
-                self.err(id.span, format!("`{}` is reserved inside experiments and cannot name a signal", id.name), "choose another name");
+                self.err(
+                    id.span,
+                    format!(
+                        "`{}` is reserved inside experiments and cannot name a signal",
+                        id.name
+                    ),
+                    "choose another name",
+                );
                 ok = false;
                 continue;
             }
             names.insert(id.name.clone(), id.span);
             if is_input {
                 let segs: Vec<&str> = path.segs.iter().map(|s| s.name.name.as_str()).collect();
-                let ai = actuators.iter().position(|a| a.as_ref().is_some_and(|a| a.name == segs[0]));
+                let ai = actuators
+                    .iter()
+                    .position(|a| a.as_ref().is_some_and(|a| a.name == segs[0]));
                 match (ai, segs.as_slice()) {
                     (Some(ai), [_, "torque"]) if path.segs[1].arg.is_none() => {
                         if let Some(prev) = inputs.iter().find(|i: &&Input| i.actuator == ai) {
                             self.diags.push(
-                                Diagnostic::error(path.span, format!("actuator `{}` is driven by two inputs", segs[0]), "second input")
-                                    .with_related(prev.span, "first input"),
+                                Diagnostic::error(
+                                    path.span,
+                                    format!("actuator `{}` is driven by two inputs", segs[0]),
+                                    "second input",
+                                )
+                                .with_related(prev.span, "first input"),
                             );
                             ok = false;
                         } else {
-                            inputs.push(Input { name: id.name.clone(), actuator: ai, span: path.span });
+                            inputs.push(Input {
+                                name: id.name.clone(),
+                                actuator: ai,
+                                span: path.span,
+                            });
                         }
                     }
                     (Some(_), _) => {
-                        self.err(path.span, format!("`{path}` is not an input"), "expected ACTUATOR.torque");
+                        self.err(
+                            path.span,
+                            format!("`{path}` is not an input"),
+                            "expected ACTUATOR.torque",
+                        );
                         ok = false;
                     }
                     (None, _) if self.declared.iter().any(|d| d == segs[0]) => ok = false,
@@ -1862,13 +2198,22 @@ impl Checker {
         let mut out = Vec::new();
         let mut ok = true;
         let mut names: HashMap<String, Span> = HashMap::new();
-        let time = Scope { time: true, x: false };
+        let time = Scope {
+            time: true,
+            x: false,
+        };
         for s in stmts {
-            let StmtKind::Experiment(id, items) = &s.kind else { continue };
+            let StmtKind::Experiment(id, items) = &s.kind else {
+                continue;
+            };
             if let Some(prev) = names.get(&id.name) {
                 self.diags.push(
-                    Diagnostic::error(id.span, format!("experiment `{}` is defined twice", id.name), "second definition")
-                        .with_related(*prev, "first defined here"),
+                    Diagnostic::error(
+                        id.span,
+                        format!("experiment `{}` is defined twice", id.name),
+                        "second definition",
+                    )
+                    .with_related(*prev, "first defined here"),
                 );
                 ok = false;
                 continue;
@@ -1894,7 +2239,10 @@ impl Checker {
                             let mut d = Diagnostic::error(
                                 f.name.span,
                                 format!("unknown field `{n}` in experiment `{}`", id.name),
-                                format!("expected `duration`, `sample`, `initial …` or an input: {}", allowed.join(", ")),
+                                format!(
+                                    "expected `duration`, `sample`, `initial …` or an input: {}",
+                                    allowed.join(", ")
+                                ),
                             );
                             if let Some(h) = did_you_mean(n, allowed) {
                                 d = d.with_help(h);
@@ -1904,24 +2252,34 @@ impl Checker {
                         }
                         if let Some(prev) = fields.get(n) {
                             self.diags.push(
-                                Diagnostic::error(f.name.span, format!("`{n}` given twice in experiment `{}`", id.name), "second value")
-                                    .with_related(prev.name.span, "first given here"),
+                                Diagnostic::error(
+                                    f.name.span,
+                                    format!("`{n}` given twice in experiment `{}`", id.name),
+                                    "second value",
+                                )
+                                .with_related(prev.name.span, "first given here"),
                             );
                             continue;
                         }
                         fields.insert(n, f);
                     }
                     ExpItem::Initial(path, e, span) => {
-                        let Some((signal, rate)) = self.signal(path, links, actuators) else { continue };
+                        let Some((signal, rate)) = self.signal(path, links, actuators) else {
+                            continue;
+                        };
                         let dim = match signal {
                             Signal::TipPosition(_) => Dim::LENGTH,
                             Signal::OutputTorque(_) => {
-                                self.err(path.span, "the reducer torque is not a state and has no initial value", "expected an angle, position, slope or deflection");
+                                self.err(
+                                    path.span,
+                                    "the reducer torque is not a state and has no initial value",
+                                    "expected an angle, position, slope or deflection",
+                                );
                                 continue;
                             }
                             _ => Dim::NONE,
                         };
-                        let dim = if rate { dim.div(Dim::TIME) } else { dim };
+                        let dim = if rate { dim.per(Dim::TIME) } else { dim };
                         if let Some(q) = self.quantity(e, "initial value", dim, Scope::default()) {
                             initial.push(Initial {
                                 signal,
@@ -1938,7 +2296,11 @@ impl Checker {
             let get = |c: &mut Checker, n: &str| -> Option<Quantity> {
                 match fields.get(n) {
                     None => {
-                        c.err(id.span, format!("{what} has no `{n}`"), format!("`{n}` is required"));
+                        c.err(
+                            id.span,
+                            format!("{what} has no `{n}`"),
+                            format!("`{n}` is required"),
+                        );
                         None
                     }
                     Some(f) => c.expr_field(Some(f), n, Dim::TIME),
@@ -1957,7 +2319,14 @@ impl Checker {
                 && s.value > 0.0
             {
                 if s.value > d.value {
-                    self.err(s.span, format!("the sample interval {} s is longer than the duration {} s", s.value, d.value), "expected sample ≤ duration");
+                    self.err(
+                        s.span,
+                        format!(
+                            "the sample interval {} s is longer than the duration {} s",
+                            s.value, d.value
+                        ),
+                        "expected sample ≤ duration",
+                    );
                 } else if d.value / s.value + 1.0 > limits::MAX_SAMPLES as f64 {
                     self.err(
                         s.span,
@@ -1974,15 +2343,20 @@ impl Checker {
             for input in inputs.iter().flatten() {
                 match fields.get(input.name.as_str()) {
                     None => {
-                        self.err(id.span, format!("{what} gives no expression for input `{}`", input.name), format!("expected `{} = <expression of t>`", input.name));
+                        self.err(
+                            id.span,
+                            format!("{what} gives no expression for input `{}`", input.name),
+                            format!("expected `{} = <expression of t>`", input.name),
+                        );
                     }
-                    Some(f) => match &f.value {
-                        Value::Expr(e) if self.poisoned(e) => {}
-                        Value::Expr(e) => {
-                            let before = self.diags.errors().count();
-                            let v = self.eval(e, time, false);
-                            if self.diags.errors().count() == before {
-                                match v.ty {
+                    Some(f) => {
+                        match &f.value {
+                            Value::Expr(e) if self.poisoned(e) => {}
+                            Value::Expr(e) => {
+                                let before = self.diags.errors().count();
+                                let v = self.eval(e, time, false);
+                                if self.diags.errors().count() == before {
+                                    match v.ty {
                                     Ty::Num(Some(d)) if d != Dim::TORQUE && !d.is_none() => self.err(
                                         e.span,
                                         format!("input `{}` is a torque: dimension N*m, found {d}", input.name),
@@ -1991,10 +2365,15 @@ impl Checker {
                                     Ty::Bool => self.err(e.span, format!("input `{}` is a condition, not a number", input.name), "expected a torque"),
                                     _ => exprs.push(e.clone()),
                                 }
+                                }
                             }
+                            other => self.err(
+                                other.span(),
+                                format!("input `{}` takes an expression of t", input.name),
+                                "expected an expression",
+                            ),
                         }
-                        other => self.err(other.span(), format!("input `{}` takes an expression of t", input.name), "expected an expression"),
-                    },
+                    }
                 }
             }
             if self.diags.errors().count() > errors {

@@ -1,7 +1,10 @@
-//! Diagnostics of every stage: located messages about the model file, rendered with ariadne.
+//! Diagnostics of every stage: located messages about the model file, rendered with
+//! codespan-reporting (rustc's layout: `--> file:line:col`, the line, a caret under the text).
 
 pub use crate::ast::Span;
-use ariadne::{CharSet, Config, IndexType, Label, Report, ReportKind, Source};
+use codespan_reporting::diagnostic::{Diagnostic as Report, Label};
+use codespan_reporting::files::SimpleFile;
+use codespan_reporting::term::{self, Chars, Config};
 use std::fmt;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -126,59 +129,50 @@ impl SourceFile {
         format!("{}:{line}:{col}: {kind}: {}", self.name, d.message)
     }
 
-    /// The full report: header, `file:line:col`, the line, a caret under the text, expected.
-    pub fn render(&self, d: &Diagnostic, color: bool) -> String {
-        let id = self.name.as_str();
+    /// The full report: header, `--> file:line:col`, the line, a caret under the text, and
+    /// what was expected. Plain text (no colour), so that it reads the same in a log.
+    pub fn render(&self, d: &Diagnostic) -> String {
         let clamp = |s: Span| {
             let start = floor_char_boundary(&self.text, s.start.min(self.text.len()));
             let end = floor_char_boundary(&self.text, s.end.min(self.text.len())).max(start);
             start..end
         };
-        let kind = match d.severity {
-            Severity::Error => ReportKind::Error,
-            Severity::Warning => ReportKind::Warning,
-        };
-        let config = Config::default()
-            .with_color(color)
-            .with_char_set(if color {
-                CharSet::Unicode
-            } else {
-                CharSet::Ascii
-            })
-            .with_index_type(IndexType::Byte);
-        let mut report = Report::build(kind, (id, clamp(d.span)))
-            .with_config(config)
-            .with_message(&d.message)
-            .with_label(Label::new((id, clamp(d.span))).with_message(&d.label));
+        let mut labels = vec![Label::primary((), clamp(d.span)).with_message(&d.label)];
         for (s, l) in &d.related {
-            report = report.with_label(Label::new((id, clamp(*s))).with_message(l));
+            labels.push(Label::secondary((), clamp(*s)).with_message(l));
         }
-        if let Some(h) = &d.help {
-            report = report.with_help(h);
+        let report = match d.severity {
+            Severity::Error => Report::error(),
+            Severity::Warning => Report::warning(),
         }
-        let mut out = Vec::new();
-        let written = report
-            .finish()
-            .write((id, Source::from(self.text.as_str())), &mut out);
-        match written {
-            Ok(()) => String::from_utf8_lossy(&out)
+        .with_message(&d.message)
+        .with_labels(labels)
+        .with_notes(d.help.iter().map(|h| format!("help: {h}")).collect());
+        let config = Config {
+            chars: Chars::ascii(),
+            ..Config::default()
+        };
+        let file = SimpleFile::new(self.name.as_str(), self.text.as_str());
+        match term::emit_into_string(&config, &file, &report) {
+            Ok(s) => s
+                .trim_end()
                 .lines()
                 .map(str::trim_end)
                 .collect::<Vec<_>>()
                 .join("\n"),
-            // ariadne only fails on I/O, which a Vec cannot do; keep a plain fallback anyway.
+            // Only an out-of-range span can fail here; fall back to the one-line form.
             Err(_) => self.short(d),
         }
     }
 
     /// Every diagnostic, in source order, followed by a count line.
-    pub fn render_all(&self, ds: &Diagnostics, color: bool) -> String {
+    pub fn render_all(&self, ds: &Diagnostics) -> String {
         let mut ds = ds.clone();
         ds.sort();
         let mut out = String::new();
         for d in &ds.0 {
-            out.push_str(&self.render(d, color));
-            out.push('\n');
+            out.push_str(&self.render(d));
+            out.push_str("\n\n");
         }
         let (e, w) = (ds.errors().count(), ds.warnings().count());
         if e > 0 {
@@ -212,7 +206,10 @@ impl fmt::Display for Diagnostic {
 }
 
 /// "did you mean `x`?" for a misspelt name: the closest candidate within edit distance 2.
-pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
     candidates
         .into_iter()
         .map(|c| (edit_distance(name, c), c))

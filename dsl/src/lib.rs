@@ -34,8 +34,8 @@ pub struct LoadError {
 
 impl LoadError {
     /// Every diagnostic rendered with file:line:col, the line and a caret.
-    pub fn render(&self, color: bool) -> String {
-        self.source.render_all(&self.diagnostics, color)
+    pub fn render(&self) -> String {
+        self.source.render_all(&self.diagnostics)
     }
 }
 
@@ -71,13 +71,17 @@ pub fn load_str(name: &str, text: &str) -> Result<Loaded, LoadError> {
     // the check's findings only where they do not echo a syntax error.
     if diags.has_errors() {
         let syntax_only = check_diags.0.into_iter().filter(|d| {
-            !d.message.starts_with("unknown name") && !d.message.contains("is not in the chain")
+            !d.message.starts_with("unknown name")
+                && !d.message.contains("is not in the chain")
                 && !d.message.starts_with("missing `model")
                 && !d.message.starts_with("the model has no `chain`")
         });
         diags.0.extend(syntax_only);
         diags.sort();
-        return Err(LoadError { source, diagnostics: diags });
+        return Err(LoadError {
+            source,
+            diagnostics: diags,
+        });
     }
     diags.extend(check_diags);
     diags.sort();
@@ -87,6 +91,9 @@ pub fn load_str(name: &str, text: &str) -> Result<Loaded, LoadError> {
             source,
             warnings: diags,
         }),
-        _ => Err(LoadError { source, diagnostics: diags }),
+        _ => Err(LoadError {
+            source,
+            diagnostics: diags,
+        }),
     }
 }

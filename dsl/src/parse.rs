@@ -211,9 +211,11 @@ fn syntax_error(
         InputLocation::Span((s, _)) => s,
     };
     let mut expected: Vec<String> = match &e.variant {
-        ErrorVariant::ParsingError { positives, .. } => {
-            positives.iter().filter_map(describe).map(String::from).collect()
-        }
+        ErrorVariant::ParsingError { positives, .. } => positives
+            .iter()
+            .filter_map(describe)
+            .map(String::from)
+            .collect(),
         ErrorVariant::CustomError { .. } => Vec::new(),
     };
     if let Some(att) = e.parse_attempts() {

@@ -9,7 +9,12 @@ struct Dual(f64, f64);
 
 /// w(x) and w'(x) of a shape expression; parameters are read by name from `index`/`values`.
 /// Units inside a shape are applied as their SI factors. Non-numeric constructs give NaN.
-pub fn value_and_slope(e: &Expr, index: &HashMap<String, usize>, values: &[f64], x: f64) -> (f64, f64) {
+pub fn value_and_slope(
+    e: &Expr,
+    index: &HashMap<String, usize>,
+    values: &[f64],
+    x: f64,
+) -> (f64, f64) {
     let d = eval(e, index, values, x);
     (d.0, d.1)
 }
@@ -54,7 +59,11 @@ fn eval(e: &Expr, index: &HashMap<String, usize>, values: &[f64], x: f64) -> Dua
                 BinOp::Pow => {
                     let v = a.0.powf(b.0);
                     // d(a^b) = b a^(b-1) a' + a^b ln(a) b'; the second term only when b varies.
-                    let da = if b.0 == 0.0 { 0.0 } else { b.0 * a.0.powf(b.0 - 1.0) * a.1 };
+                    let da = if b.0 == 0.0 {
+                        0.0
+                    } else {
+                        b.0 * a.0.powf(b.0 - 1.0) * a.1
+                    };
                     let db = if b.1 == 0.0 { 0.0 } else { v * a.0.ln() * b.1 };
                     Dual(v, da + db)
                 }

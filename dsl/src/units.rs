@@ -29,14 +29,14 @@ impl Dim {
     pub const fn new(mass: i32, length: i32, time: i32) -> Self {
         Dim { mass, length, time }
     }
-    pub fn mul(self, o: Dim) -> Dim {
+    pub fn times(self, o: Dim) -> Dim {
         Dim::new(
             self.mass + o.mass,
             self.length + o.length,
             self.time + o.time,
         )
     }
-    pub fn div(self, o: Dim) -> Dim {
+    pub fn per(self, o: Dim) -> Dim {
         Dim::new(
             self.mass - o.mass,
             self.length - o.length,

@@ -41,7 +41,11 @@ fn seed_arm_resolves_to_si() {
     ));
     assert_eq!(
         m.chain,
-        vec![ChainItem::Actuator(0), ChainItem::Link(0), ChainItem::Payload(0)]
+        vec![
+            ChainItem::Actuator(0),
+            ChainItem::Link(0),
+            ChainItem::Payload(0)
+        ]
     );
     assert_eq!(m.outputs[1].signal, Signal::TipSlope(0));
     assert_eq!(m.experiments[0].samples(), 2001);
@@ -80,7 +84,10 @@ fn parameters_resolve_in_any_order() {
 
 #[test]
 fn cycles_are_listed() {
-    let e = errors(&with("param l   = 1.61 [m]", "param l = a\nparam a = b\nparam b = l"));
+    let e = errors(&with(
+        "param l   = 1.61 [m]",
+        "param l = a\nparam a = b\nparam b = l",
+    ));
     assert_eq!(e.len(), 1, "{e:?}");
     assert!(e[0].contains("l → a → b → l"), "{e:?}");
     let e = errors(&with("param l   = 1.61 [m]", "param l = l + 1"));
@@ -91,14 +98,32 @@ fn cycles_are_listed() {
 fn dimensions_are_checked_per_field() {
     let e = errors(&with("    EI = EI", "    EI = mc"));
     assert_eq!(e, vec!["`EI` must have dimension N*m^2, found kg"]);
-    let e = errors(&with("param l   = 1.61 [m]", "param l   = 1.61 [m] + 2 [s]"));
+    let e = errors(&with(
+        "param l   = 1.61 [m]",
+        "param l   = 1.61 [m] + 2 [s]",
+    ));
     assert_eq!(e, vec!["cannot add values of dimensions m and s"]);
-    let e = errors(&with("param l   = 1.61 [m]", "param l   = sin(1 [m]) * 1 [m]"));
+    let e = errors(&with(
+        "param l   = 1.61 [m]",
+        "param l   = sin(1 [m]) * 1 [m]",
+    ));
     assert!(e[0].contains("dimensionless argument"), "{e:?}");
     // Pure numbers are SI in any field, and parameters without units are SI where used.
     assert!(errors(&with("param l   = 1.61 [m]", "param l   = 1.61")).is_empty());
-    assert!(errors(&with("joint_damping = 0.005 * cr", "joint_damping = 0.0128")).is_empty());
-    assert!(errors(&with("param l   = 1.61 [m]", "param l = sqrt(2.5921 [m^2])")).is_empty());
+    assert!(
+        errors(&with(
+            "joint_damping = 0.005 * cr",
+            "joint_damping = 0.0128"
+        ))
+        .is_empty()
+    );
+    assert!(
+        errors(&with(
+            "param l   = 1.61 [m]",
+            "param l = sqrt(2.5921 [m^2])"
+        ))
+        .is_empty()
+    );
 }
 
 #[test]
@@ -107,12 +132,28 @@ fn non_physical_values() {
         errors(&with("param mc  = 6.1 [kg]", "param mc  = -6.1 [kg]")),
         vec!["payload mass cannot be negative, found -6.1"]
     );
-    assert!(errors(&with("    length = l", "    length = 0 * l"))[0].contains("length must be positive"));
-    assert!(errors(&with("param Ir  = 0.37568 [kg*m^2]", "param Ir  = -1 [kg*m^2]"))[0].contains("inertia"));
+    assert!(
+        errors(&with("    length = l", "    length = 0 * l"))[0]
+            .contains("length must be positive")
+    );
+    assert!(
+        errors(&with(
+            "param Ir  = 0.37568 [kg*m^2]",
+            "param Ir  = -1 [kg*m^2]"
+        ))[0]
+            .contains("inertia")
+    );
     assert!(errors(&with("joints = 3", "joints = 2.5"))[0].contains("whole number"));
-    assert!(errors(&with("param l   = 1.61 [m]", "param l = 1 [m] / 0"))[0].contains("division by zero"));
-    assert!(errors(&with("param l   = 1.61 [m]", "param l = log(-1) * 1 [m]"))[0].contains("undefined"));
-    assert!(errors(&with("param l   = 1.61 [m]", "param l = 1e400 [m]"))[0].contains("out of range"));
+    assert!(
+        errors(&with("param l   = 1.61 [m]", "param l = 1 [m] / 0"))[0]
+            .contains("division by zero")
+    );
+    assert!(
+        errors(&with("param l   = 1.61 [m]", "param l = log(-1) * 1 [m]"))[0].contains("undefined")
+    );
+    assert!(
+        errors(&with("param l   = 1.61 [m]", "param l = 1e400 [m]"))[0].contains("out of range")
+    );
 }
 
 #[test]
@@ -134,7 +175,12 @@ fn midpoints_past_six_joints_warns() {
     let w: Vec<_> = l.warnings.warnings().collect();
     assert_eq!(w.len(), 1);
     assert!(w[0].help.as_deref().is_some_and(|h| h.contains("uniform")));
-    assert!(load(&with("joints = 3", "joints = 6")).expect("loads").warnings.is_empty());
+    assert!(
+        load(&with("joints = 3", "joints = 6"))
+            .expect("loads")
+            .warnings
+            .is_empty()
+    );
     let uniform = load(&with("joints = 3", "joints = 40, layout = uniform")).expect("loads");
     assert!(uniform.warnings.is_empty());
     assert_eq!(uniform.model.dof(), 41);
@@ -155,7 +201,7 @@ fn degrees_of_freedom_per_method() {
             "discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr",
             &format!("discretize = {m}"),
         );
-        let l = load(&src).unwrap_or_else(|e| panic!("{m}: {}", e.render(false)));
+        let l = load(&src).unwrap_or_else(|e| panic!("{m}: {}", e.render()));
         assert_eq!(l.model.dof(), dof, "{m}");
     }
 }
@@ -180,26 +226,40 @@ fn chain_rules() {
     let chain = |c: &str| errors(&with("chain = ground, motor, blade, load", c));
     assert!(chain("chain = ground, motor, blade, load").is_empty());
     assert!(chain("chain = ground, motor, load, blade")[0].contains("out of place"));
-    assert!(chain("chain = ground, motor, blade, motor")
-        .iter()
-        .any(|e| e.contains("`motor` appears twice")));
-    assert!(chain("chain = ground, motor")
-        .iter()
-        .any(|e| e.contains("ends with an actuator")));
-    assert!(chain("chain = ground, motr, blade, load")
-        .iter()
-        .any(|e| e.contains("unknown name `motr` in the chain")));
+    assert!(
+        chain("chain = ground, motor, blade, motor")
+            .iter()
+            .any(|e| e.contains("`motor` appears twice"))
+    );
+    assert!(
+        chain("chain = ground, motor")
+            .iter()
+            .any(|e| e.contains("ends with an actuator"))
+    );
+    assert!(
+        chain("chain = ground, motr, blade, load")
+            .iter()
+            .any(|e| e.contains("unknown name `motr` in the chain"))
+    );
     // A payload may sit at the tip of any link, not only the last.
     let two = include_str!("../../../examples/two_link.flex");
     let mid = two
-        .replace("payload gripper", "payload elbow_mass { mass = 0.3 [kg] }\npayload gripper")
+        .replace(
+            "payload gripper",
+            "payload elbow_mass { mass = 0.3 [kg] }\npayload gripper",
+        )
         .replace("upper, elbow,", "upper, elbow_mass, elbow,");
     assert!(load(&mid).is_ok(), "{:?}", errors(&mid));
 }
 
 #[test]
 fn outputs_valid_for_the_method() {
-    let out = |p: &str| errors(&with("output load_angle = blade.tip.slope", &format!("output y = {p}")));
+    let out = |p: &str| {
+        errors(&with(
+            "output load_angle = blade.tip.slope",
+            &format!("output y = {p}"),
+        ))
+    };
     assert!(out("blade.joint(3).deflection").is_empty());
     assert!(out("blade.joint(3).deflection.rate").is_empty());
     assert!(out("motor.angle.rate").is_empty());
@@ -212,9 +272,18 @@ fn outputs_valid_for_the_method() {
 
 #[test]
 fn experiments_need_one_expression_per_input() {
-    let e = errors(&with("    torque = if t < 0.2 then 8 else if t < 0.4 then -8 else 0\n", ""));
-    assert_eq!(e, vec!["experiment `bang_bang` gives no expression for input `torque`"]);
-    let e = errors(&with("    sample = 0.001 [s]", "    sample = 0.001 [s]\n    torq = 1"));
+    let e = errors(&with(
+        "    torque = if t < 0.2 then 8 else if t < 0.4 then -8 else 0\n",
+        "",
+    ));
+    assert_eq!(
+        e,
+        vec!["experiment `bang_bang` gives no expression for input `torque`"]
+    );
+    let e = errors(&with(
+        "    sample = 0.001 [s]",
+        "    sample = 0.001 [s]\n    torq = 1",
+    ));
     assert!(e[0].contains("unknown field `torq`"), "{e:?}");
     let e = errors(&with("torque = if t < 0.2", "torque = if t"));
     assert!(e[0].contains("not a comparison"), "{e:?}");
@@ -224,12 +293,17 @@ fn experiments_need_one_expression_per_input() {
 
 #[test]
 fn method_override_replaces_flexible_links_only() {
-    let two = load(include_str!("../../../examples/two_link.flex")).expect("two-link").model;
+    let two = load(include_str!("../../../examples/two_link.flex"))
+        .expect("two-link")
+        .model;
     let m = two.with_method(&Discretization::Modes(2));
     assert!(m.links.iter().all(|l| l.method == Discretization::Modes(2)));
-    let rigid = load(&with("discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr", "discretize = rigid"))
-        .expect("rigid")
-        .model
-        .with_method(&Discretization::Modes(2));
+    let rigid = load(&with(
+        "discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr",
+        "discretize = rigid",
+    ))
+    .expect("rigid")
+    .model
+    .with_method(&Discretization::Modes(2));
     assert_eq!(rigid.links[0].method, Discretization::Rigid);
 }

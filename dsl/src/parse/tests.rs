@@ -32,7 +32,15 @@ fn identifiers_exclude_keywords() {
 
 #[test]
 fn units() {
-    for ok in ["[m]", "[GPa]", "[N*m*s/rad]", "[kg/m^3]", "[1/s]", "[m^-2]", "[ N * m ]"] {
+    for ok in [
+        "[m]",
+        "[GPa]",
+        "[N*m*s/rad]",
+        "[kg/m^3]",
+        "[1/s]",
+        "[m^-2]",
+        "[ N * m ]",
+    ] {
         assert!(full(Rule::unit, ok), "{ok}");
     }
     for bad in ["[]", "[m*]", "[2]", "m"] {
@@ -175,17 +183,20 @@ fn every_syntax_error_is_reported() {
     assert_eq!(d.len(), 3, "{d:?}");
     // The good statements still parse.
     assert_eq!(f.statements.len(), 2);
-    let lines: Vec<usize> = d
-        .0
-        .iter()
-        .map(|d| src[..d.span.start].matches('\n').count() + 1)
-        .collect();
+    let lines: Vec<usize> =
+        d.0.iter()
+            .map(|d| src[..d.span.start].matches('\n').count() + 1)
+            .collect();
     assert_eq!(lines, vec![2, 3, 5]);
 }
 
 #[test]
 fn deep_nesting_is_an_error_not_a_crash() {
-    let deep = format!("model m\nparam a = {}1{}\n", "(".repeat(5000), ")".repeat(5000));
+    let deep = format!(
+        "model m\nparam a = {}1{}\n",
+        "(".repeat(5000),
+        ")".repeat(5000)
+    );
     let (_, d) = parse(&deep);
     assert!(d.has_errors());
     assert!(d.0[0].message.contains("nested"), "{:?}", d.0[0]);

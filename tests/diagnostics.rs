@@ -1,0 +1,118 @@
+//! Bad input: every kind of mistake gives a located, specific diagnostic (insta snapshots of
+//! the rendered text), and the command exits 2 with it on stderr.
+
+use std::path::Path;
+use std::process::Command;
+
+fn render(path: &Path) -> String {
+    let bytes = std::fs::read(path).expect("fixture readable");
+    let name = format!(
+        "bad/{}",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("?")
+    );
+    match flexdyn::dsl::load_bytes(&name, &bytes) {
+        Ok(_) => panic!("{name} checked clean, but it is a bad-input fixture"),
+        Err(e) => e.render(),
+    }
+}
+
+#[test]
+fn bad_inputs_render_located_diagnostics() {
+    insta::glob!("bad/*.flex", |path| {
+        insta::assert_snapshot!(render(path));
+    });
+}
+
+#[test]
+fn at_least_fifteen_kinds_of_bad_input() {
+    let n = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad"))
+        .expect("tests/bad")
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "flex"))
+        })
+        .count();
+    assert!(n >= 15, "only {n} fixtures");
+}
+
+#[test]
+fn check_exits_2_with_file_line_col_on_stderr() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
+    for entry in std::fs::read_dir(&dir).expect("tests/bad") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|x| x != "flex") {
+            continue;
+        }
+        let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .expect("run flexdyn");
+        assert_eq!(out.status.code(), Some(2), "{}", path.display());
+        assert!(out.stdout.is_empty(), "no summary for a bad model");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let located = format!("{}:", path.display());
+        assert!(err.contains(&located), "{}: {err}", path.display());
+        assert!(
+            err.contains('^') || err.contains('|'),
+            "caret missing: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn every_example_checks_clean() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("examples") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|x| x != "flex") {
+            continue;
+        }
+        n += 1;
+        let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .expect("run flexdyn");
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let s = String::from_utf8_lossy(&out.stdout);
+        assert!(s.contains("degrees of freedom"), "{s}");
+    }
+    assert!(n >= 8, "examples: {n}");
+}
+
+#[test]
+fn unbuilt_verbs_say_so_and_exit_2() {
+    let seed = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/seed_arm.flex");
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(["fit"])
+        .arg(&seed)
+        .args(["--data", "x.csv"])
+        .output()
+        .expect("run flexdyn");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not built yet"));
+}
+
+#[test]
+fn missing_file_and_bad_arguments_exit_2() {
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(["check", "does/not/exist.flex"])
+        .output()
+        .expect("run flexdyn");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(["check"])
+        .output()
+        .expect("run flexdyn");
+    assert_eq!(out.status.code(), Some(2));
+}
