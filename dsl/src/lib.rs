@@ -8,10 +8,13 @@
 
 pub mod ast;
 pub mod check;
+pub mod derive;
 pub mod diag;
+pub mod lower;
 pub mod model;
 pub mod parse;
 mod shape;
+pub mod sym;
 pub mod units;
 
 pub use diag::{Diagnostic, Diagnostics, Severity, SourceFile};

@@ -1,1 +1,4 @@
-//! Numerical stage of the pipeline: evaluated matrices in, state space and linear analysis out.
+//! Numerical stage of the pipeline: evaluated matrices in; state space, linear analysis and
+//! the exact transcendental solution out. The runtime never parses text.
+
+pub mod exact;
