@@ -5,7 +5,7 @@
 //! equality is therefore the equality the rest of the pipeline relies on.
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 use std::sync::{Arc, LazyLock};
 
@@ -1060,6 +1060,7 @@ fn pythagoras(ts: &[Expr], k: &Rational) -> Option<Vec<Expr>> {
     {
         return None;
     }
+    let present = trig_present(ts);
     let mut coeffs: Vec<Rational> = ts.iter().map(|t| t.coeff().clone()).collect();
     let mut extra: Vec<Expr> = Vec::new();
     for i in 0..ts.len() {
@@ -1067,6 +1068,9 @@ fn pythagoras(ts: &[Expr], k: &Rational) -> Option<Vec<Expr>> {
             let Some(u) = sin_power(f) else { continue };
             if coeffs[i].is_zero() {
                 break;
+            }
+            if !present.contains(&(Func::Cos, u)) {
+                continue;
             }
             let mono = ts[i].with_coeff(Rational::ONE);
             let reduced = mul2(&mono, &Expr::func(Func::Sin, u).powi(-2));
@@ -1102,6 +1106,19 @@ fn pythagoras(ts: &[Expr], k: &Rational) -> Option<Vec<Expr>> {
     Some(items)
 }
 
+/// The `(function, argument)` pairs of all sines and cosines that occur as
+/// factors, so that rewrites can skip partner searches that cannot succeed
+/// without building the partner.
+fn trig_present(ts: &[Expr]) -> HashSet<(Func, &Expr)> {
+    ts.iter()
+        .flat_map(|t| t.key())
+        .filter_map(|f| match f.base_exp().0.kind() {
+            Kind::Func(g @ (Func::Sin | Func::Cos), u) => Some((*g, u)),
+            _ => None,
+        })
+        .collect()
+}
+
 /// `sin u` or `cos u` raised to a positive integer power.
 fn trig_factor(f: &Expr) -> Option<(Func, &Expr)> {
     let (b, e) = f.base_exp();
@@ -1130,6 +1147,7 @@ fn angle_sums(ts: &[Expr], k: &Rational) -> Option<Vec<Expr>> {
     if !ts.iter().any(|t| trig_count(t) >= 2) {
         return None;
     }
+    let present = trig_present(ts);
     let mut coeffs: Vec<Rational> = ts.iter().map(|t| t.coeff().clone()).collect();
     let mut extra: Vec<Expr> = Vec::new();
     for i in 0..ts.len() {
@@ -1151,6 +1169,10 @@ fn angle_sums(ts: &[Expr], k: &Rational) -> Option<Vec<Expr>> {
                     // sin a sin b is handled from its cos a cos b partner.
                     _ => continue,
                 };
+                let needed = if cosines { Func::Sin } else { Func::Cos };
+                if !present.contains(&(needed, a)) || !present.contains(&(Func::Sin, b)) {
+                    continue;
+                }
                 let first = if cosines { a.cos() } else { a.sin() };
                 let reduced = mul_many(
                     Rational::ONE,

@@ -662,7 +662,7 @@ proptest! {
             let mut v = c as f64;
             for &(is_sin, which, k) in factors {
                 let f = if is_sin { args[which].sin() } else { args[which].cos() };
-                t = t * f.powi(k);
+                t *= f.powi(k);
                 let x = arg_vals[which];
                 v *= if is_sin { x.sin() } else { x.cos() }.powi(k as i32);
             }
@@ -753,6 +753,44 @@ fn tape_shares_subexpressions() {
     assert_eq!(out, out2);
 }
 
+/// What a code generator does with a tape: one `let` per temporary.
+#[test]
+fn tape_is_walkable_for_code_generation() {
+    let c = (q(0) - q(1)).cos();
+    let tape = compile(&[p(0) * &c, n(2) * p(0) * &c]);
+    let var = |v: Var| match v {
+        Var::Param(i) => format!("p[{i}]"),
+        Var::Coord(i) => format!("q[{i}]"),
+        Var::Rate(i) => format!("qd[{i}]"),
+        Var::Time => "t".to_string(),
+    };
+    let mut src = String::new();
+    for (i, op) in tape.ops().iter().enumerate() {
+        let rhs = match *op {
+            Op::Const(x) => format!("{x:?}"),
+            Op::Load(v) => var(v),
+            Op::Add(a, b) => format!("t{a} + t{b}"),
+            Op::Sub(a, b) => format!("t{a} - t{b}"),
+            Op::Mul(a, b) => format!("t{a} * t{b}"),
+            Op::Div(a, b) => format!("t{a} / t{b}"),
+            Op::Neg(a) => format!("-t{a}"),
+            Op::Powi(a, k) => format!("t{a}.powi({k})"),
+            Op::Powf(a, x) => format!("t{a}.powf({x:?})"),
+            Op::Pow(a, b) => format!("t{a}.powf(t{b})"),
+            Op::Sqrt(a) => format!("t{a}.sqrt()"),
+            Op::Func(f, a) => format!("t{a}.{}()", f.name()),
+        };
+        src.push_str(&format!("let t{i} = {rhs};\n"));
+    }
+    let outs: Vec<String> = tape.outputs().iter().map(|k| format!("t{k}")).collect();
+    src.push_str(&format!("[{}]\n", outs.join(", ")));
+    assert_eq!(
+        src,
+        "let t0 = p[0];\nlet t1 = q[0];\nlet t2 = q[1];\nlet t3 = t1 - t2;\nlet t4 = t3.cos();\n\
+         let t5 = t0 * t4;\nlet t6 = 2.0;\nlet t7 = t6 * t5;\n[t5, t7]\n"
+    );
+}
+
 #[test]
 fn tape_handles_constants_and_negative_sums() {
     let exprs = vec![
@@ -811,6 +849,47 @@ fn chain_mass_matrix(parts: u32) -> Vec<Expr> {
         }
     }
     out
+}
+
+/// Uniform chain of point masses `m` at the ends of links of length `l`,
+/// absolute angles: `T = 1/2 m Σ_k (ẋ_k² + ẏ_k²)`.
+fn chain_kinetic_energy(links: u32) -> Expr {
+    let (l, m) = (p(0), p(1));
+    let mut vx = Expr::zero();
+    let mut vy = Expr::zero();
+    let mut squares = Vec::new();
+    for k in 0..links {
+        vx += &l * q(k).cos() * qd(k);
+        vy += &l * q(k).sin() * qd(k);
+        squares.push(vx.powi(2));
+        squares.push(vy.powi(2));
+    }
+    frac(1, 2) * &m * Expr::sum(squares)
+}
+
+/// Closed form of the mass matrix of [`chain_kinetic_energy`]:
+/// `M_ij = (links - max(i, j)) l² m cos(q_i - q_j)`, upper triangle.
+fn chain_mass_matrix_plain(links: u32) -> Vec<Expr> {
+    let (l, m) = (p(0), p(1));
+    let mut out = Vec::new();
+    for i in 0..links {
+        for j in i..links {
+            out.push(n(i64::from(links - j)) * l.powi(2) * &m * (q(i) - q(j)).cos());
+        }
+    }
+    out
+}
+
+#[test]
+fn kinetic_energy_of_small_chain() {
+    let ke = chain_kinetic_energy(3);
+    let mut m = Vec::new();
+    for i in 0..3 {
+        for j in i..3 {
+            m.push(ke.diff(Var::Rate(i)).diff(Var::Rate(j)));
+        }
+    }
+    assert_eq!(m, chain_mass_matrix_plain(3));
 }
 
 #[test]
@@ -905,6 +984,32 @@ fn bench_mass_matrix() {
         t_all10,
         tape10.op_count()
     );
+
+    // Lagrangian route: kinetic energy from Cartesian velocities, then the
+    // mass matrix as second rate derivatives (exercises the trigonometric
+    // rewrites on large sums).
+    for links in [10u32, 20] {
+        let t6 = Instant::now();
+        let ke = chain_kinetic_energy(links);
+        let t_ke = t6.elapsed();
+        let mut m = Vec::new();
+        for i in 0..links {
+            let di = ke.diff(Var::Rate(i));
+            for j in i..links {
+                m.push(di.diff(Var::Rate(j)));
+            }
+        }
+        let t_all = t6.elapsed();
+        let direct = chain_mass_matrix_plain(links);
+        assert_eq!(m, direct);
+        println!(
+            "Cartesian T for {links} links ({} terms): build {t_ke:?}, with mass matrix {t_all:?}",
+            match ke.view() {
+                View::Sum { terms, .. } => terms.len(),
+                _ => 1,
+            }
+        );
+    }
     if !cfg!(debug_assertions) {
         assert!(total.as_secs_f64() < 0.5, "P=100 pipeline took {total:?}");
     }

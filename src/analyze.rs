@@ -1,0 +1,282 @@
+//! Rendering stage for `flexdyn analyze`: the linear analysis as a report, the stable JSON
+//! schema, and Bode plots.
+
+use crate::pipeline::{Failure, NumericModel};
+use crate::summary::fmt_num;
+use flexdyn_runtime::linear::{Analysis, C64, SecondOrder, SisoZeros};
+use nalgebra::DMatrix;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// `analyze --json`, the stable schema of shared/spec/flex-language.md (plus
+/// `undamped_frequencies`, the natural frequencies of (K, M)).
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub model: String,
+    pub method: String,
+    pub dof: usize,
+    pub coordinates: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_space: Option<StateSpaceJson>,
+    pub poles: Vec<[f64; 2]>,
+    pub modes: Vec<ModeJson>,
+    pub undamped_frequencies: Vec<f64>,
+    pub transfer: Vec<TransferJson>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct StateSpaceJson {
+    pub A: Vec<Vec<f64>>,
+    pub B: Vec<Vec<f64>>,
+    pub C: Vec<Vec<f64>>,
+    pub D: Vec<Vec<f64>>,
+    pub inputs: Vec<String>,
+    pub outputs: Vec<String>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ModeJson {
+    pub frequency: f64,
+    pub damping_ratio: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TransferJson {
+    pub input: String,
+    pub output: String,
+    pub zeros: Vec<[f64; 2]>,
+    pub gain: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub numerator: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub denominator: Option<Vec<f64>>,
+}
+
+pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+fn pair(c: &C64) -> [f64; 2] {
+    [c.re, c.im]
+}
+
+/// Run the linear analysis of a numeric model and collect the report.
+pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, Analysis), Failure> {
+    let sys = SecondOrder::new(
+        nm.m.clone(),
+        nm.d.clone(),
+        nm.k.clone(),
+        nm.b.clone(),
+        nm.cq.clone(),
+        nm.cv.clone(),
+    )?;
+    let ss = sys.state_space()?;
+    let an = Analysis::new(sys)?;
+    let mut transfer = Vec::new();
+    for (j, input) in nm.inputs.iter().enumerate() {
+        for (i, output) in nm.outputs.iter().enumerate() {
+            let zeros = an.zeros(j, i)?;
+            let (zs, gain) = match &zeros {
+                SisoZeros::NoTransfer => (Vec::new(), 0.0),
+                SisoZeros::Zeros(z) => (z.zeros.iter().map(pair).collect(), z.gain),
+            };
+            // Polynomials overflow f64 for very high degrees; then they are left out.
+            let (numerator, denominator) = match an.siso(j, i) {
+                Ok(s) => (
+                    Some(s.transfer_function.numerator.coefficients().to_vec()),
+                    Some(s.transfer_function.denominator.coefficients().to_vec()),
+                ),
+                Err(_) => (None, None),
+            };
+            transfer.push(TransferJson {
+                input: input.clone(),
+                output: output.clone(),
+                zeros: zs,
+                gain,
+                numerator,
+                denominator,
+            });
+        }
+    }
+    let modes = an
+        .modes()
+        .iter()
+        .filter(|m| m.oscillatory)
+        .map(|m| ModeJson {
+            frequency: m.natural_frequency,
+            damping_ratio: m.damping_ratio.unwrap_or(0.0),
+        })
+        .collect();
+    let report = Report {
+        model: name.to_string(),
+        method: method.to_string(),
+        dof: nm.coords.len(),
+        coordinates: nm.coords.clone(),
+        mass: Some(rows(&nm.m)),
+        stiffness: Some(rows(&nm.k)),
+        damping: Some(rows(&nm.d)),
+        state_space: Some(StateSpaceJson {
+            A: rows(&ss.a),
+            B: rows(&ss.b),
+            C: rows(&ss.c),
+            D: rows(&ss.d),
+            inputs: nm.inputs.clone(),
+            outputs: nm.outputs.clone(),
+        }),
+        poles: an.poles().iter().map(pair).collect(),
+        modes,
+        undamped_frequencies: an.modal().frequencies.iter().copied().collect(),
+        transfer,
+    };
+    Ok((report, an))
+}
+
+/// Seven significant digits, as the seed prints its tables.
+fn g7(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e9).contains(&a) {
+        let digits = (7 - 1 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.6e}")
+    }
+}
+
+fn complex_list(v: &[[f64; 2]]) -> Vec<String> {
+    // Pairs are exactly conjugate and adjacent: print each once as a ± b i.
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        let [re, im] = v[i];
+        if im != 0.0 && i + 1 < v.len() && v[i + 1] == [re, -im] {
+            out.push(format!("{} ± {}i", g7(re), g7(im.abs())));
+            i += 2;
+        } else {
+            out.push(g7(re) + &if im != 0.0 { format!(" {:+}i", im) } else { String::new() });
+            i += 1;
+        }
+    }
+    out
+}
+
+fn matrix_text(s: &mut String, name: &str, m: &[Vec<f64>]) {
+    let _ = writeln!(s, "  {name}");
+    for r in m {
+        let cells: Vec<String> = r.iter().map(|x| format!("{:>14}", g7(*x))).collect();
+        let _ = writeln!(s, "    {}", cells.join(" "));
+    }
+}
+
+/// The report laid out like the seed's Table 3.1.
+pub fn text(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model {} — method {}, {} degrees of freedom", r.model, r.method, r.dof);
+    let _ = writeln!(s, "coordinates: {}", r.coordinates.join(", "));
+    if r.dof <= 8 {
+        let _ = writeln!(s, "\nlinearised about rest: M q'' + D q' + K q = B u");
+        for (name, m) in [("M", &r.mass), ("K", &r.stiffness), ("D", &r.damping)] {
+            if let Some(m) = m {
+                matrix_text(&mut s, name, m);
+            }
+        }
+        if let Some(ss) = &r.state_space {
+            let n = r.dof;
+            matrix_text(&mut s, "A (lower rows: -M⁻¹K, -M⁻¹D)", &ss.A[n..]);
+            let b: Vec<Vec<f64>> = ss.B[n..].to_vec();
+            matrix_text(&mut s, "B (lower rows: M⁻¹B)", &b);
+        }
+    }
+    let _ = writeln!(s, "\npoles (shared by every input/output pair)");
+    for p in complex_list(&r.poles) {
+        let _ = writeln!(s, "  {p}");
+    }
+    let _ = writeln!(s, "\nmodes                 frequency (rad/s)   damping ratio");
+    for m in &r.modes {
+        let _ = writeln!(s, "                      {:>17}   {:>13}", g7(m.frequency), g7(m.damping_ratio));
+    }
+    let und: Vec<String> = r.undamped_frequencies.iter().map(|w| fmt_num(*w)).collect();
+    let _ = writeln!(s, "undamped natural frequencies (K, M): {} rad/s", und.join(", "));
+    for t in &r.transfer {
+        let _ = writeln!(s, "\n{} → {}", t.input, t.output);
+        let z = complex_list(&t.zeros);
+        let _ = writeln!(
+            s,
+            "  zeros ({}): {}",
+            t.zeros.len(),
+            if z.is_empty() { "none".to_string() } else { z.join(", ") }
+        );
+        let _ = writeln!(s, "  gain (leading numerator coefficient): {}", g7(t.gain));
+        let poly = |c: &Option<Vec<f64>>| {
+            c.as_ref().map_or("(overflows f64; see the zeros and poles)".to_string(), |c| {
+                c.iter().map(|x| g7(*x)).collect::<Vec<_>>().join(", ")
+            })
+        };
+        let _ = writeln!(s, "  numerator χ   (ascending powers of s): [{}]", poly(&t.numerator));
+        let _ = writeln!(s, "  denominator γ (ascending, monic):      [{}]", poly(&t.denominator));
+    }
+    s
+}
+
+/// Write `text` to `path` through a temporary file and a rename, so that no half-written
+/// file is ever left behind.
+pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
+
+/// Bode plots (magnitude and phase against log frequency), one SVG per input/output pair,
+/// poles and zeros marked at their natural frequencies. Returns the files written.
+pub fn bode_plots(dir: &Path, r: &Report, an: &Analysis) -> Result<Vec<std::path::PathBuf>, Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
+    let mut written = Vec::new();
+    let mut k = 0;
+    for (j, _) in r.state_space.iter().flat_map(|s| s.inputs.iter()).enumerate() {
+        for (i, _) in r.state_space.iter().flat_map(|s| s.outputs.iter()).enumerate() {
+            let t = &r.transfer[k];
+            k += 1;
+            let marks: Vec<f64> = r
+                .poles
+                .iter()
+                .chain(&t.zeros)
+                .map(|[a, b]| a.hypot(*b))
+                .filter(|w| *w > 1e-9)
+                .collect();
+            let (lo, hi) = marks
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), w| (lo.min(*w), hi.max(*w)));
+            let (lo, hi) = if lo.is_finite() && hi > 0.0 { (lo / 10.0, hi * 10.0) } else { (0.1, 1000.0) };
+            let bode = flexdyn_runtime::linear::bode(an.system(), j, i, lo, hi, 600)?;
+            let svg = crate::plot::bode_svg(
+                &format!("{}: {} → {}", r.model, t.input, t.output),
+                &bode.omega,
+                &bode.magnitude_db(),
+                &bode.phase_deg(),
+                &r.poles,
+                &t.zeros,
+            )
+            .map_err(Failure::Numeric)?;
+            let path = dir.join(format!("bode_{}_{}.svg", t.input, t.output));
+            write_atomic(&path, &svg).map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
