@@ -165,7 +165,14 @@ fn complex_list(v: &[[f64; 2]]) -> Vec<String> {
             out.push(format!("{} ± {}i", g7(re), g7(im.abs())));
             i += 2;
         } else {
-            out.push(g7(re) + &if im != 0.0 { format!(" {:+}i", im) } else { String::new() });
+            out.push(
+                g7(re)
+                    + &if im != 0.0 {
+                        format!(" {:+}i", im)
+                    } else {
+                        String::new()
+                    },
+            );
             i += 1;
         }
     }
@@ -183,7 +190,11 @@ fn matrix_text(s: &mut String, name: &str, m: &[Vec<f64>]) {
 /// The report laid out like the seed's Table 3.1.
 pub fn text(r: &Report) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "model {} — method {}, {} degrees of freedom", r.model, r.method, r.dof);
+    let _ = writeln!(
+        s,
+        "model {} — method {}, {} degrees of freedom",
+        r.model, r.method, r.dof
+    );
     let _ = writeln!(s, "coordinates: {}", r.coordinates.join(", "));
     if r.dof <= 8 {
         let _ = writeln!(s, "\nlinearised about rest: M q'' + D q' + K q = B u");
@@ -203,12 +214,24 @@ pub fn text(r: &Report) -> String {
     for p in complex_list(&r.poles) {
         let _ = writeln!(s, "  {p}");
     }
-    let _ = writeln!(s, "\nmodes                 frequency (rad/s)   damping ratio");
+    let _ = writeln!(
+        s,
+        "\nmodes                 frequency (rad/s)   damping ratio"
+    );
     for m in &r.modes {
-        let _ = writeln!(s, "                      {:>17}   {:>13}", g7(m.frequency), g7(m.damping_ratio));
+        let _ = writeln!(
+            s,
+            "                      {:>17}   {:>13}",
+            g7(m.frequency),
+            g7(m.damping_ratio)
+        );
     }
     let und: Vec<String> = r.undamped_frequencies.iter().map(|w| fmt_num(*w)).collect();
-    let _ = writeln!(s, "undamped natural frequencies (K, M): {} rad/s", und.join(", "));
+    let _ = writeln!(
+        s,
+        "undamped natural frequencies (K, M): {} rad/s",
+        und.join(", ")
+    );
     for t in &r.transfer {
         let _ = writeln!(s, "\n{} → {}", t.input, t.output);
         let z = complex_list(&t.zeros);
@@ -216,16 +239,29 @@ pub fn text(r: &Report) -> String {
             s,
             "  zeros ({}): {}",
             t.zeros.len(),
-            if z.is_empty() { "none".to_string() } else { z.join(", ") }
+            if z.is_empty() {
+                "none".to_string()
+            } else {
+                z.join(", ")
+            }
         );
         let _ = writeln!(s, "  gain (leading numerator coefficient): {}", g7(t.gain));
         let poly = |c: &Option<Vec<f64>>| {
-            c.as_ref().map_or("(overflows f64; see the zeros and poles)".to_string(), |c| {
-                c.iter().map(|x| g7(*x)).collect::<Vec<_>>().join(", ")
-            })
+            c.as_ref().map_or(
+                "(overflows f64; see the zeros and poles)".to_string(),
+                |c| c.iter().map(|x| g7(*x)).collect::<Vec<_>>().join(", "),
+            )
         };
-        let _ = writeln!(s, "  numerator χ   (ascending powers of s): [{}]", poly(&t.numerator));
-        let _ = writeln!(s, "  denominator γ (ascending, monic):      [{}]", poly(&t.denominator));
+        let _ = writeln!(
+            s,
+            "  numerator χ   (ascending powers of s): [{}]",
+            poly(&t.numerator)
+        );
+        let _ = writeln!(
+            s,
+            "  denominator γ (ascending, monic):      [{}]",
+            poly(&t.denominator)
+        );
     }
     s
 }
@@ -233,7 +269,10 @@ pub fn text(r: &Report) -> String {
 /// Write `text` to `path` through a temporary file and a rename, so that no half-written
 /// file is ever left behind.
 pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     std::fs::write(&tmp, text)?;
@@ -244,12 +283,27 @@ pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
 
 /// Bode plots (magnitude and phase against log frequency), one SVG per input/output pair,
 /// poles and zeros marked at their natural frequencies. Returns the files written.
-pub fn bode_plots(dir: &Path, r: &Report, an: &Analysis) -> Result<Vec<std::path::PathBuf>, Failure> {
-    std::fs::create_dir_all(dir).map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
+pub fn bode_plots(
+    dir: &Path,
+    r: &Report,
+    an: &Analysis,
+) -> Result<Vec<std::path::PathBuf>, Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = Vec::new();
     let mut k = 0;
-    for (j, _) in r.state_space.iter().flat_map(|s| s.inputs.iter()).enumerate() {
-        for (i, _) in r.state_space.iter().flat_map(|s| s.outputs.iter()).enumerate() {
+    for (j, _) in r
+        .state_space
+        .iter()
+        .flat_map(|s| s.inputs.iter())
+        .enumerate()
+    {
+        for (i, _) in r
+            .state_space
+            .iter()
+            .flat_map(|s| s.outputs.iter())
+            .enumerate()
+        {
             let t = &r.transfer[k];
             k += 1;
             let marks: Vec<f64> = r
@@ -259,10 +313,14 @@ pub fn bode_plots(dir: &Path, r: &Report, an: &Analysis) -> Result<Vec<std::path
                 .map(|[a, b]| a.hypot(*b))
                 .filter(|w| *w > 1e-9)
                 .collect();
-            let (lo, hi) = marks
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(lo, hi), w| (lo.min(*w), hi.max(*w)));
-            let (lo, hi) = if lo.is_finite() && hi > 0.0 { (lo / 10.0, hi * 10.0) } else { (0.1, 1000.0) };
+            let (lo, hi) = marks.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+                (lo.min(*w), hi.max(*w))
+            });
+            let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+                (lo / 10.0, hi * 10.0)
+            } else {
+                (0.1, 1000.0)
+            };
             let bode = flexdyn_runtime::linear::bode(an.system(), j, i, lo, hi, 600)?;
             let svg = crate::plot::bode_svg(
                 &format!("{}: {} → {}", r.model, t.input, t.output),
@@ -274,7 +332,8 @@ pub fn bode_plots(dir: &Path, r: &Report, an: &Analysis) -> Result<Vec<std::path
             )
             .map_err(Failure::Numeric)?;
             let path = dir.join(format!("bode_{}_{}.svg", t.input, t.output));
-            write_atomic(&path, &svg).map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+            write_atomic(&path, &svg)
+                .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
             written.push(path);
         }
     }

@@ -3,4 +3,7 @@ pub use flexdyn_dsl as dsl;
 pub use flexdyn_runtime as runtime;
 pub use nalgebra;
 
+pub mod analyze;
+pub mod pipeline;
+pub mod plot;
 pub mod summary;

@@ -28,7 +28,7 @@ enum Command {
         file: PathBuf,
     },
     /// State space, poles, zeros, transfer-function polynomials and modes for every
-    /// input/output pair, and Bode plots. [not built yet]
+    /// input/output pair, and Bode plots (one SVG per pair with --plot DIR).
     Analyze {
         file: PathBuf,
         /// Override the discretisation of every flexible link: lumped:N, modes:N, ritz:D,
@@ -98,7 +98,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { file } => check(&file),
-        Command::Analyze { .. } => not_built("analyze"),
+        Command::Analyze {
+            file,
+            method,
+            json,
+            plot,
+        } => analyze(&file, method.as_deref(), json, plot.as_deref()),
         Command::Simulate { .. } => not_built("simulate"),
         Command::Compare { .. } => not_built("compare"),
         Command::Sweep { .. } => not_built("sweep"),
@@ -145,5 +150,65 @@ fn check(path: &Path) -> ExitCode {
             ExitCode::SUCCESS
         }
         None => ExitCode::from(2),
+    }
+}
+
+/// Exit code and message for a pipeline failure.
+fn fail(source: &flexdyn::dsl::SourceFile, f: flexdyn::pipeline::Failure) -> ExitCode {
+    match f {
+        flexdyn::pipeline::Failure::Model(d) => {
+            eprint!("{}", source.render_all(&d));
+            ExitCode::from(2)
+        }
+        flexdyn::pipeline::Failure::Numeric(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn analyze(path: &Path, method: Option<&str>, json: bool, plot: Option<&Path>) -> ExitCode {
+    use flexdyn::pipeline;
+    let Some(l) = load(path) else {
+        return ExitCode::from(2);
+    };
+    let model = match method {
+        None => l.model,
+        Some(m) => match pipeline::parse_method(m) {
+            Ok(d) => l.model.with_method(&d),
+            Err(e) => {
+                eprintln!("error: --method {e}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    if model.inputs.is_empty() || model.outputs.is_empty() {
+        eprintln!(
+            "error: {}: analysis needs at least one `input` and one `output`",
+            l.source.name
+        );
+        return ExitCode::from(2);
+    }
+    let label = pipeline::method_label(&model);
+    let run = || -> Result<(), pipeline::Failure> {
+        let nm = pipeline::linear_model(&model)?;
+        let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
+        if let Some(dir) = plot {
+            for p in flexdyn::analyze::bode_plots(dir, &report, &an)? {
+                eprintln!("wrote {}", p.display());
+            }
+        }
+        if json {
+            let s = serde_json::to_string_pretty(&report)
+                .map_err(|e| pipeline::Failure::Numeric(e.to_string()))?;
+            println!("{s}");
+        } else {
+            print!("{}", flexdyn::analyze::text(&report));
+        }
+        Ok(())
+    };
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => fail(&l.source, f),
     }
 }

@@ -78,8 +78,14 @@ pub fn parse_method(s: &str) -> Result<Discretization, String> {
         },
         "modes" => Discretization::Modes(bound(1, limits::MAX_MODES, "the number of modes")?),
         "ritz" => Discretization::RitzDegree(bound(3, limits::MAX_RITZ_DEGREE, "the degree")?),
-        "elements" => Discretization::Elements(bound(1, limits::MAX_ELEMENTS, "the number of elements")?),
-        _ => return Err(format!("`{s}`: unknown method `{name}`; expected lumped, modes, ritz, elements or exact")),
+        "elements" => {
+            Discretization::Elements(bound(1, limits::MAX_ELEMENTS, "the number of elements")?)
+        }
+        _ => {
+            return Err(format!(
+                "`{s}`: unknown method `{name}`; expected lumped, modes, ritz, elements or exact"
+            ));
+        }
     })
 }
 
@@ -92,7 +98,12 @@ pub fn method_label(model: &Model) -> String {
         .map_or_else(|| "rigid".to_string(), |l| l.method.label())
 }
 
-pub fn eval_matrix(e: &[Vec<Expr>], params: &[f64], rows: usize, cols: usize) -> Result<DMatrix<f64>, Failure> {
+pub fn eval_matrix(
+    e: &[Vec<Expr>],
+    params: &[f64],
+    rows: usize,
+    cols: usize,
+) -> Result<DMatrix<f64>, Failure> {
     let env = Env {
         params,
         q: &[],
@@ -120,7 +131,10 @@ pub fn eval_matrix(e: &[Vec<Expr>], params: &[f64], rows: usize, cols: usize) ->
 pub fn numeric(model: &Model, coords: Vec<String>, lin: &Linear) -> Result<NumericModel, Failure> {
     let p = model.param_values();
     if let Some(bad) = model.params.iter().find(|p| !p.value.is_finite()) {
-        return Err(Failure::Numeric(format!("parameter `{}` is not finite", bad.name)));
+        return Err(Failure::Numeric(format!(
+            "parameter `{}` is not finite",
+            bad.name
+        )));
     }
     let n = coords.len();
     let (ni, no) = (model.inputs.len(), model.outputs.len());

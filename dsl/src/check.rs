@@ -10,10 +10,10 @@ use std::collections::HashMap;
 
 /// Resource bounds, each enforced with an error that names it.
 pub mod limits {
-    /// Fictitious joints per lumped link.
-    pub const MAX_JOINTS: usize = 2000;
+    /// Fictitious joints per lumped link (a 500-joint chain takes minutes to analyse).
+    pub const MAX_JOINTS: usize = 500;
     /// Beam elements per link.
-    pub const MAX_ELEMENTS: usize = 2000;
+    pub const MAX_ELEMENTS: usize = 500;
     /// Assumed modes per link.
     pub const MAX_MODES: usize = 200;
     /// Polynomial degree of `ritz(degree = D)` (rational Gram matrices grow fast past this).
@@ -23,7 +23,7 @@ pub mod limits {
     /// Output samples per experiment.
     pub const MAX_SAMPLES: usize = 10_000_000;
     /// Generalised coordinates of a whole model.
-    pub const MAX_DOF: usize = 4000;
+    pub const MAX_DOF: usize = 1200;
     /// Midpoints layouts past this many joints degenerate (outer parts l/2^N): warn.
     pub const MIDPOINTS_WARN: usize = 6;
 }

@@ -166,6 +166,11 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
     let mut coords: Vec<String> = Vec::new();
     // Symbolic accumulators are sized once coordinates are known: collect contributions first.
     let mut masses: Vec<(Expr, Pos)> = Vec::new();
+    // Every point mass of a serial chain sits at a prefix of the chain's full part vectors
+    // plus at most one partial one: (mass, prefix length, partial a). This is what makes
+    // C computable in O(n²) instead of O(n³).
+    let mut full: Vec<(usize, Expr)> = Vec::new();
+    let mut structured: Vec<(Expr, usize, Option<Expr>)> = Vec::new();
     let mut rotors: Vec<(Expr, Lin)> = Vec::new(); // I, ω as a linear form of q̇
     let mut springs: Vec<(Expr, Lin)> = Vec::new();
     let mut dampers: Vec<(Expr, Lin)> = Vec::new();
@@ -180,13 +185,17 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
             ChainItem::Actuator(a) => {
                 let act = &model.actuators[a];
                 if let Some(m) = &act.mass {
-                    masses.push((lo(m)?, tip.pos.clone()));
+                    let m = lo(m)?;
+                    structured.push((m.clone(), full.len(), None));
+                    masses.push((m, tip.pos.clone()));
                 }
                 pending = Some(a);
             }
             ChainItem::Payload(p) => {
                 let pl = &model.payloads[p];
-                masses.push((lo(&pl.mass)?, tip.pos.clone()));
+                let m = lo(&pl.mass)?;
+                structured.push((m.clone(), full.len(), None));
+                masses.push((m, tip.pos.clone()));
                 if let Some(i) = &pl.inertia {
                     rotors.push((lo(i)?, tip.slope.clone()));
                 }
@@ -298,7 +307,9 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
                     let q = parts[k];
                     let mk = &mass * lk / &l;
                     let mut centre = pos.clone();
-                    centre.push((q, lk * Expr::rational(1, 2)));
+                    let half = lk * Expr::rational(1, 2);
+                    centre.push((q, half.clone()));
+                    structured.push((mk.clone(), full.len(), Some(half)));
                     masses.push((mk.clone(), centre));
                     let own = match (&link.method, &link.inertia) {
                         (Discretization::Rigid, Some(i)) => Some(lo(i)?),
@@ -312,6 +323,7 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
                         rotors.push((i, vec![(q, Expr::one())]));
                     }
                     pos.push((q, lk.clone()));
+                    full.push((q, lk.clone()));
                 }
                 // Fictitious joints: springs and dampers on relative angles.
                 if let Discretization::Lumped {
@@ -351,13 +363,42 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
     let mut j = zeros(n, n);
     let mut k = zeros(n, n);
     let mut d = zeros(n, n);
-    for (m, p) in &masses {
-        for (i, ai) in p {
-            let mai = m * ai;
-            for (jj, aj) in p {
-                add_to(&mut c, *i, *jj, &(&mai * aj));
-            }
+    // C_rs over the full part vectors L_r (r ≤ s, indices into `full`):
+    //   C_rs = L_r L_s M_{>s} + L_r W_s,  C_rr = L_r² M_{>r} + W2_r,
+    // with M_{>s} the mass beyond part s, W_s = Σ m a and W2_s = Σ m a² over the masses whose
+    // partial vector is part s.
+    let np = full.len();
+    let mut bucket = vec![Vec::new(); np + 1];
+    let mut w1 = vec![Vec::new(); np];
+    let mut w2 = vec![Vec::new(); np];
+    for (m, p, partial) in &structured {
+        bucket[*p].push(m.clone());
+        if let Some(a) = partial {
+            w1[*p].push(m * a);
+            w2[*p].push(m * a * a);
         }
+    }
+    let bucket: Vec<Expr> = bucket.into_iter().map(Expr::sum).collect();
+    let w1: Vec<Expr> = w1.into_iter().map(Expr::sum).collect();
+    let w2: Vec<Expr> = w2.into_iter().map(Expr::sum).collect();
+    let mut beyond = vec![Expr::zero(); np];
+    for s in (0..np).rev() {
+        let next = if s + 1 < np {
+            beyond[s + 1].clone()
+        } else {
+            Expr::zero()
+        };
+        beyond[s] = next + &bucket[s + 1];
+    }
+    for s in 0..np {
+        let (cs, ls) = (&full[s].0, &full[s].1);
+        let tail = ls * &beyond[s] + &w1[s];
+        for (cr, lr) in &full[..s] {
+            let v = lr * &tail;
+            add_to(&mut c, *cr, *cs, &v);
+            add_to(&mut c, *cs, *cr, &v);
+        }
+        add_to(&mut c, *cs, *cs, &(ls * ls * &beyond[s] + &w2[s]));
     }
     for (i, w) in &rotors {
         add_quadratic(&mut j, i, w);
@@ -498,34 +539,28 @@ impl Derived {
 
     /// Kinetic energy T = ½ q̇ᵀ M(q) q̇.
     pub fn kinetic_energy(&self) -> Expr {
-        let m = self.mass_matrix();
-        let n = self.dof();
-        let mut t = Expr::zero();
-        for i in 0..n {
-            for j in 0..n {
-                if !m[i][j].is_zero() {
-                    t = t + &m[i][j] * Expr::rate(i as u32) * Expr::rate(j as u32);
-                }
-            }
-        }
-        t * Expr::rational(1, 2)
+        let terms = self
+            .mass_matrix()
+            .into_iter()
+            .enumerate()
+            .flat_map(|(i, row)| {
+                row.into_iter()
+                    .enumerate()
+                    .filter(|(_, mij)| !mij.is_zero())
+                    .map(move |(j, mij)| mij * Expr::rate(i as u32) * Expr::rate(j as u32))
+            });
+        Expr::sum(terms) * Expr::rational(1, 2)
     }
 
     /// Potential energy V = ½ qᵀ K q + V_g(q).
     pub fn potential_energy(&self) -> Expr {
-        let n = self.dof();
-        let mut v = self.gravity_potential.clone();
-        for i in 0..n {
-            for j in 0..n {
-                if !self.stiffness[i][j].is_zero() {
-                    v = v + &self.stiffness[i][j]
-                        * Expr::coord(i as u32)
-                        * Expr::coord(j as u32)
-                        * Expr::rational(1, 2);
-                }
-            }
-        }
-        v
+        let springs = self.stiffness.iter().enumerate().flat_map(|(i, row)| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, kij)| !kij.is_zero())
+                .map(move |(j, kij)| kij * Expr::coord(i as u32) * Expr::coord(j as u32))
+        });
+        &self.gravity_potential + Expr::sum(springs) * Expr::rational(1, 2)
     }
 
     /// The linearisation about rest. Gravity enters as the Hessian of V_g at q = 0.

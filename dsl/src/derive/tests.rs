@@ -92,9 +92,7 @@ fn by_hand(cuts: &[f64], rotary: bool, local: bool) -> [Vec<Vec<f64>>; 3] {
     };
     for k in 0..n {
         let mut a = vec![0.0; n];
-        for j in 0..k {
-            a[j] = lens[j];
-        }
+        a[..k].copy_from_slice(&lens[..k]);
         a[k] = lens[k] / 2.0;
         point(MB * lens[k] / L, &a);
     }

@@ -1,0 +1,89 @@
+//! Typed failures of the linear-analysis stage. Every numerical kernel reports one of these
+//! instead of returning NaN or a silently wrong number.
+
+/// Error of the linear-analysis stage.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinearError {
+    /// A matrix has the wrong shape for the model.
+    #[error("matrix {name} is {rows}x{cols}, expected {expected_rows}x{expected_cols}")]
+    Shape {
+        name: &'static str,
+        rows: usize,
+        cols: usize,
+        expected_rows: usize,
+        expected_cols: usize,
+    },
+    /// The model has no degree of freedom.
+    #[error("the model has no degree of freedom")]
+    Empty,
+    /// An input matrix (or argument) contains NaN or ±∞.
+    #[error("{name} has a non-finite entry at ({row}, {col})")]
+    NonFinite {
+        name: &'static str,
+        row: usize,
+        col: usize,
+    },
+    /// A matrix that must be symmetric is not, beyond the stated tolerance.
+    #[error(
+        "matrix {name} is not symmetric: |a[{row},{col}] - a[{col},{row}]| = {deviation:e} > {tolerance:e}"
+    )]
+    NotSymmetric {
+        name: &'static str,
+        row: usize,
+        col: usize,
+        deviation: f64,
+        tolerance: f64,
+    },
+    /// The mass matrix is singular, indefinite or numerically singular (a Cholesky pivot fell
+    /// below the relative tolerance).
+    #[error(
+        "{name} matrix is not (numerically) positive definite: Cholesky pivot {pivot} is {value:e}, \
+         needs > {tolerance:e}"
+    )]
+    SingularMass {
+        name: &'static str,
+        pivot: usize,
+        value: f64,
+        tolerance: f64,
+    },
+    /// The stiffness matrix has a clearly negative generalised eigenvalue.
+    #[error(
+        "{name} matrix is not positive semidefinite: generalised eigenvalue {eigenvalue:e} < -{tolerance:e}"
+    )]
+    NotSemidefinite {
+        name: &'static str,
+        eigenvalue: f64,
+        tolerance: f64,
+    },
+    /// An iterative decomposition did not converge within its iteration limit.
+    #[error("{what} of a {dim}x{dim} matrix did not converge within {max_iter} iterations")]
+    DecompositionFailed {
+        what: &'static str,
+        dim: usize,
+        max_iter: usize,
+    },
+    /// A matrix that must be invertible for the chosen method was singular.
+    #[error("{what} is singular")]
+    Singular { what: &'static str },
+    /// An input or output index is out of range.
+    #[error("{what} index {index} out of range (model has {len})")]
+    IndexOutOfRange {
+        what: &'static str,
+        index: usize,
+        len: usize,
+    },
+    /// A set of roots is not closed under complex conjugation (so no real polynomial exists).
+    #[error("root {index} ({re} {im:+}i) has no exact complex-conjugate partner")]
+    NotConjugateClosed { index: usize, re: f64, im: f64 },
+    /// A computed result overflowed or became non-finite (e.g. polynomial coefficients of a
+    /// very high degree).
+    #[error("{what} is not finite (overflow): {detail}")]
+    NonFiniteResult { what: &'static str, detail: String },
+    /// The frequency-response matrix `-ω²M + iωD + K` is singular at this frequency (the
+    /// frequency is a pole, e.g. ω = 0 with a rigid-body mode).
+    #[error("frequency response is singular at omega = {omega:e} rad/s (a pole on the axis)")]
+    SingularFrequency { omega: f64 },
+    /// Bad frequency grid.
+    #[error("invalid frequency grid: {reason}")]
+    InvalidGrid { reason: &'static str },
+}

@@ -1,0 +1,346 @@
+//! Errors, edge cases and the small kernels.
+
+use std::f64::consts::PI;
+
+use nalgebra::{DMatrix, dmatrix};
+
+use super::models::beam;
+use crate::linear::eig::{eig2x2, eigenvalues};
+use crate::linear::zeros::rosenbrock2_relative_sigma_min;
+use crate::linear::*;
+
+fn two_dof(m: DMatrix<f64>, d: DMatrix<f64>, k: DMatrix<f64>) -> Result<SecondOrder> {
+    SecondOrder::new(
+        m,
+        d,
+        k,
+        dmatrix![1.0; 0.0],
+        dmatrix![1.0, 0.0; 0.0, 1.0],
+        DMatrix::zeros(2, 2),
+    )
+}
+
+#[test]
+fn rejects_bad_shapes_non_finite_and_asymmetric_input() {
+    let i2 = DMatrix::<f64>::identity(2, 2);
+    let e = SecondOrder::new(
+        i2.clone(),
+        DMatrix::zeros(3, 3),
+        i2.clone(),
+        dmatrix![1.0; 0.0],
+        dmatrix![1.0, 0.0],
+        dmatrix![0.0, 0.0],
+    );
+    assert!(matches!(e, Err(LinearError::Shape { name: "D", .. })));
+    let mut k = i2.clone();
+    k[(1, 0)] = f64::NAN;
+    let e = two_dof(i2.clone(), DMatrix::zeros(2, 2), k);
+    assert_eq!(
+        e,
+        Err(LinearError::NonFinite {
+            name: "K",
+            row: 1,
+            col: 0
+        })
+    );
+    let e = two_dof(i2.clone(), dmatrix![1.0, 0.1; 0.0, 1.0], i2.clone());
+    assert!(matches!(
+        e,
+        Err(LinearError::NotSymmetric { name: "D", .. })
+    ));
+    // Within the tolerance: accepted and symmetrised.
+    let sys = two_dof(i2.clone(), dmatrix![1.0, 0.1; 0.1 + 1e-13, 1.0], i2.clone()).unwrap();
+    assert_eq!(sys.d()[(0, 1)], sys.d()[(1, 0)]);
+    assert!(matches!(
+        SecondOrder::new(
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 1),
+            DMatrix::zeros(1, 0),
+            DMatrix::zeros(1, 0)
+        ),
+        Err(LinearError::Empty)
+    ));
+}
+
+#[test]
+fn singular_or_indefinite_mass_is_an_error() {
+    let z = DMatrix::zeros(2, 2);
+    let k = DMatrix::identity(2, 2);
+    let e = two_dof(dmatrix![1.0, 1.0; 1.0, 1.0], z.clone(), k.clone());
+    assert!(matches!(e, Err(LinearError::SingularMass { pivot: 1, .. })));
+    let e = two_dof(dmatrix![1.0, 0.0; 0.0, -1.0], z.clone(), k.clone());
+    assert!(matches!(e, Err(LinearError::SingularMass { pivot: 1, .. })));
+    // Numerically singular: pivot 1e-14 relative.
+    let e = two_dof(dmatrix![1.0, 1.0; 1.0, 1.0 + 1e-14], z, k);
+    assert!(matches!(e, Err(LinearError::SingularMass { .. })));
+}
+
+#[test]
+fn negative_stiffness_is_an_error_tiny_negative_is_a_rigid_mode() {
+    let m = DMatrix::identity(2, 2);
+    let z = DMatrix::zeros(2, 2);
+    let sys = two_dof(m.clone(), z.clone(), dmatrix![1.0, 0.0; 0.0, -1e-3]).unwrap();
+    assert!(matches!(
+        modal_analysis(&sys),
+        Err(LinearError::NotSemidefinite { .. })
+    ));
+    assert!(matches!(
+        Analysis::new(sys),
+        Err(LinearError::NotSemidefinite { .. })
+    ));
+    let sys = two_dof(m, z, dmatrix![1.0, 0.0; 0.0, -1e-17]).unwrap();
+    let modal = modal_analysis(&sys).unwrap();
+    assert_eq!(modal.rigid_modes, 1);
+    assert_eq!(modal.eigenvalues[0], 0.0);
+    assert_eq!(modal.frequencies[1], 1.0);
+}
+
+#[test]
+fn index_errors() {
+    let sys = beam(1, true);
+    assert!(matches!(
+        siso_zeros(&sys, 1, 0),
+        Err(LinearError::IndexOutOfRange { what: "input", .. })
+    ));
+    assert!(matches!(
+        frequency_response(&sys, 0, 9, 1.0),
+        Err(LinearError::IndexOutOfRange { what: "output", .. })
+    ));
+}
+
+/// Two uncoupled oscillators, input on the first, output on the second: no transfer.
+#[test]
+fn uncoupled_output_reports_no_transfer() {
+    let m = DMatrix::identity(2, 2);
+    let d = dmatrix![0.1, 0.0; 0.0, 0.2];
+    let k = dmatrix![4.0, 0.0; 0.0, 9.0];
+    let sys = two_dof(m, d, k).unwrap();
+    assert_eq!(siso_zeros(&sys, 0, 1).unwrap(), SisoZeros::NoTransfer);
+    let an = Analysis::new(sys).unwrap();
+    let s = an.siso(0, 1).unwrap();
+    assert_eq!(s.zeros, SisoZeros::NoTransfer);
+    assert_eq!(s.transfer_function.numerator, Polynomial::zero());
+    assert_eq!(s.transfer_function.denominator.degree(), 4);
+    // A zero input column or output row is no transfer as well.
+    let z = an.zeros(0, 0).unwrap();
+    assert!(z.zero_set().is_some());
+}
+
+/// A position output with `c M⁻¹ b = 0` (so `WᵀMT` is singular) falls back to the state-space
+/// zero dynamics; with damping `C A² B = −c M⁻¹DM⁻¹b ≠ 0`, so the relative degree is 3.
+#[test]
+fn singular_projected_mass_falls_back_to_zero_dynamics() {
+    let sys = beam(3, true);
+    let n = sys.dof();
+    let x = sys.solve_mass(sys.b()).unwrap();
+    let x = x.column(0);
+    let mut c = nalgebra::DVector::from_fn(n, |i, _| 1.0 + i as f64);
+    c -= x * (c.dot(&x) / x.norm_squared());
+    let mut cq = DMatrix::zeros(1, n);
+    cq.set_row(0, &c.transpose());
+    let sys = SecondOrder::new(
+        sys.m().clone(),
+        sys.d().clone(),
+        sys.k().clone(),
+        sys.b().clone(),
+        cq,
+        DMatrix::zeros(1, n),
+    )
+    .unwrap();
+    let z = siso_zeros(&sys, 0, 0).unwrap();
+    let z = z.zero_set().unwrap();
+    assert_eq!(z.method, ZeroMethod::ZeroDynamics);
+    assert_eq!(z.output, Output::Position);
+    assert_eq!(z.relative_degree, 3);
+    assert_eq!(z.zeros.len(), 2 * n - 3);
+    for &zero in &z.zeros {
+        let r = rosenbrock2_relative_sigma_min(&sys, 0, 0, zero).unwrap();
+        assert!(r <= 1e-12, "{zero}: {r:e}");
+    }
+    // The high-frequency gain is C A² B.
+    let ss = sys.state_space().unwrap();
+    let cab = (ss.c.row(0) * &ss.a * &ss.a * ss.b.column(0))[(0, 0)];
+    assert!(
+        (z.gain - cab).abs() <= 1e-9 * cab.abs(),
+        "{} vs {cab}",
+        z.gain
+    );
+}
+
+#[test]
+fn single_dof() {
+    let sys = SecondOrder::new(
+        dmatrix![2.0],
+        dmatrix![0.4],
+        dmatrix![8.0],
+        dmatrix![3.0],
+        dmatrix![5.0],
+        dmatrix![0.0],
+    )
+    .unwrap();
+    let an = Analysis::new(sys).unwrap();
+    // s² + 0.2 s + 4: −0.1 ± i sqrt(3.99).
+    let p = an.poles();
+    assert_eq!(p.len(), 2);
+    assert!((p[1] - C64::new(-0.1, 3.99f64.sqrt())).norm() < 1e-15);
+    let s = an.siso(0, 0).unwrap();
+    let z = s.zeros.zero_set().unwrap();
+    assert!(z.zeros.is_empty());
+    assert!((z.gain - 7.5).abs() < 1e-14);
+    assert_eq!(s.transfer_function.numerator.coefficients(), &[z.gain]);
+    let den = s.transfer_function.denominator.coefficients();
+    assert!((den[0] - 4.0).abs() < 1e-14 && (den[1] - 0.2).abs() < 1e-15 && den[2] == 1.0);
+}
+
+#[test]
+fn overdamped_and_critical_quadratics() {
+    use crate::linear::poles::quadratic_roots;
+    let (a, b) = quadratic_roots(10.0, 3.0); // s² + 10 s + 9 = (s + 1)(s + 9)
+    assert_eq!((a, b), (C64::new(-9.0, 0.0), C64::new(-1.0, 0.0)));
+    let (a, b) = quadratic_roots(1e8, 1.0); // small root −1e-8 without cancellation
+    assert!((b.re + 1e-8).abs() < 1e-22 && a.re < -9.9e7);
+    let (a, b) = quadratic_roots(0.0, 2.0);
+    assert_eq!((a, b), (C64::new(0.0, 2.0), C64::new(0.0, -2.0)));
+}
+
+#[test]
+fn general_eigenvalues() {
+    let (a, b) = eig2x2(1.0, 2.0, -3.0, 1.0);
+    assert_eq!(a, b.conj());
+    assert!((a - C64::new(1.0, 6f64.sqrt())).norm() < 1e-15);
+    let (a, b) = eig2x2(1.0, 1e-20, 1.0, 1.0 + 1e-10);
+    assert!(a.im == 0.0 && b.im == 0.0);
+    // Companion of (s − 1)(s − 2)(s² + 2s + 5) = s⁴ − s³ + s² − 11s + 10.
+    let a = dmatrix![
+        0.0, 1.0, 0.0, 0.0;
+        0.0, 0.0, 1.0, 0.0;
+        0.0, 0.0, 0.0, 1.0;
+        -10.0, 11.0, -1.0, 1.0
+    ];
+    let ev = eigenvalues(&a, "test").unwrap();
+    let expected = [
+        C64::new(1.0, 0.0),
+        C64::new(2.0, 0.0),
+        C64::new(-1.0, -2.0),
+        C64::new(-1.0, 2.0),
+    ];
+    assert_eq!(ev.len(), 4);
+    for (e, x) in ev.iter().zip(&expected) {
+        assert!((e - x).norm() < 1e-12, "{ev:?}");
+    }
+    assert_eq!(ev[2], ev[3].conj());
+    // Isolated eigenvalues (zero off-diagonal column) are exact.
+    let a = dmatrix![3.0, 1.0; 0.0, -2.0];
+    assert_eq!(
+        eigenvalues(&a, "t").unwrap(),
+        vec![C64::new(-2.0, 0.0), C64::new(3.0, 0.0)]
+    );
+    let mut bad = a.clone();
+    bad[(0, 1)] = f64::INFINITY;
+    assert!(matches!(
+        eigenvalues(&bad, "t"),
+        Err(LinearError::NonFinite { .. })
+    ));
+}
+
+#[test]
+fn polynomials() {
+    let roots = [
+        C64::new(-1.0, 2.0),
+        C64::new(3.0, 0.0),
+        C64::new(-1.0, -2.0),
+    ];
+    // 2 (s − 3)(s² + 2s + 5) = 2s³ − 2s² − 2s − 30
+    let p = Polynomial::from_roots(&roots, 2.0).unwrap();
+    assert_eq!(p.coefficients(), &[-30.0, -2.0, -2.0, 2.0]);
+    assert_eq!(p.degree(), 3);
+    assert_eq!(p.eval(C64::new(3.0, 0.0)), C64::new(0.0, 0.0));
+    let e = Polynomial::from_roots(&[C64::new(1.0, 1.0), C64::new(1.0, -1.0 + 1e-15)], 1.0);
+    assert!(matches!(
+        e,
+        Err(LinearError::NotConjugateClosed { index: 0, .. })
+    ));
+    let big = vec![C64::new(-1e200, 0.0); 3];
+    assert!(matches!(
+        Polynomial::from_roots(&big, 1.0),
+        Err(LinearError::NonFiniteResult { .. })
+    ));
+}
+
+#[test]
+fn frequency_response_and_bode() {
+    let sys = beam(2, true);
+    // Rigid mode: the dynamic stiffness is singular at ω = 0.
+    assert_eq!(
+        frequency_response(&sys, 0, 0, 0.0),
+        Err(LinearError::SingularFrequency { omega: 0.0 })
+    );
+    let b = bode(&sys, 0, 1, 0.1, 1000.0, 400).unwrap();
+    assert_eq!(b.omega.len(), 400);
+    assert!((b.omega[0] - 0.1).abs() < 1e-15 && (b.omega[399] - 1000.0).abs() < 1e-9);
+    // Unwrapped: no jumps of more than π between neighbours.
+    for w in b.phase.windows(2) {
+        assert!((w[1] - w[0]).abs() <= PI);
+    }
+    // The unwrapped phase equals arg g + Σ arg(iω − z) − Σ arg(iω − p), each factor's
+    // argument being continuous along the axis (no root on it except the rigid pole, whose
+    // factor arg(iω) = π/2 is constant).
+    let an = Analysis::new(sys.clone()).unwrap();
+    let z = an.zeros(0, 1).unwrap().zero_set().unwrap().clone();
+    let expected: Vec<f64> = b
+        .omega
+        .iter()
+        .map(|&w| {
+            let s = C64::new(0.0, w);
+            let mut ph = if z.gain < 0.0 { PI } else { 0.0 };
+            ph += z.zeros.iter().map(|&q| (s - q).arg()).sum::<f64>();
+            ph -= an.poles().iter().map(|&p| (s - p).arg()).sum::<f64>();
+            ph
+        })
+        .collect();
+    let offset = b.phase[0] - expected[0];
+    assert!(((offset / (2.0 * PI)).round() * 2.0 * PI - offset).abs() < 1e-9);
+    for (k, (p, e)) in b.phase.iter().zip(&expected).enumerate() {
+        assert!(
+            (p - e - offset).abs() < 1e-9,
+            "ω = {}: {p} vs {e}",
+            b.omega[k]
+        );
+    }
+    // One integrator (rotor with friction) at low frequency, s⁻² at high frequency.
+    let low = -90.0 - (0.1f64 / 0.142_596).atan().to_degrees();
+    assert!((b.phase_deg()[0] - low).abs() < 0.5, "{}", b.phase_deg()[0]);
+    let change = b.phase_deg()[399] - b.phase_deg()[0];
+    assert!((change + 415.0).abs() < 2.0, "{change}");
+    assert!(b.magnitude_db()[0] > b.magnitude_db()[399]);
+    assert!(matches!(
+        bode(&sys, 0, 0, 0.0, 1.0, 10),
+        Err(LinearError::InvalidGrid { .. })
+    ));
+    assert!(matches!(
+        bode(&sys, 0, 0, 2.0, 1.0, 10),
+        Err(LinearError::InvalidGrid { .. })
+    ));
+}
+
+#[test]
+fn error_messages_are_informative() {
+    let e = LinearError::SingularMass {
+        name: "mass",
+        pivot: 3,
+        value: 1e-20,
+        tolerance: 1e-12,
+    };
+    assert!(e.to_string().contains("pivot 3"));
+    let e = LinearError::DecompositionFailed {
+        what: "Schur",
+        dim: 4,
+        max_iter: 300,
+    };
+    assert_eq!(
+        e.to_string(),
+        "Schur of a 4x4 matrix did not converge within 300 iterations"
+    );
+}

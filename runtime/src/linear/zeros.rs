@@ -1,0 +1,506 @@
+//! Transmission zeros of a SISO pair (input `j`, output `i`) by structured methods —
+//! never by rooting a numerator polynomial.
+//!
+//! * **Position output** `y = c q`: on the zero dynamics `y ≡ 0`, so `q = T z` with
+//!   `cT = 0`, and `M q'' + D q' + K q = b u` must hold for some `u`; left-multiplying by
+//!   `Wᵀ` (`Wᵀb = 0`) removes `u`. The zeros are the eigenvalues of the square
+//!   `(n−1)`-dimensional quadratic problem `Wᵀ(M s² + D s + K)T z = 0`, `2(n−1)` of them
+//!   (relative degree 2) when `M̂ = WᵀMT` is invertible, which holds iff the high-frequency
+//!   gain `c M⁻¹ b ≠ 0` (`det[[M, b], [c, 0]] = −det M · c M⁻¹ b`).
+//!   `T`, `W` are orthonormal (Householder) null-space bases.
+//!   - *Colocated* (`c ∥ b`): take `W = T`; the constrained pencil is symmetric with
+//!     `M̂ ≻ 0`, so its eigenvalues are poles of a constrained mechanical system and use the
+//!     accurate modal path of [`super::poles`] (undamped zeros then interlace the poles).
+//!   - Otherwise: linearise `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling
+//!     `s = γμ`, `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren), as the companion
+//!     `[[0, I], [−M̂⁻¹K̂/γ², −M̂⁻¹D̂/γ]]` (LU of `M̂`), then balance + Schur ([`super::eig`]).
+//! * **Rate output** `y = c q'`: `G(s) = s · c P(s)⁻¹ b`, so a zero at `s = 0` plus the
+//!   position-output zeros of `c`; relative degree 1.
+//! * **Mixed output**, or `c M⁻¹ b ≈ 0` (`M̂` singular): state-space zero dynamics. With
+//!   relative degree `r` (first `k` with `C A^k B ≠ 0`, see [`RELATIVE_DEGREE_REL_TOL`]) and
+//!   `N` an orthonormal basis of `null([C; CA; …; CA^{r−1}])`, the zeros are
+//!   `eig(Nᵀ (A − B (CA^{r−1}B)⁻¹ C A^r) N)`, `2n − r` of them. This runs on the modal,
+//!   frequency-scaled realization of [`super::poles`] (similar to the physical one, so the
+//!   zeros are the same, but with `‖A‖ ≈ ω_max` instead of `ω_max²`).
+//!
+//! The high-frequency gain is `C A^{r−1} B` (`c M⁻¹ b` for position and rate outputs): the
+//! leading numerator coefficient when the denominator is monic.
+
+use nalgebra::{DMatrix, DVector, SVD};
+
+use super::modal::Modal;
+use super::poles::{modal_damping, modal_scale, scaled_first_order, second_order_poles};
+use super::{C64, LinearError, Result, SecondOrder, StateSpace, eig, sort_canonical};
+
+/// A Markov parameter `C A^k B` (and the gain `c M⁻¹ b` of the structured path) counts as
+/// zero when `|C A^k B| ≤ RELATIVE_DEGREE_REL_TOL · ‖C A^{k−1}‖ ‖A‖_F ‖B‖` (for `k = 0`:
+/// `· ‖C‖ ‖B‖`; structured: `· ‖c‖ ‖M⁻¹b‖`). Rounding in these products is
+/// `≈ dim·ε ≈ 1e-14` relative, so 1e-10 is well clear of noise; a genuine coefficient that
+/// small would only contribute a zero beyond `1e10` × the system's frequency scale.
+pub const RELATIVE_DEGREE_REL_TOL: f64 = 1e-10;
+
+/// Input and position/rate rows are colocated when their unit vectors agree (up to sign)
+/// within this ∞-norm distance.
+pub const COLOCATION_TOL: f64 = 64.0 * f64::EPSILON;
+
+/// What the output row measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Output {
+    /// `y = c q` (`Cv` row is exactly zero).
+    Position,
+    /// `y = c q'` (`Cq` row is exactly zero).
+    Rate,
+    /// Both rows non-zero.
+    Mixed,
+}
+
+/// Which structured method produced the zeros.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ZeroMethod {
+    /// Constrained dynamics with `W = T`, solved as a symmetric second-order pencil.
+    ConstrainedColocated,
+    /// Constrained dynamics, non-symmetric quadratic eigenproblem (companion linearisation).
+    ConstrainedQuadratic,
+    /// State-space zero dynamics `Nᵀ(A − B(CA^{r−1}B)⁻¹CA^r)N`.
+    ZeroDynamics,
+}
+
+/// Finite transmission zeros of a SISO pair with a non-zero transfer function.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZeroSet {
+    /// Zeros, canonical order, complex pairs exactly conjugate; `2n − relative_degree`.
+    pub zeros: Vec<C64>,
+    /// High-frequency gain `C A^{r−1} B` (leading numerator coefficient).
+    pub gain: f64,
+    /// Relative degree `r`.
+    pub relative_degree: usize,
+    /// Output classification.
+    pub output: Output,
+    /// Method used.
+    pub method: ZeroMethod,
+}
+
+/// Zeros of a SISO pair, or the explicit statement that the output does not depend on the
+/// input at all (`G(s) ≡ 0`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum SisoZeros {
+    /// `C A^k B = 0` for all `k < 2n` (within tolerance): no path from input to output.
+    NoTransfer,
+    /// A genuine transfer function.
+    Zeros(ZeroSet),
+}
+
+impl SisoZeros {
+    /// The zero set, if there is a transfer.
+    pub fn zero_set(&self) -> Option<&ZeroSet> {
+        match self {
+            Self::NoTransfer => None,
+            Self::Zeros(z) => Some(z),
+        }
+    }
+}
+
+/// Zeros of the pair (input `input`, output `output`); performs its own modal analysis.
+pub fn siso_zeros(sys: &SecondOrder, input: usize, output: usize) -> Result<SisoZeros> {
+    let modal = super::modal_analysis(sys)?;
+    let dm = modal_damping(&modal, sys.d());
+    siso_zeros_with(sys, &modal, &dm, input, output)
+}
+
+/// As [`siso_zeros`] with a precomputed modal analysis and modal damping `ΦᵀDΦ`.
+pub(crate) fn siso_zeros_with(
+    sys: &SecondOrder,
+    modal: &Modal,
+    dm: &DMatrix<f64>,
+    input: usize,
+    output: usize,
+) -> Result<SisoZeros> {
+    let b = sys.input_column(input)?;
+    let (cq, cv) = sys.output_rows(output)?;
+    let q_zero = cq.iter().all(|&x| x == 0.0);
+    let v_zero = cv.iter().all(|&x| x == 0.0);
+    if b.iter().all(|&x| x == 0.0) || (q_zero && v_zero) {
+        return Ok(SisoZeros::NoTransfer);
+    }
+    let kind = match (q_zero, v_zero) {
+        (false, true) => Output::Position,
+        (true, false) => Output::Rate,
+        _ => Output::Mixed,
+    };
+    let structured = match kind {
+        Output::Position => constrained(sys, &b, &cq)?,
+        Output::Rate => constrained(sys, &b, &cv)?.map(|(mut zs, g, method)| {
+            zs.push(C64::new(0.0, 0.0));
+            sort_canonical(&mut zs);
+            (zs, g, method)
+        }),
+        Output::Mixed => None,
+    };
+    let result = match structured {
+        Some((zeros, gain, method)) => SisoZeros::Zeros(ZeroSet {
+            zeros,
+            gain,
+            relative_degree: if kind == Output::Rate { 1 } else { 2 },
+            output: kind,
+            method,
+        }),
+        None => {
+            let (a, bs, cs) = modal_realization(sys, modal, dm, &b, &cq, &cv);
+            match zero_dynamics(&a, &bs, &cs)? {
+                None => SisoZeros::NoTransfer,
+                Some((zeros, gain, relative_degree)) => SisoZeros::Zeros(ZeroSet {
+                    zeros,
+                    gain,
+                    relative_degree,
+                    output: kind,
+                    method: ZeroMethod::ZeroDynamics,
+                }),
+            }
+        }
+    };
+    if let SisoZeros::Zeros(z) = &result {
+        let finite =
+            z.gain.is_finite() && z.zeros.iter().all(|x| x.re.is_finite() && x.im.is_finite());
+        if !finite {
+            return Err(LinearError::NonFiniteResult {
+                what: "transmission zeros",
+                detail: format!("gain {}", z.gain),
+            });
+        }
+    }
+    Ok(result)
+}
+
+/// Zeros of (input, output) forced through the state-space zero dynamics on the modal
+/// realization, whatever the output kind (an independent cross-check of the structured path).
+#[cfg(test)]
+pub(crate) fn siso_zeros_via_zero_dynamics(
+    sys: &SecondOrder,
+    modal: &Modal,
+    dm: &DMatrix<f64>,
+    input: usize,
+    output: usize,
+) -> Result<Option<(Vec<C64>, f64, usize)>> {
+    let b = sys.input_column(input)?;
+    let (cq, cv) = sys.output_rows(output)?;
+    let (a, bs, cs) = modal_realization(sys, modal, dm, &b, &cq, &cv);
+    zero_dynamics(&a, &bs, &cs)
+}
+
+/// `(A_s, B_s, C_s)` of the modal, frequency-scaled realization: state `[ξ; v]`,
+/// `q = ΦSξ`, `q' = Φv`, so `B_s = [0; Φᵀb]`, `C_s = [c_qᵀΦS, c_vᵀΦ]`.
+fn modal_realization(
+    sys: &SecondOrder,
+    modal: &Modal,
+    dm: &DMatrix<f64>,
+    b: &DVector<f64>,
+    cq: &DVector<f64>,
+    cv: &DVector<f64>,
+) -> (DMatrix<f64>, DVector<f64>, DVector<f64>) {
+    let n = sys.dof();
+    let s = modal_scale(modal);
+    let a = scaled_first_order(modal, dm);
+    let phi = &modal.shapes;
+    let mut bs = DVector::zeros(2 * n);
+    bs.rows_mut(n, n).copy_from(&(phi.transpose() * b));
+    let mut cs = DVector::zeros(2 * n);
+    cs.rows_mut(0, n)
+        .copy_from(&(phi.transpose() * cq).component_mul(&s));
+    cs.rows_mut(n, n).copy_from(&(phi.transpose() * cv));
+    (a, bs, cs)
+}
+
+/// Structured zeros of `c P(s)⁻¹ b`, `P(s) = M s² + D s + K`. `None` if `c M⁻¹ b ≈ 0`
+/// (then `WᵀMT` is singular and the caller falls back to the zero dynamics).
+fn constrained(
+    sys: &SecondOrder,
+    b: &DVector<f64>,
+    c: &DVector<f64>,
+) -> Result<Option<(Vec<C64>, f64, ZeroMethod)>> {
+    let n = sys.dof();
+    let x = sys.solve_mass(&DMatrix::from_column_slice(n, 1, b.as_slice()))?;
+    let x = x.column(0);
+    let gain = c.dot(&x);
+    if gain.abs() <= RELATIVE_DEGREE_REL_TOL * c.norm() * x.norm() {
+        return Ok(None);
+    }
+    if n == 1 {
+        return Ok(Some((Vec::new(), gain, ZeroMethod::ConstrainedColocated)));
+    }
+    let t = householder_null(c);
+    let cu = c / c.norm();
+    let bu = b / b.norm();
+    let colocated = (&cu - &bu).amax() <= COLOCATION_TOL || (&cu + &bu).amax() <= COLOCATION_TOL;
+    if colocated {
+        let mh = t.transpose() * sys.m() * &t;
+        let mh = 0.5 * (&mh + mh.transpose());
+        let dh = t.transpose() * sys.d() * &t;
+        let dh = 0.5 * (&dh + dh.transpose());
+        let kh = t.transpose() * sys.k() * &t;
+        let kh = 0.5 * (&kh + kh.transpose());
+        let lh = super::model::cholesky("constrained mass TᵀMT", &mh)?;
+        let (_, _, zeros) = second_order_poles(&mh, &lh, &dh, &kh, "constrained stiffness TᵀKT")?;
+        Ok(Some((zeros, gain, ZeroMethod::ConstrainedColocated)))
+    } else {
+        let w = householder_null(b);
+        let wt = w.transpose();
+        let mh = &wt * sys.m() * &t;
+        let dh = &wt * sys.d() * &t;
+        let kh = &wt * sys.k() * &t;
+        let zeros = quadratic_eigenvalues(&mh, &dh, &kh)?;
+        Ok(Some((zeros, gain, ZeroMethod::ConstrainedQuadratic)))
+    }
+}
+
+/// Eigenvalues of `M̂ s² + D̂ s + K̂` (`M̂` invertible, general): with `s = γμ`,
+/// `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (or `‖D̂‖_F/‖M̂‖_F` if `K̂ = 0`, else 1), `μ` are the
+/// eigenvalues of `[[0, I], [−M̂⁻¹K̂/γ², −M̂⁻¹D̂/γ]]`.
+pub(crate) fn quadratic_eigenvalues(
+    mh: &DMatrix<f64>,
+    dh: &DMatrix<f64>,
+    kh: &DMatrix<f64>,
+) -> Result<Vec<C64>> {
+    let n = mh.nrows();
+    let (nm, nd, nk) = (mh.norm(), dh.norm(), kh.norm());
+    let gamma = if nk > 0.0 {
+        (nk / nm).sqrt()
+    } else if nd > 0.0 {
+        nd / nm
+    } else {
+        1.0
+    };
+    let mut rhs = DMatrix::zeros(n, 2 * n);
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&(kh / (gamma * gamma)));
+    rhs.view_mut((0, n), (n, n)).copy_from(&(dh / gamma));
+    let x = mh.clone().lu().solve(&rhs).ok_or(LinearError::Singular {
+        what: "projected mass WᵀMT",
+    })?;
+    super::model::check_result_finite("projected M̂⁻¹[K̂ D̂]", &x)?;
+    let mut comp = DMatrix::zeros(2 * n, 2 * n);
+    comp.view_mut((0, n), (n, n)).fill_with_identity();
+    comp.view_mut((n, 0), (n, 2 * n)).copy_from(&(-x));
+    let mut mu = eig::eigenvalues(&comp, "constrained companion matrix")?;
+    for z in mu.iter_mut() {
+        *z *= gamma;
+    }
+    sort_canonical(&mut mu);
+    Ok(mu)
+}
+
+/// Orthonormal basis `T` (`n×(n−1)`) of `{x : cᵀx = 0}`: columns 2…n of the Householder
+/// reflector `H = I − 2vvᵀ/(vᵀv)`, `v = ĉ + sign(ĉ₁)e₁`, `ĉ = c/‖c‖` (`Hĉ ∝ e₁`, `H`
+/// orthogonal and symmetric; `vᵀv = 2(1 + |ĉ₁|) ≥ 2`, no cancellation).
+pub(crate) fn householder_null(c: &DVector<f64>) -> DMatrix<f64> {
+    let n = c.len();
+    let mut v = c / c.norm();
+    let sign = if v[0] >= 0.0 { 1.0 } else { -1.0 };
+    v[0] += sign;
+    let vv = v.norm_squared();
+    let mut t = DMatrix::zeros(n, n - 1);
+    for j in 1..n {
+        for i in 0..n {
+            let delta = if i == j { 1.0 } else { 0.0 };
+            t[(i, j - 1)] = delta - 2.0 * v[i] * v[j] / vv;
+        }
+    }
+    t
+}
+
+/// Orthonormal basis of the orthogonal complement of `span(cols)` (`cols` linearly
+/// independent, `dim×r`): the last `dim − r` columns of the full `Q` of a Householder QR.
+fn orthogonal_complement(cols: &DMatrix<f64>) -> DMatrix<f64> {
+    let dim = cols.nrows();
+    let r = cols.ncols();
+    let mut a = cols.clone();
+    let mut q = DMatrix::<f64>::identity(dim, dim);
+    for k in 0..r {
+        let x = a.view((k, k), (dim - k, 1)).into_owned();
+        let alpha = x.norm();
+        if alpha == 0.0 {
+            continue;
+        }
+        let mut v = x / alpha;
+        let sign = if v[0] >= 0.0 { 1.0 } else { -1.0 };
+        v[0] += sign;
+        let vv = v.norm_squared();
+        // A ← H A on rows k.., Q ← Q H on columns k.. (H = I − 2vvᵀ/vᵀv).
+        for j in k..r {
+            let s = 2.0 * v.dot(&a.view((k, j), (dim - k, 1))) / vv;
+            for i in 0..dim - k {
+                a[(k + i, j)] -= s * v[i];
+            }
+        }
+        for i in 0..dim {
+            let s = 2.0 * v.dot(&q.view((i, k), (1, dim - k)).transpose()) / vv;
+            for l in 0..dim - k {
+                q[(i, k + l)] -= s * v[l];
+            }
+        }
+    }
+    q.columns(r, dim - r).into_owned()
+}
+
+/// Zero dynamics of `(A, b, cᵀ)`: returns `None` if every Markov parameter `cᵀA^k b`,
+/// `k < dim`, is zero within [`RELATIVE_DEGREE_REL_TOL`]; else `(zeros, gain, r)`.
+///
+/// Recurrence on unit vectors (to avoid overflow of `‖A‖^k`): `u₀ = c/‖c‖`,
+/// `t_k = Aᵀu_{k−1}`, `u_k = t_k/‖t_k‖`; `cᵀA^k = (‖c‖ Π_{j≤k} ‖t_j‖) u_kᵀ`. With
+/// `β = u_{r−1}ᵀb`, `(CA^{r−1}B)⁻¹ C A^r = t_rᵀ/β`, so `Ā = A − b t_rᵀ/β`.
+pub(crate) fn zero_dynamics(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    c: &DVector<f64>,
+) -> Result<Option<(Vec<C64>, f64, usize)>> {
+    let dim = a.nrows();
+    let an = a.norm();
+    let bn = b.norm();
+    let cn = c.norm();
+    if bn == 0.0 || cn == 0.0 {
+        return Ok(None);
+    }
+    let mut us: Vec<DVector<f64>> = vec![c / cn];
+    let mut scale = cn;
+    let mut found = None;
+    for k in 0..dim {
+        let (value, beta) = if k == 0 {
+            let v = us[0].dot(b);
+            (v, v)
+        } else {
+            let t = a.tr_mul(&us[k - 1]);
+            let tn = t.norm();
+            if tn == 0.0 {
+                break;
+            }
+            let v = t.dot(b);
+            us.push(t / tn);
+            scale *= tn;
+            (v, v / tn)
+        };
+        let threshold = RELATIVE_DEGREE_REL_TOL * bn * if k == 0 { 1.0 } else { an };
+        if value.abs() > threshold {
+            found = Some((k + 1, beta));
+            break;
+        }
+    }
+    let Some((r, beta)) = found else {
+        return Ok(None);
+    };
+    let gain = scale * beta;
+    let t_r = a.tr_mul(&us[r - 1]);
+    let abar = a - b * (t_r.transpose() / beta);
+    let basis = DMatrix::from_columns(&us[..r]);
+    let nmat = orthogonal_complement(&basis);
+    let z = nmat.transpose() * abar * &nmat;
+    let zeros = eig::eigenvalues(&z, "zero-dynamics matrix")?;
+    Ok(Some((zeros, gain, r)))
+}
+
+/// Rosenbrock cross-check: `σ_min(R(z)) / σ_max(R(z))` for
+/// `R(z) = [[A − zI, b], [c, d]]` of pair (`input`, `output`). It is (numerically) zero iff
+/// `z` is an invariant zero. To make the ratio meaningful for stiff systems, `A` is first
+/// balanced (`S⁻¹AS`, `b ← S⁻¹b`, `c ← cS` — a similarity, zeros unchanged) and `b`, `c`
+/// scaled to unit norm (input/output scaling, zeros unchanged).
+pub fn rosenbrock_relative_sigma_min(
+    ss: &StateSpace,
+    input: usize,
+    output: usize,
+    z: C64,
+) -> Result<f64> {
+    let dim = ss.a.nrows();
+    if input >= ss.b.ncols() {
+        return Err(LinearError::IndexOutOfRange {
+            what: "input",
+            index: input,
+            len: ss.b.ncols(),
+        });
+    }
+    if output >= ss.c.nrows() {
+        return Err(LinearError::IndexOutOfRange {
+            what: "output",
+            index: output,
+            len: ss.c.nrows(),
+        });
+    }
+    let mut a = ss.a.clone();
+    let s = eig::balance_with_scaling(&mut a);
+    let mut b = ss.b.column(input).into_owned();
+    let mut c = ss.c.row(output).transpose();
+    for i in 0..dim {
+        b[i] /= s[i];
+        c[i] *= s[i];
+    }
+    let (bn, cn) = (b.norm(), c.norm());
+    if bn == 0.0 || cn == 0.0 {
+        return Ok(0.0);
+    }
+    let mut r = DMatrix::<C64>::zeros(dim + 1, dim + 1);
+    for j in 0..dim {
+        for i in 0..dim {
+            r[(i, j)] = C64::new(a[(i, j)], 0.0);
+        }
+        r[(j, j)] -= z;
+        r[(j, dim)] = C64::new(b[j] / bn, 0.0);
+        r[(dim, j)] = C64::new(c[j] / cn, 0.0);
+    }
+    r[(dim, dim)] = C64::new(ss.d[(output, input)] / (bn * cn), 0.0);
+    let max_iter = eig::schur_max_iter(dim + 1);
+    let svd = SVD::try_new(r, false, false, f64::EPSILON, max_iter).ok_or(
+        LinearError::DecompositionFailed {
+            what: "SVD of the Rosenbrock matrix",
+            dim: dim + 1,
+            max_iter,
+        },
+    )?;
+    let sv = &svd.singular_values;
+    let smax = sv.max();
+    let smin = sv.min();
+    Ok(if smax > 0.0 { smin / smax } else { 0.0 })
+}
+
+/// Second-order Rosenbrock cross-check: `σ_min/σ_max` of
+/// `R₂(z) = [[P(z)/ν, b/‖b‖], [c(z)ᵀ/μ, 0]]`, `P(z) = Mz² + Dz + K`,
+/// `c(z) = c_q + z c_v`, `ν = |z|²‖M‖_F + |z|‖D‖_F + ‖K‖_F`, `μ = ‖c_q‖ + |z|‖c_v‖`
+/// (coefficient scales, not the norms of the values, so a zero where `c(z)` itself
+/// vanishes stays a zero). For finite `z` it is singular
+/// iff the state-space Rosenbrock matrix is (Schur complement of the `q' = z q` rows), but
+/// it lives on the `n×n` dynamic stiffness, which is well scaled (the normalisation by `ν`
+/// is the quadratic-eigenvalue backward-error scaling), so it discriminates zeros sharply
+/// even for stiff chains, where the physical `A` (`‖A‖ ≈ ω_max²`) does not.
+pub fn rosenbrock2_relative_sigma_min(
+    sys: &SecondOrder,
+    input: usize,
+    output: usize,
+    z: C64,
+) -> Result<f64> {
+    let b = sys.input_column(input)?;
+    let (cq, cv) = sys.output_rows(output)?;
+    let n = sys.dof();
+    let c: Vec<C64> = (0..n).map(|i| C64::new(cq[i], 0.0) + z * cv[i]).collect();
+    let s = z.norm();
+    let cn = cq.norm() + s * cv.norm();
+    let bn = b.norm();
+    if bn == 0.0 || cn == 0.0 {
+        return Ok(0.0);
+    }
+    let nu = s * s * sys.m().norm() + s * sys.d().norm() + sys.k().norm();
+    let mut r = DMatrix::<C64>::zeros(n + 1, n + 1);
+    for j in 0..n {
+        for i in 0..n {
+            r[(i, j)] = (z * z * sys.m()[(i, j)] + z * sys.d()[(i, j)] + sys.k()[(i, j)]) / nu;
+        }
+        r[(j, n)] = C64::new(b[j] / bn, 0.0);
+        r[(n, j)] = c[j] / cn;
+    }
+    let max_iter = eig::schur_max_iter(n + 1);
+    let svd = SVD::try_new(r, false, false, f64::EPSILON, max_iter).ok_or(
+        LinearError::DecompositionFailed {
+            what: "SVD of the second-order Rosenbrock matrix",
+            dim: n + 1,
+            max_iter,
+        },
+    )?;
+    let sv = &svd.singular_values;
+    let smax = sv.max();
+    Ok(if smax > 0.0 { sv.min() / smax } else { 0.0 })
+}

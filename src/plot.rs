@@ -1,0 +1,112 @@
+//! Rendering stage: SVG figures (Bode plots) drawn with plotters.
+
+use plotters::prelude::*;
+
+/// Magnitude (dB) and phase (degrees) against log frequency, with the natural frequencies of
+/// the poles (×) and zeros (○) marked on the magnitude curve's frequency axis.
+pub fn bode_svg(
+    title: &str,
+    omega: &[f64],
+    mag_db: &[f64],
+    phase_deg: &[f64],
+    poles: &[[f64; 2]],
+    zeros: &[[f64; 2]],
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 700)).into_drawing_area();
+        draw(&root, title, omega, mag_db, phase_deg, poles, zeros).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+fn range(v: &[f64]) -> (f64, f64) {
+    let (lo, hi) = v
+        .iter()
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        });
+    if lo.is_finite() && hi > lo {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    } else {
+        (lo - 1.0, lo + 1.0)
+    }
+}
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+fn draw(
+    root: &Area,
+    title: &str,
+    omega: &[f64],
+    mag_db: &[f64],
+    phase_deg: &[f64],
+    poles: &[[f64; 2]],
+    zeros: &[[f64; 2]],
+) -> Result<(), Box<dyn std::error::Error>> {
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 20))?;
+    let (upper, lower) = root.split_vertically(380);
+    let (w0, w1) = (omega[0], omega[omega.len() - 1]);
+    let marks = |v: &[[f64; 2]]| -> Vec<f64> {
+        v.iter()
+            .map(|[a, b]| a.hypot(*b))
+            .filter(|w| *w >= w0 && *w <= w1)
+            .collect()
+    };
+    let (pm, zm) = (marks(poles), marks(zeros));
+
+    let (lo, hi) = range(mag_db);
+    let mut mag = ChartBuilder::on(&upper)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d((w0..w1).log_scale(), lo..hi)?;
+    mag.configure_mesh()
+        .y_desc("magnitude (dB)")
+        .x_desc("ω (rad/s)")
+        .draw()?;
+    mag.draw_series(LineSeries::new(
+        omega.iter().zip(mag_db).map(|(w, m)| (*w, *m)),
+        &BLUE,
+    ))?
+    .label("|G(iω)|")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+    // Poles and zeros at their natural frequencies, on the bottom edge of the panel.
+    let base = lo + 0.04 * (hi - lo);
+    mag.draw_series(
+        pm.iter()
+            .map(|w| Cross::new((*w, base), 6, RED.stroke_width(2))),
+    )?
+    .label("poles |λ|")
+    .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
+    mag.draw_series(
+        zm.iter()
+            .map(|w| Circle::new((*w, base), 5, GREEN.stroke_width(2))),
+    )?
+    .label("zeros |z|")
+    .legend(|(x, y)| Circle::new((x + 10, y), 4, GREEN.stroke_width(2)));
+    mag.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+
+    let (lo, hi) = range(phase_deg);
+    let mut ph = ChartBuilder::on(&lower)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d((w0..w1).log_scale(), lo..hi)?;
+    ph.configure_mesh()
+        .y_desc("phase (deg)")
+        .x_desc("ω (rad/s)")
+        .draw()?;
+    ph.draw_series(LineSeries::new(
+        omega.iter().zip(phase_deg).map(|(w, p)| (*w, *p)),
+        &BLUE,
+    ))?;
+    Ok(())
+}
