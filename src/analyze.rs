@@ -29,6 +29,9 @@ pub struct Report {
     pub modes: Vec<ModeJson>,
     pub undamped_frequencies: Vec<f64>,
     pub transfer: Vec<TransferJson>,
+    /// What was left out and why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -137,6 +140,7 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
         modes,
         undamped_frequencies: an.modal().frequencies.iter().copied().collect(),
         transfer,
+        notes: Vec::new(),
     };
     Ok((report, an))
 }
@@ -152,6 +156,20 @@ fn g7(v: f64) -> String {
         format!("{v:.digits$}")
     } else {
         format!("{v:.6e}")
+    }
+}
+
+/// Ten significant digits, for polynomial coefficients (the seed prints up to 15).
+fn g10(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e12).contains(&a) {
+        let digits = (10 - 1 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.9e}")
     }
 }
 
@@ -190,13 +208,22 @@ fn matrix_text(s: &mut String, name: &str, m: &[Vec<f64>]) {
 /// The report laid out like the seed's Table 3.1.
 pub fn text(r: &Report) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "model {} — method {}, {} degrees of freedom",
-        r.model, r.method, r.dof
-    );
-    let _ = writeln!(s, "coordinates: {}", r.coordinates.join(", "));
-    if r.dof <= 8 {
+    if r.state_space.is_none() {
+        let _ = writeln!(
+            s,
+            "model {} — exact solution of the Euler–Bernoulli link (transcendental; undamped: \
+             friction and damping are not in it)",
+            r.model
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "model {} — method {}, {} degrees of freedom",
+            r.model, r.method, r.dof
+        );
+        let _ = writeln!(s, "coordinates: {}", r.coordinates.join(", "));
+    }
+    if r.dof <= 8 && r.state_space.is_some() {
         let _ = writeln!(s, "\nlinearised about rest: M q'' + D q' + K q = B u");
         for (name, m) in [("M", &r.mass), ("K", &r.stiffness), ("D", &r.damping)] {
             if let Some(m) = m {
@@ -232,6 +259,9 @@ pub fn text(r: &Report) -> String {
         "undamped natural frequencies (K, M): {} rad/s",
         und.join(", ")
     );
+    for n in &r.notes {
+        let _ = writeln!(s, "\nnote: {n}");
+    }
     for t in &r.transfer {
         let _ = writeln!(s, "\n{} → {}", t.input, t.output);
         let z = complex_list(&t.zeros);
@@ -245,23 +275,29 @@ pub fn text(r: &Report) -> String {
                 z.join(", ")
             }
         );
-        let _ = writeln!(s, "  gain (leading numerator coefficient): {}", g7(t.gain));
+        if r.method == "exact" {
+            let _ = writeln!(s, "  rigid-body gain (s² G(s) as s → 0): {}", g7(t.gain));
+        } else {
+            let _ = writeln!(s, "  gain (leading numerator coefficient): {}", g7(t.gain));
+        }
         let poly = |c: &Option<Vec<f64>>| {
             c.as_ref().map_or(
                 "(overflows f64; see the zeros and poles)".to_string(),
-                |c| c.iter().map(|x| g7(*x)).collect::<Vec<_>>().join(", "),
+                |c| c.iter().map(|x| g10(*x)).collect::<Vec<_>>().join(", "),
             )
         };
-        let _ = writeln!(
-            s,
-            "  numerator χ   (ascending powers of s): [{}]",
-            poly(&t.numerator)
-        );
-        let _ = writeln!(
-            s,
-            "  denominator γ (ascending, monic):      [{}]",
-            poly(&t.denominator)
-        );
+        if r.state_space.is_some() {
+            let _ = writeln!(
+                s,
+                "  numerator χ   (ascending powers of s): [{}]",
+                poly(&t.numerator)
+            );
+            let _ = writeln!(
+                s,
+                "  denominator γ (ascending, monic):      [{}]",
+                poly(&t.denominator)
+            );
+        }
     }
     s
 }
@@ -332,6 +368,91 @@ pub fn bode_plots(
             )
             .map_err(Failure::Numeric)?;
             let path = dir.join(format!("bode_{}_{}.svg", t.input, t.output));
+            write_atomic(&path, &svg)
+                .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
+
+/// Magnitude (dB) and unwrapped phase (degrees) of a response sampled on a grid.
+fn magnitude_phase(g: &[C64]) -> (Vec<f64>, Vec<f64>) {
+    let mag = g.iter().map(|z| 20.0 * z.norm().log10()).collect();
+    let mut phase = Vec::with_capacity(g.len());
+    let mut prev = 0.0;
+    for (i, z) in g.iter().enumerate() {
+        let mut p = z.arg();
+        if i > 0 {
+            // Unwrap: keep consecutive differences within (−π, π].
+            while p - prev > std::f64::consts::PI {
+                p -= 2.0 * std::f64::consts::PI;
+            }
+            while p - prev <= -std::f64::consts::PI {
+                p += 2.0 * std::f64::consts::PI;
+            }
+        }
+        prev = p;
+        phase.push(p.to_degrees());
+    }
+    (mag, phase)
+}
+
+/// Log-spaced frequencies spanning a decade beyond the marked poles and zeros.
+pub fn grid(marks: &[[f64; 2]], points: usize) -> Vec<f64> {
+    let (lo, hi) = marks
+        .iter()
+        .map(|[a, b]| a.hypot(*b))
+        .filter(|w| *w > 1e-9)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+            (lo.min(w), hi.max(w))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+        (lo / 10.0, hi * 10.0)
+    } else {
+        (0.1, 1000.0)
+    };
+    (0..points)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (points - 1) as f64))
+        .collect()
+}
+
+/// Bode plots of the exact solution, evaluated from its closed form (no truncation).
+pub fn exact_bode_plots(
+    dir: &Path,
+    model: &flexdyn_dsl::Model,
+    r: &Report,
+) -> Result<Vec<std::path::PathBuf>, Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
+    let beam = crate::exact_model::exact_beam(model)?;
+    let mut written = Vec::new();
+    for t in &r.transfer {
+        {
+            let Some(o) = model.outputs.iter().find(|o| o.name == t.output) else {
+                continue;
+            };
+            let marks: Vec<[f64; 2]> = r.poles.iter().chain(&t.zeros).copied().collect();
+            // Stay off the poles themselves, where the response is infinite.
+            let omega: Vec<f64> = grid(&marks, 601)
+                .into_iter()
+                .filter(|w| r.poles.iter().all(|p| (p[1].abs() - w).abs() > 1e-9 * w))
+                .collect();
+            let g: Vec<C64> = omega
+                .iter()
+                .map(|w| crate::exact_model::exact_response(&beam, &o.signal, *w))
+                .collect::<Result<_, _>>()?;
+            let (mag, phase) = magnitude_phase(&g);
+            let svg = crate::plot::bode_svg(
+                &format!("{} (exact): {} → {}", r.model, t.input, t.output),
+                &omega,
+                &mag,
+                &phase,
+                &r.poles,
+                &t.zeros,
+            )
+            .map_err(Failure::Numeric)?;
+            let path = dir.join(format!("bode_exact_{}_{}.svg", t.input, t.output));
             write_atomic(&path, &svg)
                 .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
             written.push(path);

@@ -41,6 +41,9 @@ enum Command {
         /// Write Bode plots (SVG) into this directory.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// With `--method exact`: how many flexible poles and zeros to compute.
+        #[arg(long, default_value_t = 5)]
+        modes: usize,
     },
     /// Run an experiment in time: outputs sampled from 0 to its duration. [not built yet]
     Simulate {
@@ -103,7 +106,8 @@ fn main() -> ExitCode {
             method,
             json,
             plot,
-        } => analyze(&file, method.as_deref(), json, plot.as_deref()),
+            modes,
+        } => analyze(&file, method.as_deref(), json, plot.as_deref(), modes),
         Command::Simulate { .. } => not_built("simulate"),
         Command::Compare { .. } => not_built("compare"),
         Command::Sweep { .. } => not_built("sweep"),
@@ -167,13 +171,42 @@ fn fail(source: &flexdyn::dsl::SourceFile, f: flexdyn::pipeline::Failure) -> Exi
     }
 }
 
-fn analyze(path: &Path, method: Option<&str>, json: bool, plot: Option<&Path>) -> ExitCode {
+fn analyze(
+    path: &Path,
+    method: Option<&str>,
+    json: bool,
+    plot: Option<&Path>,
+    modes: usize,
+) -> ExitCode {
     use flexdyn::pipeline;
     let Some(l) = load(path) else {
         return ExitCode::from(2);
     };
+    if !(1..=flexdyn::dsl::check::limits::MAX_MODES).contains(&modes) {
+        eprintln!(
+            "error: --modes {modes}: between 1 and {} modes",
+            flexdyn::dsl::check::limits::MAX_MODES
+        );
+        return ExitCode::from(2);
+    }
     let model = match method {
         None => l.model,
+        Some("exact") => {
+            let model = l.model;
+            let run = || -> Result<(), pipeline::Failure> {
+                let report = flexdyn::exact_model::exact_report(&model, modes)?;
+                if let Some(dir) = plot {
+                    for p in flexdyn::analyze::exact_bode_plots(dir, &model, &report)? {
+                        eprintln!("wrote {}", p.display());
+                    }
+                }
+                emit(&report, json)
+            };
+            return match run() {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(f) => fail(&l.source, f),
+            };
+        }
         Some(m) => match pipeline::parse_method(m) {
             Ok(d) => l.model.with_method(&d),
             Err(e) => {
@@ -198,17 +231,21 @@ fn analyze(path: &Path, method: Option<&str>, json: bool, plot: Option<&Path>) -
                 eprintln!("wrote {}", p.display());
             }
         }
-        if json {
-            let s = serde_json::to_string_pretty(&report)
-                .map_err(|e| pipeline::Failure::Numeric(e.to_string()))?;
-            println!("{s}");
-        } else {
-            print!("{}", flexdyn::analyze::text(&report));
-        }
-        Ok(())
+        emit(&report, json)
     };
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => fail(&l.source, f),
     }
+}
+
+fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), flexdyn::pipeline::Failure> {
+    if json {
+        let s = serde_json::to_string_pretty(report)
+            .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
+        println!("{s}");
+    } else {
+        print!("{}", flexdyn::analyze::text(report));
+    }
+    Ok(())
 }

@@ -268,3 +268,51 @@ fn numerical_failures_exit_1_with_a_plain_message() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn exact_method_reproduces_the_seed_frequencies_and_refuses_other_shapes() {
+    let out = flexdyn(&[
+        "analyze",
+        "examples/seed_arm.flex",
+        "--method",
+        "exact",
+        "--modes",
+        "3",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert!(v.get("mass").is_none() && v["transfer"][0].get("numerator").is_none());
+    let w: Vec<f64> = v["modes"]
+        .as_array()
+        .expect("modes")
+        .iter()
+        .filter_map(|m| m["frequency"].as_f64())
+        .collect();
+    // The seed's bisection (eight digits): 17.50942188, 148.36715; its printed 51.67329338
+    // disagrees with its own λ2 = 4.21133013 (λ2²·sqrt(EI/ρl⁴) = 51.67319…), so ω2 is
+    // checked through λ2.
+    let scale = (77.0f64 / (1.35 * 1.61f64.powi(4))).sqrt();
+    for (got, want) in [
+        (w[0], 17.50942188),
+        (w[1], 4.21133013f64.powi(2) * scale),
+        (w[2], 148.36715),
+    ] {
+        assert!(
+            (got - want).abs() < 3e-7 * want,
+            "{got} vs the seed's {want}"
+        );
+    }
+    let out = flexdyn(&["analyze", "examples/two_link.flex", "--method", "exact"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("exact solution not available for this model"),
+        "{err}"
+    );
+    assert!(err.contains("two_link.flex:"), "{err}");
+}

@@ -1,0 +1,157 @@
+//! Wiring stage for `--method exact`: a model that is one flexible link pinned to a rotor,
+//! with an optional tip payload, as the runtime's exact Euler–Bernoulli solution.
+
+use crate::analyze::{ModeJson, Report, TransferJson};
+use crate::pipeline::Failure;
+use flexdyn_dsl::Diagnostic;
+use flexdyn_dsl::model::{ChainItem, Discretization, Model, Signal};
+use flexdyn_runtime::exact::{C64, ExactBeam};
+
+/// The model's single flexible link on its rotor, as the exact solution's parameters; any
+/// other shape of model is a located error.
+pub fn exact_beam(model: &Model) -> Result<ExactBeam, Failure> {
+    let refuse = |why: &str| {
+        let span = model.links.first().map_or(Default::default(), |l| l.span);
+        Failure::from(
+            Diagnostic::error(
+                span,
+                "exact solution not available for this model",
+                why.to_string(),
+            )
+            .with_help(
+                "the exact solution is for one flexible link pinned to a rotor: \
+                 `chain = ground, ACTUATOR, LINK[, PAYLOAD]`, no internal elasticity",
+            ),
+        )
+    };
+    let (a, l, p) = match model.chain.as_slice() {
+        [ChainItem::Actuator(a), ChainItem::Link(l)] => (*a, *l, None),
+        [
+            ChainItem::Actuator(a),
+            ChainItem::Link(l),
+            ChainItem::Payload(p),
+        ] => (*a, *l, Some(*p)),
+        _ => return Err(refuse("the chain is not a single link on a rotor")),
+    };
+    let act = &model.actuators[a];
+    let link = &model.links[l];
+    if act.stiffness.is_some() {
+        return Err(refuse("the actuator has internal elasticity"));
+    }
+    if link.method == Discretization::Rigid {
+        return Err(refuse("the link is rigid"));
+    }
+    let Some(ei) = &link.ei else {
+        return Err(refuse("the link has no EI"));
+    };
+    let n = act.gear_ratio();
+    let ir = act.inertia.value * n * n;
+    let len = link.length.value;
+    let rho = link.total_mass() / len;
+    let (mc, jc) = p.map_or((0.0, 0.0), |p| {
+        let pl = &model.payloads[p];
+        (pl.mass.value, pl.inertia.as_ref().map_or(0.0, |q| q.value))
+    });
+    let beam =
+        ExactBeam::new(ir, rho, len, ei.value, mc).map_err(|e| Failure::Numeric(e.to_string()))?;
+    if jc > 0.0 {
+        beam.with_payload_inertia(jc)
+            .map_err(|e| Failure::Numeric(e.to_string()))
+    } else {
+        Ok(beam)
+    }
+}
+
+fn num<T>(r: Result<T, flexdyn_runtime::exact::ExactError>) -> Result<T, Failure> {
+    r.map_err(|e| Failure::Numeric(e.to_string()))
+}
+
+/// Poles and zeros from the transcendental equations: the rigid double pole at 0 and the
+/// first `k` flexible pole pairs ±iω; colocated zeros ±iz (rotor angle); tip-position zeros
+/// ±σ (real pairs). The exact solution is undamped: friction and damping are not in it.
+pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
+    let beam = exact_beam(model)?;
+    let w = num(beam.pole_frequencies(k))?;
+    let mut poles = vec![[0.0, 0.0], [0.0, 0.0]];
+    for wi in &w {
+        poles.push([0.0, *wi]);
+        poles.push([0.0, -*wi]);
+    }
+    let it = num(beam.total_inertia())?;
+    let mut transfer = Vec::new();
+    let mut notes = Vec::new();
+    for input in &model.inputs {
+        for o in &model.outputs {
+            let (zeros, gain) = match (&o.signal, o.rate) {
+                (Signal::ActuatorAngle(_), false) => {
+                    let z = num(beam.colocated_zero_frequencies(k))?;
+                    (
+                        z.iter().flat_map(|z| [[0.0, *z], [0.0, -*z]]).collect(),
+                        1.0 / it,
+                    )
+                }
+                (Signal::TipPosition(_), false) => {
+                    let z = num(beam.tip_zeros(k))?;
+                    let l = model.links[0].length.value;
+                    (
+                        z.iter().flat_map(|z| [[-*z, 0.0], [*z, 0.0]]).collect(),
+                        l / it,
+                    )
+                }
+                _ => {
+                    notes.push(format!(
+                        "{} → {}: the exact solution gives zeros for the rotor angle and the tip \
+                         position only; this pair is left out",
+                        input.name, o.name
+                    ));
+                    continue;
+                }
+            };
+            transfer.push(TransferJson {
+                input: input.name.clone(),
+                output: o.name.clone(),
+                zeros,
+                gain,
+                numerator: None,
+                denominator: None,
+            });
+        }
+    }
+    Ok(Report {
+        model: model.name.clone(),
+        method: "exact".into(),
+        dof: 0,
+        coordinates: Vec::new(),
+        mass: None,
+        stiffness: None,
+        damping: None,
+        state_space: None,
+        poles,
+        modes: w
+            .iter()
+            .map(|f| ModeJson {
+                frequency: *f,
+                damping_ratio: 0.0,
+            })
+            .collect(),
+        undamped_frequencies: std::iter::once(0.0).chain(w.iter().copied()).collect(),
+        transfer,
+        notes,
+    })
+}
+
+/// The exact frequency response of an output at s = iω, from the closed form of the
+/// boundary-value problem (no truncation).
+pub fn exact_response(beam: &ExactBeam, signal: &Signal, omega: f64) -> Result<C64, Failure> {
+    let s = C64::new(0.0, omega);
+    num(match signal {
+        Signal::ActuatorAngle(_) => beam.rotor_angle_response(s),
+        Signal::TipPosition(_) => beam.tip_position_response(s),
+        Signal::TipSlope(_) => beam.tip_slope_response(s),
+        _ => {
+            return Err(Failure::Numeric(
+                "the exact solution has no response for this output".into(),
+            ));
+        }
+    })
+}
