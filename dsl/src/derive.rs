@@ -44,6 +44,10 @@ pub struct Derived {
     pub outputs: Vec<Expr>,
     /// For each output: true for `.rate` outputs.
     pub output_is_rate: Vec<bool>,
+    /// Every point mass: m and its position Σ a_i (cos q_i, sin q_i) as (i, a_i).
+    pub point_masses: Vec<(Expr, Vec<(usize, Expr)>)>,
+    /// Every rotational inertia: I and its absolute angular velocity Σ c_i q̇_i as (i, c_i).
+    pub rotations: Vec<(Expr, Vec<(usize, Expr)>)>,
 }
 
 /// The linearisation about rest (q = 0, q̇ = 0), symbolic in the parameters:
@@ -474,6 +478,8 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
         input,
         outputs,
         output_is_rate: model.outputs.iter().map(|o| o.rate).collect(),
+        point_masses: masses,
+        rotations: rotors,
     })
 }
 
@@ -535,6 +541,32 @@ impl Derived {
         (0..self.dof())
             .map(|i| self.gravity_potential.diff(Var::Coord(i as u32)))
             .collect()
+    }
+
+    /// Positions (m, x, y) of every point mass as trigonometric expressions of q.
+    pub fn positions(&self) -> Vec<(Expr, Expr, Expr)> {
+        self.point_masses
+            .iter()
+            .map(|(m, p)| {
+                let x = Expr::sum(p.iter().map(|(i, a)| a * Expr::coord(*i as u32).cos()));
+                let y = Expr::sum(p.iter().map(|(i, a)| a * Expr::coord(*i as u32).sin()));
+                (m.clone(), x, y)
+            })
+            .collect()
+    }
+
+    /// T = ½ Σ m (ẋ² + ẏ²) + ½ Σ I ω², from the positions themselves (not from M).
+    pub fn kinetic_energy_cartesian(&self) -> Expr {
+        let n = self.dof();
+        let translation = self.positions().into_iter().map(|(m, x, y)| {
+            let (vx, vy) = (time_derivative(&x, n), time_derivative(&y, n));
+            m * (&vx * &vx + &vy * &vy)
+        });
+        let rotation = self.rotations.iter().map(|(i, w)| {
+            let omega = Expr::sum(w.iter().map(|(k, c)| c * Expr::rate(*k as u32)));
+            i * &omega * &omega
+        });
+        Expr::sum(translation.chain(rotation)) * Expr::rational(1, 2)
     }
 
     /// Kinetic energy T = ½ q̇ᵀ M(q) q̇.

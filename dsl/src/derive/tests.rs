@@ -164,6 +164,39 @@ fn uniform_local_explicit_and_rotary_layouts_match_the_geometry() {
     close(&num(&m, &lin.stiffness), &k, 1e-13);
 }
 
+/// The kinetic energy from the Cartesian velocities of every mass, differentiated twice,
+/// gives the structured M(q) — for the seed's arm and the two-link robot.
+#[test]
+fn mass_matrix_equals_the_hessian_of_the_cartesian_kinetic_energy() {
+    for m in [
+        seed("lumped(joints = 3)"),
+        model(include_str!("../../../examples/two_link.flex")),
+    ] {
+        let d = derive(&m).expect("derives");
+        let t = d.kinetic_energy_cartesian();
+        let mm = d.mass_matrix();
+        let p = m.param_values();
+        let n = d.dof();
+        let q: Vec<f64> = (0..n).map(|i| 0.37 * i as f64 - 0.8).collect();
+        let env = Env {
+            params: &p,
+            q: &q,
+            qd: &vec![0.0; n],
+            t: 0.0,
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let h = t.diff(Var::Rate(i as u32)).diff(Var::Rate(j as u32));
+                let (a, b) = (h.eval(&env), mm[i][j].eval(&env));
+                assert!(
+                    (a - b).abs() < 1e-12 * (1.0 + a.abs()),
+                    "M[{i}][{j}]: {a} vs {b}"
+                );
+            }
+        }
+    }
+}
+
 /// Lagrange's equations by brute force on T: M_ij = ∂²T/∂q̇_i∂q̇_j, and
 /// h = d/dt(∂T/∂q̇)|_{q̈=0} − ∂T/∂q.
 #[test]
@@ -171,11 +204,13 @@ fn mass_matrix_and_velocity_terms_follow_from_the_kinetic_energy() {
     let m = seed("lumped(joints = 2)");
     let d = derive(&m).expect("derives");
     let n = d.dof();
-    let t = d.kinetic_energy();
+    // From the Cartesian velocities, so that neither M nor h is assumed.
+    let t = d.kinetic_energy_cartesian();
     let mm = d.mass_matrix();
     for i in 0..n {
         for j in 0..n {
             let dd = t.diff(Var::Rate(i as u32)).diff(Var::Rate(j as u32));
+            // The engine's angle-addition rewrite makes the two canonical forms identical.
             assert_eq!(dd, mm[i][j], "M[{i}][{j}]");
         }
     }
@@ -302,7 +337,7 @@ fn two_link_chain_couples_through_the_elbow() {
 }
 
 #[test]
-fn gravity_adds_its_stiffness_about_a_hanging_rest() {
+fn gravity_at_horizontal_rest_is_not_an_equilibrium() {
     let src = SEED.replace("chain = ground", "gravity = 9.81 [m/s^2]\nchain = ground");
     let m = model(&src);
     let d = derive(&m).expect("derives");
