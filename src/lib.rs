@@ -4,6 +4,7 @@ pub use flexdyn_runtime as runtime;
 pub use nalgebra;
 
 pub mod analyze;
+pub mod compare;
 pub mod exact_model;
 pub mod pipeline;
 pub mod plot;

@@ -59,7 +59,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Every discretisation method at rising orders against the exact solution. [not built yet]
+    /// Every discretisation method at rising orders against the exact solution: errors of the
+    /// free frequencies and colocated zeros, degrees of freedom, time; --plot DIR writes a
+    /// convergence plot and Bode overlays.
     Compare {
         file: PathBuf,
         #[arg(long)]
@@ -109,7 +111,7 @@ fn main() -> ExitCode {
             modes,
         } => analyze(&file, method.as_deref(), json, plot.as_deref(), modes),
         Command::Simulate { .. } => not_built("simulate"),
-        Command::Compare { .. } => not_built("compare"),
+        Command::Compare { file, json, plot } => compare(&file, json, plot.as_deref()),
         Command::Sweep { .. } => not_built("sweep"),
         Command::Fit { .. } => not_built("fit"),
         Command::Codegen { .. } => not_built("codegen"),
@@ -248,4 +250,30 @@ fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), flexdyn::pi
         print!("{}", flexdyn::analyze::text(report));
     }
     Ok(())
+}
+
+fn compare(path: &Path, json: bool, plot: Option<&Path>) -> ExitCode {
+    let Some(l) = load(path) else {
+        return ExitCode::from(2);
+    };
+    let run = || -> Result<(), flexdyn::pipeline::Failure> {
+        let c = flexdyn::compare::compare(&l.model)?;
+        if let Some(dir) = plot {
+            for p in flexdyn::compare::plots(dir, &l.model, &c)? {
+                eprintln!("wrote {}", p.display());
+            }
+        }
+        if json {
+            let s = serde_json::to_string_pretty(&c)
+                .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
+            println!("{s}");
+        } else {
+            print!("{}", flexdyn::compare::text(&c));
+        }
+        Ok(())
+    };
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => fail(&l.source, f),
+    }
 }

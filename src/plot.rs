@@ -110,3 +110,134 @@ fn draw(
     ))?;
     Ok(())
 }
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// Log–log lines of (degrees of freedom, relative error), one per named series.
+pub fn convergence_svg(
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+        let draw = || -> Result<(), Box<dyn std::error::Error>> {
+            root.fill(&WHITE)?;
+            let pts = series.iter().flat_map(|(_, p)| p.iter());
+            let (x0, x1, y0, y1) = pts.fold(
+                (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64),
+                |(a, b, c, d), (x, y)| (a.min(*x), b.max(*x), c.min(*y), d.max(*y)),
+            );
+            let (x0, x1) = if x0.is_finite() {
+                (x0 * 0.8, x1 * 1.25)
+            } else {
+                (1.0, 10.0)
+            };
+            let (y0, y1) = if y0.is_finite() {
+                (y0 * 0.5, y1 * 2.0)
+            } else {
+                (1e-6, 1.0)
+            };
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+            chart
+                .configure_mesh()
+                .x_desc("degrees of freedom")
+                .y_desc("|relative error|")
+                .draw()?;
+            for (i, (name, p)) in series.iter().enumerate() {
+                let c = PALETTE[i % PALETTE.len()];
+                chart
+                    .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+                chart.draw_series(p.iter().map(|pt| Circle::new(*pt, 3, c.filled())))?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+            root.present()?;
+            Ok(())
+        };
+        draw().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// Magnitude curves of several responses on one log-frequency axis (the first is drawn
+/// black: the reference).
+pub fn overlay_svg(
+    title: &str,
+    omega: &[f64],
+    curves: &[(String, Vec<nalgebra::Complex<f64>>)],
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+        let draw = || -> Result<(), Box<dyn std::error::Error>> {
+            root.fill(&WHITE)?;
+            let db: Vec<(String, Vec<f64>)> = curves
+                .iter()
+                .map(|(n, g)| {
+                    (
+                        n.clone(),
+                        g.iter().map(|z| 20.0 * z.norm().log10()).collect(),
+                    )
+                })
+                .collect();
+            let all: Vec<f64> = db.iter().flat_map(|(_, v)| v.iter().copied()).collect();
+            let (lo, hi) = range(&all);
+            let (w0, w1) = (omega[0], omega[omega.len() - 1]);
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(60)
+                .build_cartesian_2d((w0..w1).log_scale(), lo..hi)?;
+            chart
+                .configure_mesh()
+                .x_desc("ω (rad/s)")
+                .y_desc("magnitude (dB)")
+                .draw()?;
+            for (i, (name, v)) in db.iter().enumerate() {
+                let c = if i == 0 {
+                    BLACK
+                } else {
+                    PALETTE[(i - 1) % PALETTE.len()]
+                };
+                let width = if i == 0 { 3 } else { 1 };
+                chart
+                    .draw_series(LineSeries::new(
+                        omega.iter().zip(v).map(|(w, m)| (*w, *m)),
+                        c.stroke_width(width),
+                    ))?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+            root.present()?;
+            Ok(())
+        };
+        draw().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
