@@ -302,6 +302,16 @@ pub fn text(r: &Report) -> String {
     s
 }
 
+/// Create `dir` if needed and write `name` in it atomically; the error is a plain message.
+pub fn write_file(dir: &Path, name: &str, text: &str) -> Result<std::path::PathBuf, Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
+    let path = dir.join(name);
+    write_atomic(&path, text)
+        .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+    Ok(path)
+}
+
 /// Write `text` to `path` through a temporary file and a rename, so that no half-written
 /// file is ever left behind.
 pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
@@ -324,8 +334,6 @@ pub fn bode_plots(
     r: &Report,
     an: &Analysis,
 ) -> Result<Vec<std::path::PathBuf>, Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = Vec::new();
     let mut k = 0;
     for (j, _) in r
@@ -367,10 +375,11 @@ pub fn bode_plots(
                 &t.zeros,
             )
             .map_err(Failure::Numeric)?;
-            let path = dir.join(format!("bode_{}_{}.svg", t.input, t.output));
-            write_atomic(&path, &svg)
-                .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-            written.push(path);
+            written.push(write_file(
+                dir,
+                &format!("bode_{}_{}.svg", t.input, t.output),
+                &svg,
+            )?);
         }
     }
     Ok(written)
@@ -423,8 +432,6 @@ pub fn exact_bode_plots(
     model: &flexdyn_dsl::Model,
     r: &Report,
 ) -> Result<Vec<std::path::PathBuf>, Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
     let beam = crate::exact_model::exact_beam(model)?;
     let mut written = Vec::new();
     for t in &r.transfer {
@@ -452,10 +459,11 @@ pub fn exact_bode_plots(
                 &t.zeros,
             )
             .map_err(Failure::Numeric)?;
-            let path = dir.join(format!("bode_exact_{}_{}.svg", t.input, t.output));
-            write_atomic(&path, &svg)
-                .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-            written.push(path);
+            written.push(write_file(
+                dir,
+                &format!("bode_exact_{}_{}.svg", t.input, t.output),
+                &svg,
+            )?);
         }
     }
     Ok(written)

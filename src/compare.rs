@@ -2,7 +2,7 @@
 //! exact solution — errors of the free frequencies and of the colocated zeros, degrees of
 //! freedom, time taken — with a convergence plot and Bode overlays.
 
-use crate::analyze::{analyze, grid, write_atomic};
+use crate::analyze::{analyze, grid, write_file};
 use crate::exact_model::{exact_beam, exact_response};
 use crate::pipeline::{Failure, NumericModel, linear_model};
 use flexdyn_dsl::model::{Discretization, Layout, Model, Signal, StiffnessRule};
@@ -300,8 +300,6 @@ pub fn text(c: &Comparison) -> String {
 /// Convergence plot (error of ω1 against degrees of freedom, log–log, one line per method)
 /// and colocated Bode overlays of each method's highest order on the exact curve.
 pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = Vec::new();
     let mut series = Vec::new();
     for fam in ["lumped", "modes", "ritz", "elements"] {
@@ -328,10 +326,7 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         &series,
     )
     .map_err(Failure::Numeric)?;
-    let path = dir.join("convergence.svg");
-    write_atomic(&path, &svg)
-        .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-    written.push(path);
+    written.push(write_file(dir, "convergence.svg", &svg)?);
 
     // Bode overlays, colocated: exact from the closed form, each family's last order.
     let beam = exact_beam(model)?;
@@ -380,9 +375,6 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         &curves,
     )
     .map_err(Failure::Numeric)?;
-    let path = dir.join("bode_overlay_colocated.svg");
-    write_atomic(&path, &svg)
-        .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-    written.push(path);
+    written.push(write_file(dir, "bode_overlay_colocated.svg", &svg)?);
     Ok(written)
 }

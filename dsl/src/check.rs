@@ -1797,33 +1797,15 @@ impl Checker {
                 "a model has one serial chain",
             );
         }
+        fn find<T>(v: &[Option<T>], name: &str, get: fn(&T) -> &str) -> Option<usize> {
+            v.iter()
+                .position(|x| x.as_ref().is_some_and(|x| get(x) == name))
+        }
         let lookup = |name: &str| -> Option<(Kind, usize)> {
-            let find = |v: Vec<&str>| v.iter().position(|n| *n == name);
-            find(
-                links
-                    .iter()
-                    .map(|l| l.as_ref().map_or("", |l| l.name.as_str()))
-                    .collect(),
-            )
-            .map(|i| (Kind::Link, i))
-            .or_else(|| {
-                find(
-                    actuators
-                        .iter()
-                        .map(|a| a.as_ref().map_or("", |a| a.name.as_str()))
-                        .collect(),
-                )
-                .map(|i| (Kind::Actuator, i))
-            })
-            .or_else(|| {
-                find(
-                    payloads
-                        .iter()
-                        .map(|p| p.as_ref().map_or("", |p| p.name.as_str()))
-                        .collect(),
-                )
-                .map(|i| (Kind::Payload, i))
-            })
+            find(links, name, |l| &l.name)
+                .map(|i| (Kind::Link, i))
+                .or_else(|| find(actuators, name, |a| &a.name).map(|i| (Kind::Actuator, i)))
+                .or_else(|| find(payloads, name, |p| &p.name).map(|i| (Kind::Payload, i)))
         };
         // Declared names (even of blocks that failed) so that they are not "unknown".
         let declared: Vec<(&str, Kind, Span)> = stmts
