@@ -8,6 +8,7 @@
 
 pub mod ast;
 pub mod check;
+pub mod continuous;
 pub mod derive;
 pub mod diag;
 pub mod lower;

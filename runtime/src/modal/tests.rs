@@ -1,0 +1,237 @@
+//! Checks of the modal tools against computations that share no code with them: the
+//! Lagrangian matrices integrated from the mode shapes by quadrature, the exact poles and
+//! frequency response, and the damping ratios of the state matrix's eigenvalues.
+
+use super::*;
+use crate::exact::{C64, GaussLegendre};
+use nalgebra::DVector;
+
+const IR: f64 = 0.37568;
+const RHO: f64 = 1.35;
+const L: f64 = 1.61;
+const EI: f64 = 77.0;
+const MC: f64 = 6.1;
+
+fn seed(cr: f64) -> BeamParams {
+    BeamParams {
+        ir: IR,
+        cr,
+        rho: RHO,
+        l: L,
+        ei: EI,
+        mc: MC,
+        jc: 0.0,
+        gear: 1.0,
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+/// Poles of M q̈ + D q̇ + K q = 0 from A = [[0, I], [−M⁻¹K, −M⁻¹D]]: (|λ|, −Re λ/|λ|) of the
+/// pairs with Im λ > 0, by increasing |λ|.
+pub(crate) fn damped_modes(
+    m: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+) -> Vec<(f64, f64)> {
+    let n = m.nrows();
+    let minv = m.clone().try_inverse().expect("invertible M");
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    a.view_mut((0, n), (n, n))
+        .copy_from(&DMatrix::identity(n, n));
+    a.view_mut((n, 0), (n, n)).copy_from(&(-&minv * k));
+    a.view_mut((n, n), (n, n)).copy_from(&(-&minv * d));
+    let mut out: Vec<(f64, f64)> = a
+        .complex_eigenvalues()
+        .iter()
+        .filter(|z| z.im > 1e-6)
+        .map(|z| (z.norm(), -z.re / z.norm()))
+        .collect();
+    out.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out
+}
+
+#[test]
+fn assumed_mode_frequencies_are_the_exact_poles() {
+    let beam = ExactBeam::new(IR, RHO, L, EI, MC).unwrap();
+    for n in [1, 2, 3, 5, 10, 20] {
+        let am = assumed_modes(&seed(2.56), n).unwrap();
+        let w = natural_frequencies(&am.mass, &am.stiffness).unwrap();
+        assert_eq!(w.len(), n + 1);
+        assert_eq!(w[0], 0.0, "the rigid mode");
+        let exact = beam.pole_frequencies(n).unwrap();
+        for (k, (a, b)) in w[1..].iter().zip(&exact).enumerate() {
+            assert!(rel(*a, *b) < 1e-9, "N={n} mode {}: {a} vs {b}", k + 1);
+        }
+    }
+    // The seed's chapter IV values (its bisection limits them to ~2e-6, reference-values.md).
+    let am = assumed_modes(&seed(0.0), 3).unwrap();
+    let w = natural_frequencies(&am.mass, &am.stiffness).unwrap();
+    for (a, b) in w[1..].iter().zip([17.50942188, 51.67329338, 148.36715]) {
+        assert!(rel(*a, b) < 3e-6, "{a} vs seed {b}");
+    }
+}
+
+/// The modal matrices equal the Lagrangian's, integrated from the shapes by quadrature:
+/// M_jk = Ir θⱼθₖ + ∫ρ yⱼyₖ + mc yⱼ(l)yₖ(l), K_jk = ∫EI yⱼ''yₖ'', D = cr θⱼθₖ.
+#[test]
+fn modal_matrices_are_the_lagrangian_of_the_shapes() {
+    let am = assumed_modes(&seed(2.56), 6).unwrap();
+    let k = am.modes.len();
+    let gl = GaussLegendre::new(60).unwrap();
+    let it = am.total_inertia;
+    let w2max = am.stiffness.max();
+    for i in 0..k {
+        for j in 0..k {
+            let (a, b) = (&am.modes[i], &am.modes[j]);
+            let rho_int = gl.integrate(
+                |x| a.displacement(x).unwrap() * b.displacement(x).unwrap(),
+                0.0,
+                L,
+                8,
+            );
+            let m = IR * a.hub_slope * b.hub_slope
+                + RHO * rho_int
+                + MC * a.tip_displacement * b.tip_displacement;
+            let kk = EI
+                * gl.integrate(
+                    |x| a.derivatives(x).unwrap()[2] * b.derivatives(x).unwrap()[2],
+                    0.0,
+                    L,
+                    8,
+                );
+            assert!((m - am.mass[(i, j)]).abs() < 1e-9 * it, "M[{i}][{j}] {m}");
+            assert!(
+                (kk - am.stiffness[(i, j)]).abs() < 1e-9 * w2max,
+                "K[{i}][{j}] {kk}"
+            );
+            assert!((2.56 * a.hub_slope * b.hub_slope - am.damping[(i, j)]).abs() < 1e-12);
+        }
+        assert_eq!(am.input[(i, 0)], am.modes[i].hub_slope);
+        let d = am.modes[i].derivatives(L).unwrap();
+        assert!((d[0] - am.tip_position[(0, i)]).abs() < 1e-12);
+        assert!((d[1] - am.tip_slope[(0, i)]).abs() < 1e-12);
+    }
+}
+
+/// Σₖ cₖ bₖ/(I_T(s² + ωₖ²)) converges to the exact transfer functions (no damping).
+#[test]
+fn modal_transfer_functions_converge_to_the_exact_ones() {
+    let beam = ExactBeam::new(IR, RHO, L, EI, MC).unwrap();
+    let am = assumed_modes(&seed(0.0), 20).unwrap();
+    for w in [3.0, 30.0, 100.0] {
+        let s = C64::new(0.0, w);
+        let exact = beam.response(s).unwrap();
+        let modal = |row: &DMatrix<f64>| -> C64 {
+            (0..am.modes.len())
+                .map(|k| {
+                    let w2 = am.stiffness[(k, k)] / am.mass[(k, k)];
+                    C64::new(row[(0, k)] * am.input[(k, 0)] / am.mass[(k, k)], 0.0) / (s * s + w2)
+                })
+                .sum()
+        };
+        for (got, want, tol) in [
+            (modal(&am.rotor_angle), exact.rotor_angle, 1e-5),
+            (modal(&am.tip_position), exact.tip_position, 1e-6),
+            (modal(&am.tip_slope), exact.tip_slope, 1e-4),
+        ] {
+            assert!(
+                (got - want).norm() < tol * want.norm(),
+                "ω={w}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn modal_damping_gives_the_requested_ratios() {
+    let am = assumed_modes(&seed(0.0), 6).unwrap();
+    let zeta = [0.01, 0.03, 0.05];
+    let d = modal_damping(&am.mass, &am.stiffness, &am.damping, &zeta).unwrap();
+    let modes = damped_modes(&am.mass, &am.stiffness, &d);
+    assert_eq!(modes.len(), 6);
+    let w = natural_frequencies(&am.mass, &am.stiffness).unwrap();
+    for (k, (wn, z)) in modes.iter().enumerate() {
+        let want = zeta[k.min(2)]; // the last ratio repeats
+        assert!(
+            (z - want).abs() < 1e-9,
+            "mode {}: ζ = {z}, want {want}",
+            k + 1
+        );
+        assert!(rel(*wn, w[k + 1]) < 1e-9);
+    }
+    // The rigid mode stays undamped: the η₀ row and column of D are untouched.
+    assert!(d.row(0).iter().all(|v| *v == 0.0));
+}
+
+/// A coupled system (rigid coordinate coupled by mass to the elastic ones), as ritz and
+/// elements produce: the ratios still come out exactly.
+#[test]
+fn modal_damping_on_a_coupled_system() {
+    let m = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            9.0, 1.0, 0.5, 0.2, 1.0, 2.0, 0.3, 0.1, 0.5, 0.3, 1.5, 0.4, 0.2, 0.1, 0.4, 1.0,
+        ],
+    );
+    let mut k = DMatrix::zeros(4, 4);
+    k.view_mut((1, 1), (3, 3))
+        .copy_from(&DMatrix::from_row_slice(
+            3,
+            3,
+            &[300.0, -100.0, 0.0, -100.0, 200.0, -50.0, 0.0, -50.0, 5000.0],
+        ));
+    let zeta = [0.02, 0.07, 0.001];
+    let d = modal_damping(&m, &k, &DMatrix::zeros(4, 4), &zeta).unwrap();
+    let got = damped_modes(&m, &k, &d);
+    assert_eq!(got.len(), 3);
+    for (g, z) in got.iter().zip(zeta) {
+        assert!((g.1 - z).abs() < 1e-9, "{got:?}");
+    }
+    // Added damping is symmetric and does not touch the rigid-body motion.
+    assert!((&d - d.transpose()).amax() < 1e-12);
+    let rigid = DVector::from_vec(vec![1.0, 0.0, 0.0, 0.0]);
+    assert!((&d * rigid).amax() < 1e-12);
+}
+
+#[test]
+fn typed_errors() {
+    let m = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+    let k = DMatrix::identity(2, 2);
+    assert_eq!(
+        natural_frequencies(&m, &k),
+        Err(ModalError::MassNotPositiveDefinite)
+    );
+    let z = DMatrix::zeros(2, 2);
+    assert!(matches!(
+        modal_damping(&DMatrix::identity(3, 3), &k, &z, &[0.1]),
+        Err(ModalError::Dimension(_))
+    ));
+    assert_eq!(
+        modal_damping(&k, &k, &z, &[-0.1]),
+        Err(ModalError::InvalidRatio(-0.1))
+    );
+    let neg = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+    assert!(matches!(
+        natural_frequencies(&k, &neg),
+        Err(ModalError::StiffnessIndefinite(_))
+    ));
+    let nan = DMatrix::from_row_slice(2, 2, &[1.0, f64::NAN, f64::NAN, 1.0]);
+    assert_eq!(
+        natural_frequencies(&nan, &k),
+        Err(ModalError::NonFinite("mass"))
+    );
+    assert!(
+        assumed_modes(
+            &BeamParams {
+                ei: -1.0,
+                ..seed(0.0)
+            },
+            2
+        )
+        .is_err()
+    );
+}
