@@ -21,6 +21,12 @@
 //! Outputs: `ACTUATOR.angle` = θ, `LINK.tip.position` = l θ + Σ φₖ(l) qₖ,
 //! `LINK.tip.slope` = θ + Σ φₖ'(l) qₖ, and their `.rate`s.
 //!
+//! `ritz(degree = D)` also imposes w''(l) = 0 (the spec's rule, the natural condition of a
+//! free tip without payload inertia). With Jc > 0 the exact modes have EI w''(l) ≠ 0, so the
+//! method stays an upper bound but converges only algebraically (first mode 1.4e-3 high at
+//! D = 20 with Jc = 0.5 kg·m², against 1e-15 for Jc = 0); elements and user shapes do not
+//! impose it.
+//!
 //! Gravity (along −y) does not enter the linear matrices: V_g = g(∫ρ y + mc y(l)) is linear
 //! in the coordinates at rest, so its Hessian vanishes; its gradient is reported as
 //! [`Continuous::gravity_at_rest`] (rest is not an equilibrium under gravity).
@@ -40,6 +46,7 @@ use crate::model::*;
 use crate::sym::Expr;
 use num_rational::BigRational;
 use num_traits::Zero;
+use std::collections::BTreeMap;
 
 /// The linear model of a single continuous link, ready for numerical analysis.
 #[derive(Clone, Debug)]
@@ -79,7 +86,8 @@ pub struct Quadrature {
     /// on smooth shapes (see `shapes` for what is guaranteed).
     pub error_estimate: f64,
     /// Parameters whose file values are baked into the numeric entries (those the shapes
-    /// and the link length read): varying them (a sweep) does not change those entries.
+    /// and the link length read, and those they are computed from), ascending: varying them
+    /// (a sweep) does not change those entries.
     /// ρ, EI, mc, Jc, Ir, cr and the gear stay symbolic.
     pub frozen: Vec<usize>,
 }
@@ -454,11 +462,11 @@ pub fn element_matrices(rho: &Expr, ei: &Expr, h: &Expr) -> ([[Expr; 4]; 4], [[E
 fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
     let hi = poly::hermite_integrals();
     let dofs = 2 * n;
-    let zero = BigRational::zero;
-    let mut mass = vec![vec![zero(); dofs]; dofs];
-    let mut stiff = vec![vec![zero(); dofs]; dofs];
-    let mut coupling = vec![zero(); dofs];
-    let mut area = vec![zero(); dofs];
+    // Banded sums (|i − j| ≤ 3): a dense rational matrix of 4000² entries would not fit.
+    let mut mass: BTreeMap<(usize, usize), BigRational> = BTreeMap::new();
+    let mut stiff: BTreeMap<(usize, usize), BigRational> = BTreeMap::new();
+    let mut coupling = vec![BigRational::zero(); dofs];
+    let mut area = vec![BigRational::zero(); dofs];
     for e in 1..=n {
         // Global coordinate of local dof a: node e−1 for a < 2, node e otherwise; node 0 is
         // clamped (w = w' = 0) and has none.
@@ -473,8 +481,8 @@ fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
             area[ga] += &hi.area[a];
             for b in 0..4 {
                 let Some(gb) = global(b) else { continue };
-                mass[ga][gb] += &hi.mass[a][b];
-                stiff[ga][gb] += &hi.stiffness[a][b];
+                *mass.entry((ga, gb)).or_default() += &hi.mass[a][b];
+                *stiff.entry((ga, gb)).or_default() += &hi.stiffness[a][b];
             }
         }
     }
@@ -490,6 +498,7 @@ fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
         el.coupling
             .push(&s.rho * hp(2 + sigma(g)) * q(&coupling[g]));
         el.area.push(&s.rho * hp(1 + sigma(g)) * q(&area[g]));
+        // Node N is the tip: w_N is y(l) − lθ, s_N is y'(l) − θ.
         let at_tip = g + 2 >= dofs;
         el.tip.push(if at_tip && g % 2 == 0 {
             Expr::one()
@@ -501,22 +510,14 @@ fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
         } else {
             Expr::zero()
         });
-        el.mass.push(
-            (0..dofs)
-                .map(|k| match mass[g][k].is_zero() {
-                    true => Expr::zero(),
-                    false => &s.rho * hp(1 + sigma(g) + sigma(k)) * q(&mass[g][k]),
-                })
-                .collect(),
-        );
-        el.stiffness.push(
-            (0..dofs)
-                .map(|k| match stiff[g][k].is_zero() {
-                    true => Expr::zero(),
-                    false => &s.ei * hp(sigma(g) + sigma(k) - 3) * q(&stiff[g][k]),
-                })
-                .collect(),
-        );
+    }
+    el.mass = vec![vec![Expr::zero(); dofs]; dofs];
+    el.stiffness = vec![vec![Expr::zero(); dofs]; dofs];
+    for ((i, j), r) in &mass {
+        el.mass[*i][*j] = &s.rho * hp(1 + sigma(*i) + sigma(*j)) * q(r);
+    }
+    for ((i, j), r) in &stiff {
+        el.stiffness[*i][*j] = &s.ei * hp(sigma(*i) + sigma(*j) - 3) * q(r);
     }
     el
 }
@@ -536,21 +537,39 @@ fn assemble(
     let n = ne + 1;
     let zeros = |r: usize, c: usize| vec![vec![Expr::zero(); c]; r];
     let (l, mc, jc) = (&s.l, &s.mc, &s.jc);
-    let mut mass = zeros(n, n);
-    let mut stiffness = zeros(n, n);
-    let mut damping = zeros(n, n);
-    mass[0][0] = &s.ir + &s.rho * l.powi(3) * Expr::rational(1, 3) + mc * l.powi(2) + jc;
-    for j in 0..ne {
-        let m0 = &el.coupling[j] + mc * l * &el.tip[j] + jc * &el.tip_slope[j];
-        mass[0][j + 1] = m0.clone();
-        mass[j + 1][0] = m0;
-        for k in 0..ne {
-            mass[j + 1][k + 1] = &el.mass[j][k]
-                + mc * &el.tip[j] * &el.tip[k]
-                + jc * &el.tip_slope[j] * &el.tip_slope[k];
-            stiffness[j + 1][k + 1] = el.stiffness[j][k].clone();
+    // Row and column 0 are θ; the elastic blocks are moved in, not copied (elements(N) has
+    // (2N)² entries).
+    let m0: Vec<Expr> = (0..ne)
+        .map(|j| &el.coupling[j] + mc * l * &el.tip[j] + jc * &el.tip_slope[j])
+        .collect();
+    let mut mass: Vec<Vec<Expr>> = Vec::with_capacity(n);
+    mass.push(
+        std::iter::once(&s.ir + &s.rho * l.powi(3) * Expr::rational(1, 3) + mc * l.powi(2) + jc)
+            .chain(m0.iter().cloned())
+            .collect(),
+    );
+    for (j, row) in el.mass.into_iter().enumerate() {
+        mass.push(std::iter::once(m0[j].clone()).chain(row).collect());
+    }
+    // The payload: mc φⱼ(l)φₖ(l) + Jc φⱼ'(l)φₖ'(l), only where the tip values are not zero.
+    let nonzero = |v: &[Expr]| -> Vec<usize> { (0..ne).filter(|&k| !v[k].is_zero()).collect() };
+    for (c, v) in [(mc, &el.tip), (jc, &el.tip_slope)] {
+        if c.is_zero() {
+            continue;
+        }
+        let nz = nonzero(v);
+        for &j in &nz {
+            for &k in &nz {
+                mass[j + 1][k + 1] = &mass[j + 1][k + 1] + c * &v[j] * &v[k];
+            }
         }
     }
+    let mut stiffness: Vec<Vec<Expr>> = Vec::with_capacity(n);
+    stiffness.push(vec![Expr::zero(); n]);
+    for row in el.stiffness {
+        stiffness.push(std::iter::once(Expr::zero()).chain(row).collect());
+    }
+    let mut damping = zeros(n, n);
     damping[0][0] = s.cr.clone();
     let mut input = zeros(n, model.inputs.len());
     for (col, inp) in model.inputs.iter().enumerate() {

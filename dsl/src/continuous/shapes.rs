@@ -140,6 +140,8 @@ fn at(p: &[Expr], l: &Expr) -> Expr {
 }
 
 /// A number as an expression: the shortest decimal that reads back as the same f64.
+/// Callers pass finite values only (quadrature sums of finite samples, checked tip values,
+/// parameter values).
 fn number(v: f64) -> Expr {
     Expr::decimal(&format!("{v:e}")).unwrap_or_default()
 }
@@ -451,8 +453,19 @@ pub(super) fn shapes(
             (None, Some((num, _))) => {
                 el.coupling.push(&s.rho * number(num.x_phi[j]));
                 el.area.push(&s.rho * number(num.phi[j]));
-                el.tip.push(number(lowered[j].eval(&env(l))));
-                el.tip_slope.push(number(d1[j].eval(&env(l))));
+                let (w, dw) = (lowered[j].eval(&env(l)), d1[j].eval(&env(l)));
+                if !(w.is_finite() && dw.is_finite()) {
+                    return Err(Diagnostic::error(
+                        exprs[j].span,
+                        format!(
+                            "shape function {} or its slope is not finite at the tip",
+                            j + 1
+                        ),
+                        "not defined at x = length",
+                    ));
+                }
+                el.tip.push(number(w));
+                el.tip_slope.push(number(dw));
             }
             (None, None) => unreachable!("quadrature runs whenever a shape is not polynomial"),
         }
@@ -486,9 +499,20 @@ pub(super) fn shapes(
                 Var::Param(i) => Some(i as usize),
                 _ => None,
             })
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
             .collect();
+        // And every parameter those are computed from.
+        let mut k = 0;
+        while k < frozen.len() {
+            for &d in &model.params[frozen[k]].deps {
+                if !frozen.contains(&d) {
+                    frozen.push(d);
+                }
+            }
+            k += 1;
+        }
         frozen.sort_unstable();
-        frozen.dedup();
         q.frozen = frozen;
         q
     });
