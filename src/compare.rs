@@ -171,9 +171,9 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
 
 fn pct(e: &Option<f64>) -> String {
     match e {
-        None => "      —".into(),
-        Some(e) if e.abs() < 1e-9 => "     0%".into(),
-        Some(e) => format!("{:>+7.2}%", 100.0 * e).replace("+0.00%", " <0.01%"),
+        None => format!("{:>9}", "—"),
+        Some(e) if e.abs() < 1e-12 => format!("{:>9}", "<1e-12"),
+        Some(e) => format!("{e:>+9.1e}"),
     }
 }
 
@@ -188,15 +188,17 @@ fn findings(c: &Comparison) -> Vec<String> {
             .is_some_and(|e| e.abs() < 0.05)
     };
     let lumped: Vec<&Row> = c.rows.iter().filter(|r| r.family == "lumped").collect();
-    for k in 0..COMPARED {
-        if let Some(r) = lumped.iter().find(|r| good(r, k)) {
-            out.push(format!(
-                "lumped: mode {} is within 5% from {} joints on ({} dof)",
-                k + 1,
-                r.dof - 1,
-                r.dof
-            ));
-        }
+    if let Some(most) = lumped.last() {
+        let needs: Vec<String> = (0..COMPARED)
+            .map(|k| match lumped.iter().find(|r| good(r, k)) {
+                Some(r) => format!("mode {} from {} joint(s)", k + 1, r.dof - 1),
+                None => format!("mode {} not by {} joints", k + 1, most.dof - 1),
+            })
+            .collect();
+        out.push(format!(
+            "lumped (the seed: N+1 joints for N good modes): within 5% of exact, {}",
+            needs.join(", ")
+        ));
     }
     let exact_modes = c
         .rows
@@ -252,7 +254,7 @@ pub fn text(c: &Comparison) -> String {
     let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
     let _ = writeln!(
         s,
-        "\n{:<12} {:>4}  {:>8} {:>8} {:>8}   {:>8} {:>8} {:>8}  {:>9}",
+        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
         "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
     );
     for r in &c.rows {
@@ -284,7 +286,7 @@ pub fn text(c: &Comparison) -> String {
     let errs: Vec<String> = seed
         .iter()
         .zip(&c.exact_frequencies)
-        .map(|(w, e)| pct(&Some(rel(*w, *e))))
+        .map(|(w, e)| format!("{:+.1}%", 100.0 * rel(*w, *e)))
         .collect();
     let _ = writeln!(
         s,

@@ -151,8 +151,85 @@ pub fn numeric(model: &Model, coords: Vec<String>, lin: &Linear) -> Result<Numer
     })
 }
 
-/// Derive and linearise a model about rest, and evaluate it.
+fn modal(e: flexdyn_runtime::modal::ModalError) -> Failure {
+    Failure::Numeric(e.to_string())
+}
+
+/// Derive and linearise a model about rest, and evaluate it. Lumped and rigid chains go
+/// through the symbolic Lagrangian derivation; `ritz` and `elements` links through the
+/// symbolic mass and stiffness integrals; `modes(N)` through the exact eigenfunctions at the
+/// file's values. Modal damping ratios are applied in the modal basis.
 pub fn linear_model(model: &Model) -> Result<NumericModel, Failure> {
+    use flexdyn_dsl::continuous;
+    let method = model
+        .links
+        .iter()
+        .map(|l| &l.method)
+        .find(|m| !matches!(m, Discretization::Rigid | Discretization::Lumped { .. }));
+    match method {
+        None => lumped_model(model),
+        Some(Discretization::Modes(n)) => {
+            let bv = continuous::beam_values(model)?;
+            let am = flexdyn_runtime::modal::assumed_modes(
+                &flexdyn_runtime::modal::BeamParams {
+                    ir: bv.ir,
+                    cr: bv.cr,
+                    rho: bv.rho,
+                    l: bv.length,
+                    ei: bv.ei,
+                    mc: bv.mc,
+                    jc: bv.jc,
+                    gear: bv.gear,
+                },
+                *n,
+            )
+            .map_err(modal)?;
+            use flexdyn_runtime::modal::ModalOutput;
+            let outputs: Vec<(ModalOutput, bool)> = bv
+                .outputs
+                .iter()
+                .map(|(s, rate)| {
+                    let o = match s {
+                        continuous::BeamSignal::RotorAngle => ModalOutput::RotorAngle,
+                        continuous::BeamSignal::TipPosition => ModalOutput::TipPosition,
+                        continuous::BeamSignal::TipSlope => ModalOutput::TipSlope,
+                    };
+                    (o, *rate)
+                })
+                .collect();
+            let (cq, cv) = am.output_matrices(&outputs);
+            let d = flexdyn_runtime::modal::modal_damping(
+                &am.mass,
+                &am.stiffness,
+                &am.damping,
+                &bv.modal_damping,
+            )
+            .map_err(modal)?;
+            let mut coords = vec![format!("{}.rigid", bv.link)];
+            coords.extend((1..=*n).map(|k| format!("{}.mode{k}", bv.link)));
+            Ok(NumericModel {
+                coords,
+                inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
+                outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+                m: am.mass,
+                d,
+                k: am.stiffness,
+                b: am.input,
+                cq,
+                cv,
+            })
+        }
+        Some(_) => {
+            let c = continuous::linear_continuous(model)?;
+            let mut nm = numeric(model, c.coords.clone(), &c.linear)?;
+            nm.d = flexdyn_runtime::modal::modal_damping(&nm.m, &nm.k, &nm.d, &c.modal_damping)
+                .map_err(modal)?;
+            Ok(nm)
+        }
+    }
+}
+
+fn lumped_model(model: &Model) -> Result<NumericModel, Failure> {
     let d = derive::derive(model)?;
     if !d.gravity_potential.is_zero() {
         let p = model.param_values();

@@ -1644,7 +1644,8 @@ impl Checker {
             let l = length.map_or(1.0, |l| l.value);
             let (w0, dw0) = crate::shape::value_and_slope(e, &self.param_index, &self.values, 0.0);
             let (wl, _) = crate::shape::value_and_slope(e, &self.param_index, &self.values, l);
-            let scale = wl.abs().max(1e-300);
+            // Scale by the tip value, or by l² when the shape vanishes at the tip (x²(l − x)).
+            let scale = wl.abs().max(l * l * 1e-6).max(1e-300);
             let fails = if !w0.is_finite() || !dw0.is_finite() {
                 Some("it is not defined at x = 0".to_string())
             } else if w0.abs() > 1e-12 * scale {
@@ -1655,8 +1656,8 @@ impl Checker {
                 Some(format!(
                     "w'(0) = {dw0:.4e}, but it must be 0: the rigid rotation is the link's own coordinate"
                 ))
-            } else if wl == 0.0 || !wl.is_finite() {
-                Some("it is zero or undefined at the tip, so it carries no deflection".to_string())
+            } else if !wl.is_finite() {
+                Some("it is undefined at the tip".to_string())
             } else {
                 None
             };

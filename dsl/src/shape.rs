@@ -85,7 +85,8 @@ fn eval(e: &Expr, index: &HashMap<String, usize>, values: &[f64], x: f64) -> Dua
                 "abs" => (a.0.abs(), a.0.signum()),
                 _ => return nan,
             };
-            Dual(v, d * a.1)
+            // A flat argument contributes nothing, even where f' is infinite (sqrt at 0).
+            Dual(v, if a.1 == 0.0 { 0.0 } else { d * a.1 })
         }
     }
 }

@@ -216,6 +216,9 @@ fn shape_functions_are_validated() {
     };
     assert!(shapes("x^2, x^3, (x/l)^4 * 1 [m^2]").is_empty());
     assert!(shapes("1 - cos(pi*x/(2*l))").is_empty());
+    // Admissible although zero at the tip, and with an infinite f' on a flat argument.
+    assert!(shapes("x^2 * (l - x) / 1 [m]").is_empty());
+    assert!(shapes("sqrt(x^4)").is_empty());
     assert!(shapes("x^2 + 1 [m^2]")[0].contains("w(0)"));
     assert!(shapes("x^2, x * 1 [m]")[0].contains("w'(0)"));
     assert!(shapes("sin(pi*x/l)")[0].contains("w'(0)"));
