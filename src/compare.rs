@@ -320,6 +320,15 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
             }
         }
     }
+    // The seed's chapter V figures (one quintic element: 4 dof), labelled as the seed's.
+    series.push((
+        "seed ch. V as printed (rotation counted twice)".to_string(),
+        SEED_CHAPTER_V
+            .iter()
+            .zip(&c.exact_frequencies)
+            .map(|(w, e)| (4.0, rel(*w, *e).abs()))
+            .collect(),
+    ));
     let svg = crate::plot::convergence_svg(
         &format!(
             "{}: relative frequency error against degrees of freedom",
@@ -350,31 +359,52 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         .iter()
         .map(|w| exact_response(&beam, &signal, *w))
         .collect::<Result<_, _>>()?;
-    let mut curves = vec![("exact".to_string(), exact)];
+    // One overlay per family with every order (the seed's figures 3.14–3.33, 4.2–4.3,
+    // 5.6–5.8), and one with each family's highest order.
+    let mut best = vec![("exact".to_string(), exact.clone())];
     for fam in ["lumped", "modes", "ritz", "elements"] {
-        let Some(r) = c.rows.iter().rev().find(|r| r.family == fam) else {
+        let mut curves = vec![("exact".to_string(), exact.clone())];
+        for r in c.rows.iter().filter(|r| r.family == fam) {
+            let Some((_, method)) = schedule().into_iter().find(|(_, d)| d.label() == r.method)
+            else {
+                continue;
+            };
+            let nm = undamped(&linear_model(&model.clone().with_method(&method))?);
+            let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)?;
+            // At a model's own undamped resonance the response is infinite: leave the point out.
+            let g: Vec<C64> = omega
+                .iter()
+                .map(|w| {
+                    flexdyn_runtime::linear::frequency_response(&sys, 0, col, *w)
+                        .unwrap_or(C64::new(f64::NAN, f64::NAN))
+                })
+                .collect();
+            curves.push((r.method.clone(), g));
+        }
+        if curves.len() == 1 {
             continue;
-        };
-        let method = schedule()
-            .into_iter()
-            .find(|(_, d)| d.label() == r.method)
-            .map(|(_, d)| d);
-        let Some(method) = method else { continue };
-        let nm = undamped(&linear_model(&model.clone().with_method(&method))?);
-        let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)?;
-        let g: Vec<C64> = omega
-            .iter()
-            .map(|w| flexdyn_runtime::linear::frequency_response(&sys, 0, col, *w))
-            .collect::<Result<_, _>>()?;
-        curves.push((r.method.clone(), g));
+        }
+        if let Some(last) = curves.last() {
+            best.push(last.clone());
+        }
+        let svg = crate::plot::overlay_svg(
+            &format!(
+                "{}: colocated Bode, {fam} against the exact solution",
+                c.model
+            ),
+            &omega,
+            &curves,
+        )
+        .map_err(Failure::Numeric)?;
+        written.push(write_file(dir, &format!("bode_overlay_{fam}.svg"), &svg)?);
     }
     let svg = crate::plot::overlay_svg(
         &format!(
-            "{}: colocated Bode, each method against the exact solution",
+            "{}: colocated Bode, each method's highest order against the exact solution",
             c.model
         ),
         &omega,
-        &curves,
+        &best,
     )
     .map_err(Failure::Numeric)?;
     written.push(write_file(dir, "bode_overlay_colocated.svg", &svg)?);

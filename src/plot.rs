@@ -111,7 +111,7 @@ fn draw(
     Ok(())
 }
 
-const PALETTE: [RGBColor; 8] = [
+const PALETTE: [RGBColor; 13] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -120,6 +120,11 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+    RGBColor(0, 0, 128),
+    RGBColor(128, 0, 0),
+    RGBColor(0, 0, 0),
 ];
 
 /// Log–log lines of (degrees of freedom, relative error), one per named series.
@@ -157,9 +162,16 @@ pub fn convergence_svg(
                 .configure_mesh()
                 .x_desc("degrees of freedom")
                 .y_desc("|relative error|")
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
                 .draw()?;
             for (i, (name, p)) in series.iter().enumerate() {
-                let c = PALETTE[i % PALETTE.len()];
+                // The last series (the seed's figures) is drawn black.
+                let c = if i + 1 == series.len() {
+                    BLACK
+                } else {
+                    PALETTE[i % (PALETTE.len() - 1)]
+                };
                 chart
                     .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))?
                     .label(name)
@@ -213,6 +225,7 @@ pub fn overlay_svg(
                 .configure_mesh()
                 .x_desc("ω (rad/s)")
                 .y_desc("magnitude (dB)")
+                .x_label_formatter(&|v| format!("{v}"))
                 .draw()?;
             for (i, (name, v)) in db.iter().enumerate() {
                 let c = if i == 0 {
@@ -223,7 +236,11 @@ pub fn overlay_svg(
                 let width = if i == 0 { 3 } else { 1 };
                 chart
                     .draw_series(LineSeries::new(
-                        omega.iter().zip(v).map(|(w, m)| (*w, *m)),
+                        omega
+                            .iter()
+                            .zip(v)
+                            .filter(|(_, m)| m.is_finite())
+                            .map(|(w, m)| (*w, *m)),
                         c.stroke_width(width),
                     ))?
                     .label(name)
