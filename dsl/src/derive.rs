@@ -497,6 +497,7 @@ impl Derived {
     }
 
     /// Kinetic energy T = ½ q̇ᵀ M(q) q̇.
+    #[allow(clippy::needless_range_loop)] // i, j are coordinate numbers, not just indices.
     pub fn kinetic_energy(&self) -> Expr {
         let m = self.mass_matrix();
         let n = self.dof();
@@ -504,7 +505,7 @@ impl Derived {
         for i in 0..n {
             for j in 0..n {
                 if !m[i][j].is_zero() {
-                    t = t + &m[i][j] * Expr::rate(i as u32) * Expr::rate(j as u32);
+                    t += &m[i][j] * Expr::rate(i as u32) * Expr::rate(j as u32);
                 }
             }
         }
@@ -518,7 +519,7 @@ impl Derived {
         for i in 0..n {
             for j in 0..n {
                 if !self.stiffness[i][j].is_zero() {
-                    v = v + &self.stiffness[i][j]
+                    v += &self.stiffness[i][j]
                         * Expr::coord(i as u32)
                         * Expr::coord(j as u32)
                         * Expr::rational(1, 2);

@@ -63,7 +63,7 @@ pub fn lower(model: &Model, e: &ast::Expr, b: &Bindings) -> Result<Expr, Diagnos
                 };
                 let r = Expr::rational(def.factor.num, def.factor.den)
                     * Expr::pi().powi(i64::from(def.factor.pi));
-                f = f * r.powi(i64::from(t.exp));
+                f *= r.powi(i64::from(t.exp));
             }
             rec(a)? * f
         }

@@ -2,6 +2,9 @@
 //! (eq. 3.15), the geometry assembled numerically, and Lagrange's equations applied to T
 //! by symbolic differentiation.
 
+// Index loops mirror the formulas' subscripts.
+#![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+
 use super::*;
 use crate::sym::Env;
 
