@@ -4,6 +4,8 @@ use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod codegen_cmd;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "flexdyn",
@@ -90,8 +92,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Print the Rust code that `flexdyn::model!` generates for the model. [not built yet]
-    Codegen { file: PathBuf },
+    /// Print the Rust code that `flexdyn::model!` generates for the model.
+    Codegen {
+        file: PathBuf,
+        /// Print the operation count of each generated function instead of the code.
+        #[arg(long)]
+        stats: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -103,7 +110,7 @@ fn main() -> ExitCode {
         Command::Compare { .. } => not_built("compare"),
         Command::Sweep { .. } => not_built("sweep"),
         Command::Fit { .. } => not_built("fit"),
-        Command::Codegen { .. } => not_built("codegen"),
+        Command::Codegen { file, stats } => codegen_cmd::codegen(&file, stats),
     }
 }
 

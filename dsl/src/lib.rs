@@ -8,6 +8,7 @@
 
 pub mod ast;
 pub mod check;
+pub mod codegen;
 pub mod derive;
 pub mod diag;
 pub mod lower;

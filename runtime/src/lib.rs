@@ -2,3 +2,4 @@
 //! the exact transcendental solution out. The runtime never parses text.
 
 pub mod exact;
+pub mod model;

@@ -1,0 +1,503 @@
+//! Codegen stage of the pipeline: the derived equations of motion as Rust source. The
+//! `model!` macro is a thin shim over [`generate`], and `flexdyn codegen` prints
+//! [`generate_pretty`], so both show the same code.
+//!
+//! The generated module, for a model `arm`:
+//! ```text
+//! pub mod arm {
+//!     pub const NAME, DOF, NU, NY, NX; COORDINATES, INPUTS, OUTPUTS
+//!     pub struct Params { one f64 per independent parameter }   // + Default, + derived methods
+//!     pub fn mass_matrix(&Params, &q) -> SMatrix<DOF, DOF>        // M(q), full and nonlinear
+//!     pub fn h(&Params, &q, &qd) -> SVector<DOF>                  // Coriolis and centrifugal
+//!     pub fn gravity(&Params, &q) -> SVector<DOF>                 // ∂V_g/∂q
+//!     pub fn stiffness_matrix, damping_matrix, gravity_stiffness_matrix (&Params)
+//!     pub fn input_matrix(&Params) -> SMatrix<DOF, NU>
+//!     pub fn output_position_matrix, output_rate_matrix (&Params) -> SMatrix<NY, DOF>
+//!     pub fn outputs(&Params, &q, &qd) -> SVector<NY>            // y(q, q̇), nonlinear
+//!     pub fn state_space(&Params) -> Result<StateSpace, ModelError>
+//!     impl flexdyn::runtime::model::MechanicalModel for Params
+//! }
+//! ```
+//! M(q) q̈ + h(q, q̇) + D q̇ + K q + gravity(q) = B u. Every function is straight-line code
+//! from one sym tape (`let tN = …;`, common subexpressions shared).
+
+mod emit;
+mod params;
+
+use proc_macro2::{Ident, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::derive::{Derived, derive};
+use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span};
+use crate::model::{Discretization, Model};
+use crate::sym::{Expr, Var};
+use emit::{Load, Spelling, index, straight_line};
+
+/// The generated code and what it costs.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    pub tokens: TokenStream,
+    /// Operation count of every generated function, in the order they appear.
+    pub stats: Vec<FunctionStats>,
+}
+
+/// Arithmetic operations and elementary-function calls in one generated function.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FunctionStats {
+    pub name: String,
+    pub ops: usize,
+}
+
+/// The module for `model` (see the module docs). `source` names the file in the generated
+/// documentation and in diagnostics.
+pub fn generate(model: &Model, source: &SourceFile) -> Result<TokenStream, Diagnostics> {
+    generate_with_stats(model, source).map(|g| g.tokens)
+}
+
+/// [`generate`], printed by prettyplease.
+pub fn generate_pretty(model: &Model, source: &SourceFile) -> Result<String, Diagnostics> {
+    let tokens = generate(model, source)?;
+    pretty(&tokens).map_err(|e| {
+        Diagnostics(vec![Diagnostic::error(
+            Span::default(),
+            format!("internal error: the generated code does not parse: {e}"),
+            "while generating code for this model",
+        )])
+    })
+}
+
+/// Format generated tokens as a Rust file.
+pub fn pretty(tokens: &TokenStream) -> Result<String, syn::Error> {
+    syn::parse2::<syn::File>(tokens.clone()).map(|f| prettyplease::unparse(&f))
+}
+
+/// Every link whose method the derivation cannot handle, as located errors (all of them).
+fn unsupported(model: &Model) -> Diagnostics {
+    let mut d = Diagnostics::default();
+    for link in &model.links {
+        if !matches!(
+            link.method,
+            Discretization::Rigid | Discretization::Lumped { .. }
+        ) {
+            d.push(
+                Diagnostic::error(
+                    link.span,
+                    format!(
+                        "code generation supports lumped and rigid links only; link `{}` is discretised by {}",
+                        link.name,
+                        link.method.label()
+                    ),
+                    "not lumped or rigid",
+                )
+                .with_help("use `discretize = lumped(joints = N)` or `rigid` for generated code"),
+            );
+        }
+    }
+    d
+}
+
+/// What the arguments of one generated function are.
+#[derive(Clone, Copy)]
+struct Args {
+    q: bool,
+    qd: bool,
+}
+
+struct Names<'a> {
+    model: &'a Model,
+    params: &'a [Ident],
+    args: Args,
+}
+
+impl Spelling for Names<'_> {
+    fn load(&self, v: Var) -> Option<Load> {
+        match v {
+            Var::Param(i) => {
+                let i = i as usize;
+                let name = self.params.get(i)?;
+                Some(if params::is_independent(self.model.params.get(i)?) {
+                    Load::Inline(quote!(p.#name))
+                } else {
+                    Load::Bound(quote!(p.#name()))
+                })
+            }
+            Var::Coord(i) if self.args.q => {
+                let i = index(i as usize);
+                Some(Load::Inline(quote!(q[#i])))
+            }
+            Var::Rate(i) if self.args.qd => {
+                let i = index(i as usize);
+                Some(Load::Inline(quote!(qd[#i])))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// One generated function returning a matrix (a vector is one column).
+struct Function {
+    name: &'static str,
+    doc: String,
+    args: Args,
+    rows: TokenStream,
+    cols: TokenStream,
+    /// Row-major entries.
+    entries: Vec<Vec<Expr>>,
+}
+
+fn var_text(model: &Model, d: &Derived, v: Var) -> String {
+    match v {
+        Var::Param(i) => model
+            .params
+            .get(i as usize)
+            .map_or_else(|| format!("parameter {i}"), |p| format!("`{}`", p.name)),
+        Var::Coord(i) => format!("the coordinate q[{i}] ({})", d.coords[i as usize]),
+        Var::Rate(i) => format!("the rate qd[{i}] ({})", d.coords[i as usize]),
+        Var::Time => "time `t`".into(),
+    }
+}
+
+fn function(
+    f: &Function,
+    model: &Model,
+    d: &Derived,
+    param_names: &[Ident],
+) -> Result<(TokenStream, usize), Diagnostic> {
+    let flat: Vec<Expr> = f.entries.iter().flatten().cloned().collect();
+    let names = Names {
+        model,
+        params: param_names,
+        args: f.args,
+    };
+    let code = straight_line(&flat, &names).map_err(|v| {
+        Diagnostic::error(
+            Span::default(),
+            format!(
+                "internal error: `{}` would read {}, which it has no argument for",
+                f.name,
+                var_text(model, d, v)
+            ),
+            "while generating code for this model",
+        )
+    })?;
+    let cols_n = f.entries.first().map_or(0, Vec::len);
+    let mut sets = TokenStream::new();
+    for (k, e) in flat.iter().enumerate() {
+        if e.is_zero() {
+            continue;
+        }
+        let (i, j) = (index(k / cols_n.max(1)), index(k % cols_n.max(1)));
+        let value = &code.values[k];
+        sets.extend(quote!(m[(#i, #j)] = #value;));
+    }
+    let body = &code.body;
+    let (rows, cols) = (&f.rows, &f.cols);
+    let name = format_ident!("{}", f.name);
+    let doc = doc_lines(&f.doc);
+    let ty = if f.cols.to_string() == "1" {
+        quote!(::flexdyn::nalgebra::SVector::<f64, #rows>)
+    } else {
+        quote!(::flexdyn::nalgebra::SMatrix::<f64, #rows, #cols>)
+    };
+    let q = f
+        .args
+        .q
+        .then(|| quote!(q: &::flexdyn::nalgebra::SVector<f64, DOF>,));
+    let qd = f
+        .args
+        .qd
+        .then(|| quote!(qd: &::flexdyn::nalgebra::SVector<f64, DOF>,));
+    let tokens = quote! {
+        #doc
+        #[must_use]
+        pub fn #name(p: &Params, #q #qd) -> #ty {
+            #body
+            let mut m = #ty::zeros();
+            #sets
+            m
+        }
+    };
+    Ok((tokens, code.ops))
+}
+
+/// `#[doc]` attributes, one per line, so that the code prints as `///` comments.
+pub(crate) fn doc_lines(text: &str) -> TokenStream {
+    text.lines()
+        .map(|l| {
+            let l = format!(" {}", l.trim_start());
+            quote!(#[doc = #l])
+        })
+        .collect()
+}
+
+fn column(v: Vec<Expr>) -> Vec<Vec<Expr>> {
+    v.into_iter().map(|e| vec![e]).collect()
+}
+
+fn sub(a: &[Vec<Expr>], b: &[Vec<Expr>]) -> Vec<Vec<Expr>> {
+    a.iter()
+        .zip(b)
+        .map(|(ra, rb)| ra.iter().zip(rb).map(|(x, y)| x - y).collect())
+        .collect()
+}
+
+fn str_array(items: &[String]) -> TokenStream {
+    quote!([#(#items),*])
+}
+
+/// [`generate`] with the operation count of each function.
+pub fn generate_with_stats(model: &Model, source: &SourceFile) -> Result<Generated, Diagnostics> {
+    let bad = unsupported(model);
+    if bad.has_errors() {
+        return Err(bad);
+    }
+    let d = derive(model).map_err(|e| Diagnostics(vec![e]))?;
+    let lin = d.linearize();
+    let param_names = params::param_idents(model);
+    let mut taken = std::collections::HashSet::new();
+    let module = params::ident(&model.name, &mut taken);
+
+    let (p, pq, pqqd) = (
+        Args {
+            q: false,
+            qd: false,
+        },
+        Args { q: true, qd: false },
+        Args { q: true, qd: true },
+    );
+    let dof = quote!(DOF);
+    let (nu, ny, one) = (quote!(NU), quote!(NY), quote!(1));
+    let functions = [
+        Function {
+            name: "mass_matrix",
+            doc: " M(q): the full nonlinear mass matrix, M_ij = C_ij cos(q_i − q_j) + J_ij.".into(),
+            args: pq,
+            rows: dof.clone(),
+            cols: dof.clone(),
+            entries: d.mass_matrix(),
+        },
+        Function {
+            name: "h",
+            doc: " h(q, q̇): Coriolis and centrifugal terms, h_i = Σ_j C_ij sin(q_i − q_j) q̇_j²."
+                .into(),
+            args: pqqd,
+            rows: dof.clone(),
+            cols: one.clone(),
+            entries: column(d.velocity_terms()),
+        },
+        Function {
+            name: "gravity",
+            doc: " ∂V_g/∂q: the gravity terms of the equations (zero without `gravity`).".into(),
+            args: pq,
+            rows: dof.clone(),
+            cols: one.clone(),
+            entries: column(d.gravity_forces()),
+        },
+        Function {
+            name: "stiffness_matrix",
+            doc: " K: fictitious-joint springs and reducer elasticity.".into(),
+            args: p,
+            rows: dof.clone(),
+            cols: dof.clone(),
+            entries: d.stiffness.clone(),
+        },
+        Function {
+            name: "gravity_stiffness_matrix",
+            doc: " ∂²V_g/∂q² at rest: what gravity adds to K in the linearisation.".into(),
+            args: p,
+            rows: dof.clone(),
+            cols: dof.clone(),
+            entries: sub(&lin.stiffness, &d.stiffness),
+        },
+        Function {
+            name: "damping_matrix",
+            doc: " D: rotor viscous friction and joint damping.".into(),
+            args: p,
+            rows: dof.clone(),
+            cols: dof.clone(),
+            entries: d.damping.clone(),
+        },
+        Function {
+            name: "input_matrix",
+            doc: " B: column j is the generalised force of input j per unit.".into(),
+            args: p,
+            rows: dof.clone(),
+            cols: nu.clone(),
+            entries: d.input.clone(),
+        },
+        Function {
+            name: "output_position_matrix",
+            doc: " Cq: the linearised outputs' dependence on q (y = Cq q + Cv q̇ about rest)."
+                .into(),
+            args: p,
+            rows: ny.clone(),
+            cols: dof.clone(),
+            entries: lin.cq.clone(),
+        },
+        Function {
+            name: "output_rate_matrix",
+            doc: " Cv: the linearised outputs' dependence on q̇ (`.rate` outputs).".into(),
+            args: p,
+            rows: ny.clone(),
+            cols: dof.clone(),
+            entries: lin.cv.clone(),
+        },
+        Function {
+            name: "outputs",
+            doc: " y(q, q̇): every output, nonlinear (a tip position is Σ a_i sin q_i).".into(),
+            args: pqqd,
+            rows: ny.clone(),
+            cols: one.clone(),
+            entries: column(d.outputs.clone()),
+        },
+    ];
+    let mut errors = Diagnostics::default();
+    let mut code = TokenStream::new();
+    let mut stats = Vec::new();
+    for f in &functions {
+        match function(f, model, &d, &param_names) {
+            Ok((tokens, ops)) => {
+                code.extend(tokens);
+                stats.push(FunctionStats {
+                    name: f.name.to_string(),
+                    ops,
+                });
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    if errors.has_errors() {
+        return Err(errors);
+    }
+
+    let n = index(d.dof());
+    let (n_u, n_y) = (index(d.inputs.len()), index(d.output_names.len()));
+    let n_x = index(2 * d.dof());
+    let params = params::params(model, source, &param_names);
+    let (coords, inputs, outputs) = (
+        str_array(&d.coords),
+        str_array(&d.inputs),
+        str_array(&d.output_names),
+    );
+    let name = &model.name;
+    let module_doc = doc_lines(&format!(
+        "The equations of motion of `{name}` ({}), generated by flexdyn:\n\
+         M(q) q̈ + h(q, q̇) + D q̇ + K q + gravity(q) = B u, y = outputs(q, q̇).\n\
+         Coordinates: {}.",
+        source.name,
+        d.coords.join(", ")
+    ));
+    let doc_coords = format!(
+        " Generalised coordinates, in the order of `q`: {}.",
+        d.coords.join(", ")
+    );
+    let tokens = quote! {
+        #module_doc
+        #[allow(
+            non_snake_case,
+            non_upper_case_globals,
+            unused_variables,
+            unused_mut,
+            unused_parens,
+            clippy::all,
+            clippy::pedantic,
+            clippy::nursery
+        )]
+        pub mod #module {
+            /// The model's name in its file.
+            pub const NAME: &str = #name;
+            /// Degrees of freedom: the length of `q`.
+            pub const DOF: usize = #n;
+            /// Number of inputs (columns of `input_matrix`).
+            pub const NU: usize = #n_u;
+            /// Number of outputs (rows of the output matrices).
+            pub const NY: usize = #n_y;
+            /// States of the linearised model, x = [q, q̇].
+            pub const NX: usize = #n_x;
+            #[doc = #doc_coords]
+            pub const COORDINATES: [&str; DOF] = #coords;
+            /// Input names, in the order of the columns of `input_matrix`.
+            pub const INPUTS: [&str; NU] = #inputs;
+            /// Output names, in the order of the rows of the output matrices.
+            pub const OUTPUTS: [&str; NY] = #outputs;
+
+            #params
+
+            #code
+
+            /// The linearised model about rest as matrices of fixed size.
+            pub type StateSpace = ::flexdyn::runtime::model::FixedStateSpace<NX, NU, NY>;
+
+            /// The linearisation about rest, x = [q, q̇]: A = [[0, I], [−M⁻¹K, −M⁻¹D]],
+            /// B = [0; M⁻¹B], C = [Cq, Cv], D = 0, with K including gravity's stiffness.
+            /// Fails when M(0) is not positive definite or gravity holds the rest position
+            /// out of equilibrium.
+            pub fn state_space(
+                p: &Params,
+            ) -> ::core::result::Result<StateSpace, ::flexdyn::runtime::model::ModelError> {
+                let q0 = ::flexdyn::nalgebra::SVector::<f64, DOF>::zeros();
+                ::flexdyn::runtime::model::fixed_state_space(
+                    &mass_matrix(p, &q0),
+                    &damping_matrix(p),
+                    &(stiffness_matrix(p) + gravity_stiffness_matrix(p)),
+                    &input_matrix(p),
+                    &output_position_matrix(p),
+                    &output_rate_matrix(p),
+                    &gravity(p, &q0),
+                )
+            }
+
+            const _: () = {
+                use ::flexdyn::nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+                /// A slice as a coordinate vector; a missing entry reads as NaN, so a slice
+                /// of the wrong length shows in the result instead of panicking.
+                fn vector(x: &[f64]) -> SVector<f64, DOF> {
+                    SVector::from_fn(|i, _| x.get(i).copied().unwrap_or(f64::NAN))
+                }
+
+                fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+                    DMatrix::from_column_slice(R, C, m.as_slice())
+                }
+
+                fn column<const R: usize>(v: &SVector<f64, R>) -> DVector<f64> {
+                    DVector::from_column_slice(v.as_slice())
+                }
+
+                impl ::flexdyn::runtime::model::MechanicalModel for Params {
+                    fn name(&self) -> &str { NAME }
+                    fn dof(&self) -> usize { DOF }
+                    fn coordinates(&self) -> &[&str] { &COORDINATES }
+                    fn inputs(&self) -> &[&str] { &INPUTS }
+                    fn outputs(&self) -> &[&str] { &OUTPUTS }
+                    fn mass(&self, q: &[f64]) -> DMatrix<f64> {
+                        dynamic(&mass_matrix(self, &vector(q)))
+                    }
+                    fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
+                        column(&h(self, &vector(q), &vector(qd)))
+                    }
+                    fn gravity(&self, q: &[f64]) -> DVector<f64> {
+                        column(&gravity(self, &vector(q)))
+                    }
+                    fn stiffness(&self) -> DMatrix<f64> { dynamic(&stiffness_matrix(self)) }
+                    fn gravity_stiffness(&self) -> DMatrix<f64> {
+                        dynamic(&gravity_stiffness_matrix(self))
+                    }
+                    fn damping(&self) -> DMatrix<f64> { dynamic(&damping_matrix(self)) }
+                    fn input(&self) -> DMatrix<f64> { dynamic(&input_matrix(self)) }
+                    fn output_position(&self) -> DMatrix<f64> {
+                        dynamic(&output_position_matrix(self))
+                    }
+                    fn output_rate(&self) -> DMatrix<f64> { dynamic(&output_rate_matrix(self)) }
+                    fn output(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
+                        column(&outputs(self, &vector(q), &vector(qd)))
+                    }
+                }
+            };
+        }
+    };
+    Ok(Generated { tokens, stats })
+}
+
+#[cfg(test)]
+mod tests;

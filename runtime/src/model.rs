@@ -1,0 +1,429 @@
+//! Runtime stage, model interface: what a mechanical model offers the numerics, whether it
+//! was generated at compile time (`flexdyn::model!`) or is evaluated some other way.
+//!
+//! The equations are M(q) q̈ + h(q, q̇) + D q̇ + K q + g(q) = B u, with outputs y(q, q̇)
+//! linearised about rest as y = Cq q + Cv q̇. From these the trait provides the
+//! accelerations (for simulation), the state-space linearisation and its poles.
+
+#![allow(non_snake_case)] // A, B, C, D, M, K are the mathematics' names.
+
+use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector, Schur};
+use thiserror::Error;
+
+/// Why a model could not be evaluated, linearised or analysed.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ModelError {
+    #[error("{what} has {found} entries, expected {expected}")]
+    Length {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("the mass matrix is not positive definite (it cannot be inverted)")]
+    SingularMass,
+    #[error(
+        "rest (q = 0) is not an equilibrium: gravity exerts a generalised force of {force} there; \
+         linearisation about rest needs an equilibrium"
+    )]
+    NotAnEquilibrium { force: f64 },
+    #[error("the eigenvalue iteration did not converge")]
+    NoConvergence,
+    #[error("a matrix has non-finite entries")]
+    NotFinite,
+}
+
+/// Generalised forces at rest below this (N·m or N) count as an equilibrium; the same bound
+/// the command line uses.
+const EQUILIBRIUM: f64 = 1e-12;
+
+/// A linear state-space model x' = A x + B u, y = C x + D u, with x = [q, q̇].
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateSpace {
+    pub A: DMatrix<f64>,
+    pub B: DMatrix<f64>,
+    pub C: DMatrix<f64>,
+    pub D: DMatrix<f64>,
+}
+
+/// [`StateSpace`] with sizes known at compile time (what generated code returns).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixedStateSpace<const NX: usize, const NU: usize, const NY: usize> {
+    pub A: SMatrix<f64, NX, NX>,
+    pub B: SMatrix<f64, NX, NU>,
+    pub C: SMatrix<f64, NY, NX>,
+    pub D: SMatrix<f64, NY, NU>,
+}
+
+impl<const NX: usize, const NU: usize, const NY: usize> FixedStateSpace<NX, NU, NY> {
+    /// The same model with dynamically sized matrices.
+    pub fn to_dynamic(&self) -> StateSpace {
+        fn dy<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+            DMatrix::from_column_slice(R, C, m.as_slice())
+        }
+        StateSpace {
+            A: dy(&self.A),
+            B: dy(&self.B),
+            C: dy(&self.C),
+            D: dy(&self.D),
+        }
+    }
+}
+
+/// A planar mechanism's equations of motion. Slices of the wrong length are not a panic:
+/// the required methods read missing entries as NaN (so the result shows it), the provided
+/// ones return [`ModelError::Length`].
+pub trait MechanicalModel {
+    /// The model's name in its file.
+    fn name(&self) -> &str;
+    /// Degrees of freedom n.
+    fn dof(&self) -> usize;
+    /// Names of the n coordinates.
+    fn coordinates(&self) -> &[&str];
+    fn inputs(&self) -> &[&str];
+    fn outputs(&self) -> &[&str];
+    /// M(q), n×n.
+    fn mass(&self, q: &[f64]) -> DMatrix<f64>;
+    /// h(q, q̇): Coriolis and centrifugal terms.
+    fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> DVector<f64>;
+    /// g(q) = ∂V_g/∂q.
+    fn gravity(&self, q: &[f64]) -> DVector<f64>;
+    /// K (springs), n×n.
+    fn stiffness(&self) -> DMatrix<f64>;
+    /// ∂²V_g/∂q² at rest: gravity's part of the linearised stiffness.
+    fn gravity_stiffness(&self) -> DMatrix<f64>;
+    /// D, n×n.
+    fn damping(&self) -> DMatrix<f64>;
+    /// B, n×(inputs).
+    fn input(&self) -> DMatrix<f64>;
+    /// Cq, (outputs)×n.
+    fn output_position(&self) -> DMatrix<f64>;
+    /// Cv, (outputs)×n.
+    fn output_rate(&self) -> DMatrix<f64>;
+    /// y(q, q̇), nonlinear.
+    fn output(&self, q: &[f64], qd: &[f64]) -> DVector<f64>;
+
+    /// q̈ = M(q)⁻¹ (B u − h(q, q̇) − D q̇ − K q − g(q)).
+    fn acceleration(&self, q: &[f64], qd: &[f64], u: &[f64]) -> Result<DVector<f64>, ModelError> {
+        let n = self.dof();
+        length("q", q, n)?;
+        length("qd", qd, n)?;
+        length("u", u, self.inputs().len())?;
+        let (qv, qdv, uv) = (
+            DVector::from_column_slice(q),
+            DVector::from_column_slice(qd),
+            DVector::from_column_slice(u),
+        );
+        let rhs = self.input() * uv
+            - self.velocity_terms(q, qd)
+            - self.damping() * &qdv
+            - self.stiffness() * qv
+            - self.gravity(q);
+        let chol = self.mass(q).cholesky().ok_or(ModelError::SingularMass)?;
+        Ok(chol.solve(&rhs))
+    }
+
+    /// ẋ for the state x = [q, q̇]: what an ODE solver integrates.
+    fn state_derivative(&self, x: &[f64], u: &[f64]) -> Result<DVector<f64>, ModelError> {
+        let n = self.dof();
+        length("x", x, 2 * n)?;
+        let (q, qd) = x.split_at(n);
+        let qdd = self.acceleration(q, qd, u)?;
+        Ok(DVector::from_iterator(
+            2 * n,
+            qd.iter().copied().chain(qdd.iter().copied()),
+        ))
+    }
+
+    /// The linearisation about rest (see [`fixed_state_space`] for the formulas).
+    fn state_space(&self) -> Result<StateSpace, ModelError> {
+        let n = self.dof();
+        let q0 = vec![0.0; n];
+        check_equilibrium(self.gravity(&q0).iter())?;
+        let minv = inverse(self.mass(&q0))?;
+        let k = self.stiffness() + self.gravity_stiffness();
+        let (nu, ny) = (self.inputs().len(), self.outputs().len());
+        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        a.view_mut((0, n), (n, n)).fill_with_identity();
+        a.view_mut((n, 0), (n, n)).copy_from(&-(&minv * k));
+        a.view_mut((n, n), (n, n))
+            .copy_from(&-(&minv * self.damping()));
+        let mut b = DMatrix::zeros(2 * n, nu);
+        b.view_mut((n, 0), (n, nu))
+            .copy_from(&(&minv * self.input()));
+        let mut c = DMatrix::zeros(ny, 2 * n);
+        c.view_mut((0, 0), (ny, n))
+            .copy_from(&self.output_position());
+        c.view_mut((0, n), (ny, n)).copy_from(&self.output_rate());
+        Ok(StateSpace {
+            A: a,
+            B: b,
+            C: c,
+            D: DMatrix::zeros(ny, nu),
+        })
+    }
+
+    /// Eigenvalues of A, sorted by imaginary part then real part (a rigid-body mode shows
+    /// as a pole at 0).
+    fn poles(&self) -> Result<Vec<Complex<f64>>, ModelError> {
+        eigenvalues(self.state_space()?.A)
+    }
+}
+
+fn length(what: &'static str, x: &[f64], expected: usize) -> Result<(), ModelError> {
+    if x.len() == expected {
+        Ok(())
+    } else {
+        Err(ModelError::Length {
+            what,
+            expected,
+            found: x.len(),
+        })
+    }
+}
+
+fn check_equilibrium<'a>(g: impl Iterator<Item = &'a f64>) -> Result<(), ModelError> {
+    // NaN is not an equilibrium either.
+    match g.copied().find(|f| f.is_nan() || f.abs() > EQUILIBRIUM) {
+        Some(force) if force.is_finite() => Err(ModelError::NotAnEquilibrium { force }),
+        Some(_) => Err(ModelError::NotFinite),
+        None => Ok(()),
+    }
+}
+
+fn inverse(m: DMatrix<f64>) -> Result<DMatrix<f64>, ModelError> {
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(ModelError::NotFinite);
+    }
+    m.cholesky()
+        .map(|c| c.inverse())
+        .ok_or(ModelError::SingularMass)
+}
+
+/// Eigenvalues of a square matrix through a Schur decomposition with a bounded iteration
+/// (nalgebra's `complex_eigenvalues` iterates without limit).
+pub fn eigenvalues(a: DMatrix<f64>) -> Result<Vec<Complex<f64>>, ModelError> {
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err(ModelError::NotFinite);
+    }
+    let n = a.nrows();
+    let schur =
+        Schur::try_new(a, f64::EPSILON, 1000 * n.max(1)).ok_or(ModelError::NoConvergence)?;
+    let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    ev.sort_by(|x, y| x.im.total_cmp(&y.im).then(x.re.total_cmp(&y.re)));
+    Ok(ev)
+}
+
+/// The linearisation about rest of M q̈ + D q̇ + K q = B u, y = Cq q + Cv q̇:
+/// A = [[0, I], [−M⁻¹K, −M⁻¹D]], B = [0; M⁻¹B], C = [Cq, Cv], D = 0.
+/// `g0` is the gravity force at rest, which must vanish; `NX` must be 2·`N`.
+#[allow(clippy::too_many_arguments)]
+pub fn fixed_state_space<const N: usize, const NX: usize, const NU: usize, const NY: usize>(
+    m: &SMatrix<f64, N, N>,
+    d: &SMatrix<f64, N, N>,
+    k: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, NU>,
+    cq: &SMatrix<f64, NY, N>,
+    cv: &SMatrix<f64, NY, N>,
+    g0: &SVector<f64, N>,
+) -> Result<FixedStateSpace<NX, NU, NY>, ModelError> {
+    if NX != 2 * N {
+        return Err(ModelError::Length {
+            what: "the state",
+            expected: 2 * N,
+            found: NX,
+        });
+    }
+    check_equilibrium(g0.iter())?;
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(ModelError::NotFinite);
+    }
+    let minv = m
+        .cholesky()
+        .map(|c| c.inverse())
+        .ok_or(ModelError::SingularMass)?;
+    let (mk, md, mb) = (-(minv * k), -(minv * d), minv * b);
+    // Block assembly entry by entry: the block sizes are generic, NX = 2N only at run time.
+    let A = SMatrix::<f64, NX, NX>::from_fn(|i, j| match (i < N, j < N) {
+        (true, true) => 0.0,
+        (true, false) => f64::from(u8::from(j - N == i)),
+        (false, true) => mk[(i - N, j)],
+        (false, false) => md[(i - N, j - N)],
+    });
+    let B = SMatrix::<f64, NX, NU>::from_fn(|i, j| if i < N { 0.0 } else { mb[(i - N, j)] });
+    let C = SMatrix::<f64, NY, NX>::from_fn(|i, j| if j < N { cq[(i, j)] } else { cv[(i, j - N)] });
+    Ok(FixedStateSpace {
+        A,
+        B,
+        C,
+        D: SMatrix::zeros(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two masses on springs (m1 = 1, m2 = 2; k1 = 3 to ground, k2 = 4 between): the
+    /// undamped poles are ±iω with ω² the roots of det(K − ω²M) = (7 − ω²)(4 − 2ω²) − 16 = 2ω⁴ − 18ω² + 12 = 0.
+    struct TwoMass;
+
+    impl MechanicalModel for TwoMass {
+        fn name(&self) -> &str {
+            "two_mass"
+        }
+        fn dof(&self) -> usize {
+            2
+        }
+        fn coordinates(&self) -> &[&str] {
+            &["x1", "x2"]
+        }
+        fn inputs(&self) -> &[&str] {
+            &["f"]
+        }
+        fn outputs(&self) -> &[&str] {
+            &["x2"]
+        }
+        fn mass(&self, _q: &[f64]) -> DMatrix<f64> {
+            DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0])
+        }
+        fn velocity_terms(&self, _q: &[f64], _qd: &[f64]) -> DVector<f64> {
+            DVector::zeros(2)
+        }
+        fn gravity(&self, _q: &[f64]) -> DVector<f64> {
+            DVector::zeros(2)
+        }
+        fn stiffness(&self) -> DMatrix<f64> {
+            DMatrix::from_row_slice(2, 2, &[7.0, -4.0, -4.0, 4.0])
+        }
+        fn gravity_stiffness(&self) -> DMatrix<f64> {
+            DMatrix::zeros(2, 2)
+        }
+        fn damping(&self) -> DMatrix<f64> {
+            DMatrix::zeros(2, 2)
+        }
+        fn input(&self) -> DMatrix<f64> {
+            DMatrix::from_row_slice(2, 1, &[1.0, 0.0])
+        }
+        fn output_position(&self) -> DMatrix<f64> {
+            DMatrix::from_row_slice(1, 2, &[0.0, 1.0])
+        }
+        fn output_rate(&self) -> DMatrix<f64> {
+            DMatrix::zeros(1, 2)
+        }
+        fn output(&self, q: &[f64], _qd: &[f64]) -> DVector<f64> {
+            DVector::from_element(1, q.get(1).copied().unwrap_or(f64::NAN))
+        }
+    }
+
+    fn close(a: &[f64], b: &[f64]) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{a:?} vs {b:?}");
+        }
+    }
+
+    #[test]
+    fn poles_of_two_masses() {
+        let p = TwoMass.poles().unwrap();
+        let disc = (18.0f64 * 18.0 - 4.0 * 2.0 * 12.0).sqrt();
+        let mut w: Vec<f64> = [(18.0 - disc) / 4.0, (18.0 + disc) / 4.0]
+            .iter()
+            .map(|x: &f64| x.sqrt())
+            .collect();
+        w.sort_by(f64::total_cmp);
+        let expected = [-w[1], -w[0], w[0], w[1]];
+        for (p, e) in p.iter().zip(expected) {
+            assert!(p.re.abs() < 1e-12, "{p}");
+            assert!((p.im - e).abs() < 1e-12, "{p} vs {e}");
+        }
+    }
+
+    #[test]
+    fn acceleration_is_newton() {
+        // q = (1, 0): spring forces −7, +4; u = 2 adds 2 to the first.
+        let a = TwoMass
+            .acceleration(&[1.0, 0.0], &[0.0, 0.0], &[2.0])
+            .unwrap();
+        close(a.as_slice(), &[-5.0, 2.0]);
+        let x = TwoMass
+            .state_derivative(&[1.0, 0.0, 0.5, 0.25], &[2.0])
+            .unwrap();
+        close(x.as_slice(), &[0.5, 0.25, -5.0, 2.0]);
+    }
+
+    #[test]
+    fn wrong_lengths_are_errors() {
+        assert_eq!(
+            TwoMass.acceleration(&[1.0], &[0.0, 0.0], &[0.0]),
+            Err(ModelError::Length {
+                what: "q",
+                expected: 2,
+                found: 1
+            })
+        );
+        assert!(TwoMass.state_derivative(&[0.0; 3], &[0.0]).is_err());
+    }
+
+    #[test]
+    fn fixed_and_dynamic_state_space_agree() {
+        let ss = TwoMass.state_space().unwrap();
+        let m = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, 2.0);
+        let k = SMatrix::<f64, 2, 2>::new(7.0, -4.0, -4.0, 4.0);
+        let fixed = fixed_state_space::<2, 4, 1, 1>(
+            &m,
+            &SMatrix::zeros(),
+            &k,
+            &SMatrix::<f64, 2, 1>::new(1.0, 0.0),
+            &SMatrix::<f64, 1, 2>::new(0.0, 1.0),
+            &SMatrix::zeros(),
+            &SVector::zeros(),
+        )
+        .unwrap();
+        assert_eq!(fixed.to_dynamic(), ss);
+        // Lower-left block −M⁻¹K = [[−7, 4], [2, −2]], upper-right identity.
+        close(
+            ss.A.as_slice(),
+            &[
+                0.0, 0.0, -7.0, 2.0, 0.0, 0.0, 4.0, -2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+            ],
+        );
+        close(ss.B.as_slice(), &[0.0, 0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn rest_out_of_equilibrium_and_bad_sizes_are_refused() {
+        let z2 = SMatrix::<f64, 2, 2>::identity();
+        let g0 = SVector::<f64, 2>::new(0.0, 9.81);
+        let r = fixed_state_space::<2, 4, 0, 0>(
+            &z2,
+            &z2,
+            &z2,
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &g0,
+        );
+        assert_eq!(r, Err(ModelError::NotAnEquilibrium { force: 9.81 }));
+        let r = fixed_state_space::<2, 3, 0, 0>(
+            &z2,
+            &z2,
+            &z2,
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &SVector::zeros(),
+        );
+        assert!(matches!(r, Err(ModelError::Length { .. })));
+        let singular = SMatrix::<f64, 2, 2>::zeros();
+        let r = fixed_state_space::<2, 4, 0, 0>(
+            &singular,
+            &z2,
+            &z2,
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &SMatrix::zeros(),
+            &SVector::zeros(),
+        );
+        assert_eq!(r, Err(ModelError::SingularMass));
+    }
+}
