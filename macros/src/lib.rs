@@ -54,8 +54,13 @@ fn expand(input: TokenStream2) -> syn::Result<TokenStream2> {
         )
     })?;
     let path = PathBuf::from(dir).join(&written);
-    let bytes = std::fs::read(&path)
-        .map_err(|e| syn::Error::new(span, format!("cannot read `{}`: {e}", path.display())))?;
+    // The message names the path as written: the absolute one differs between machines.
+    let bytes = std::fs::read(&path).map_err(|e| {
+        syn::Error::new(
+            span,
+            format!("cannot read `{written}` (relative to the crate's Cargo.toml): {e}"),
+        )
+    })?;
     // Cargo tracks the file through this; without it an edit to the model would not
     // rebuild the crate. `include_bytes!` where the text is not UTF-8 (it still tracks it).
     let abs = path.to_string_lossy().into_owned();
@@ -77,13 +82,9 @@ fn expand(input: TokenStream2) -> syn::Result<TokenStream2> {
         Ok(code) => Ok(quote!(#track #code)),
         Err((source, diagnostics)) => {
             // Every error, each its own compile error (all are shown at once).
-            let mut errors = diagnostics.errors().map(|d| {
-                let mut msg = source.short(d);
-                if let Some(h) = &d.help {
-                    msg.push_str(&format!("\n  = help: {h}"));
-                }
-                syn::Error::new(span, msg)
-            });
+            let mut errors = diagnostics
+                .errors()
+                .map(|d| syn::Error::new(span, message(&source, d)));
             let mut all = errors.next().unwrap_or_else(|| {
                 syn::Error::new(span, format!("`{written}` is not a valid model"))
             });
@@ -94,4 +95,31 @@ fn expand(input: TokenStream2) -> syn::Result<TokenStream2> {
             Ok(quote!(#track #errs))
         }
     }
+}
+
+/// `file:line:col: message`, then the line of the model with a caret under the offending
+/// text and any help — what the command line prints, compacted for a compiler message.
+fn message(source: &flexdyn_dsl::SourceFile, d: &flexdyn_dsl::Diagnostic) -> String {
+    let (line, col) = source.line_col(d.span.start);
+    let mut msg = format!("{}:{line}:{col}: {}", source.name, d.message);
+    if let Some(text) = source.text.lines().nth(line.saturating_sub(1)) {
+        let (end_line, end_col) = source.line_col(d.span.end);
+        let width = if end_line == line && end_col > col {
+            end_col - col
+        } else {
+            1
+        };
+        let number = line.to_string();
+        let pad = " ".repeat(number.len());
+        msg.push_str(&format!(
+            "\n{number} | {text}\n{pad} | {}{} {}",
+            " ".repeat(col - 1),
+            "^".repeat(width),
+            d.label
+        ));
+    }
+    if let Some(h) = &d.help {
+        msg.push_str(&format!("\n= help: {h}"));
+    }
+    msg
 }

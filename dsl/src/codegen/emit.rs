@@ -51,7 +51,8 @@ enum Trig {
 }
 
 /// A literal for an `f64` that reads back bit for bit (Rust's shortest round-trip form, with
-/// an exponent where that is shorter, `1e-20`), parenthesised when negative.
+/// an exponent where that is shorter, `1e-20`). A negative one is `-` and the literal: it
+/// only ever stands as a whole operand, where unary minus binds tighter than any operator.
 pub(crate) fn float(x: f64) -> TokenStream {
     if x.is_nan() {
         return quote!(f64::NAN);
@@ -69,7 +70,7 @@ pub(crate) fn float(x: f64) -> TokenStream {
     let text = format!("{:?}", x.abs());
     let lit = Literal::from_str(&text).unwrap_or_else(|_| Literal::f64_unsuffixed(x.abs()));
     if x.is_sign_negative() {
-        quote!((-#lit))
+        quote!(-#lit)
     } else {
         quote!(#lit)
     }

@@ -181,24 +181,39 @@ fn function(
         )
     })?;
     let cols_n = f.entries.first().map_or(0, Vec::len);
+    let vector = f.cols.to_string() == "1";
     let mut sets = TokenStream::new();
     for (k, e) in flat.iter().enumerate() {
         if e.is_zero() {
             continue;
         }
-        let (i, j) = (index(k / cols_n.max(1)), index(k % cols_n.max(1)));
         let value = &code.values[k];
-        sets.extend(quote!(m[(#i, #j)] = #value;));
+        sets.extend(if vector {
+            let i = index(k);
+            quote!(m[#i] = #value;)
+        } else {
+            let (i, j) = (index(k / cols_n.max(1)), index(k % cols_n.max(1)));
+            quote!(m[(#i, #j)] = #value;)
+        });
     }
-    let body = &code.body;
     let (rows, cols) = (&f.rows, &f.cols);
-    let name = format_ident!("{}", f.name);
-    let doc = doc_lines(&f.doc);
-    let ty = if f.cols.to_string() == "1" {
+    let ty = if vector {
         quote!(::flexdyn::nalgebra::SVector::<f64, #rows>)
     } else {
         quote!(::flexdyn::nalgebra::SMatrix::<f64, #rows, #cols>)
     };
+    let body = &code.body;
+    let fill = if sets.is_empty() {
+        quote!(#ty::zeros())
+    } else {
+        quote! {
+            let mut m = #ty::zeros();
+            #sets
+            m
+        }
+    };
+    let name = format_ident!("{}", f.name);
+    let doc = doc_lines(&f.doc);
     let q = f
         .args
         .q
@@ -212,9 +227,7 @@ fn function(
         #[must_use]
         pub fn #name(p: &Params, #q #qd) -> #ty {
             #body
-            let mut m = #ty::zeros();
-            #sets
-            m
+            #fill
         }
     };
     Ok((tokens, code.ops))

@@ -1,0 +1,3 @@
+flexdyn::model!("/home/me/arm.flex");
+
+fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!("models/does_not_exist.flex");
+
+fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!();
+
+fn main() {}

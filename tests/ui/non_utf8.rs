@@ -1,0 +1,3 @@
+flexdyn::model!("models/non_utf8.flex");
+
+fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!(seed_arm);
+
+fn main() {}

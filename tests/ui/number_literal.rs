@@ -1,0 +1,3 @@
+flexdyn::model!(42);
+
+fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!("models/a.flex", "models/b.flex");
+
+fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!("models/undefined_name.flex");
+
+fn main() {}

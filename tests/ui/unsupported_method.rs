@@ -1,0 +1,3 @@
+flexdyn::model!("models/modes.flex");
+
+fn main() {}
