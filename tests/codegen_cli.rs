@@ -15,7 +15,11 @@ fn run(args: &[&str]) -> std::process::Output {
 #[test]
 fn prints_the_generated_code() {
     let out = run(&["codegen", "examples/seed_arm.flex"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/seed_arm.flex");
     let text = std::fs::read_to_string(path).expect("model");
     let l = flexdyn::dsl::load_str("examples/seed_arm.flex", &text).expect("loads");
@@ -41,7 +45,10 @@ fn model_errors_exit_2_with_located_diagnostics() {
     let out = run(&["codegen", "tests/ui/models/undefined_name.flex"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("tests/ui/models/undefined_name.flex:9:12"), "{err}");
+    assert!(
+        err.contains("tests/ui/models/undefined_name.flex:9:12"),
+        "{err}"
+    );
     assert!(err.contains("unknown name `rhoo`"), "{err}");
     assert!(out.stdout.is_empty());
     let out = run(&["codegen", "examples/seed_modes.flex"]);
