@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# A user's crate against flexdyn::model!: it builds and prints the seed's poles; an edit of
+# the model file makes the next build regenerate; an undefined name fails the build with
+# file:line:col. `--timing` also measures what the 11-DOF chain adds to a release build.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+cd "$here"
+export CARGO_TERM_COLOR=never
+# One target directory for this crate and its scratch copy, so dependencies build once.
+export CARGO_TARGET_DIR="$here/target"
+
+cargo build --quiet
+out="$(cargo run --quiet)"
+grep -q -- "-250.0298" <<<"$out" || { echo "FAIL: the seed's 250 rad/s pole is missing"; echo "$out"; exit 1; }
+cargo clippy --quiet --all-features -- -D warnings
+echo "ok: builds, runs, prints the seed's poles; clippy -D warnings clean (pedantic, missing_docs)"
+
+# A scratch copy with its own model file, to edit.
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+mkdir -p "$tmp/src"
+cp ../seed_arm.flex "$tmp/arm.flex"
+sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' src/main.rs >"$tmp/src/main.rs"
+sed -e "s|path = \"\.\./\.\.\"|path = \"$here/../..\"|" -e 's|^name = "macro_user"|name = "macro_user_scratch"|' \
+    Cargo.toml >"$tmp/Cargo.toml"
+cd "$tmp"
+cargo build --quiet
+log="$(cargo build 2>&1)"
+if grep -q "Compiling" <<<"$log"; then echo "FAIL: an unchanged model rebuilt"; echo "$log"; exit 1; fi
+before="$(cargo run --quiet)"
+
+# Edit the model: half the payload. The next build must recompile the crate.
+sed -i 's|^param mc  = 6.1 \[kg\]|param mc  = 3.05 [kg]|' arm.flex
+log="$(cargo build 2>&1)"
+grep -q "Compiling macro_user_scratch" <<<"$log" || { echo "FAIL: editing arm.flex did not rebuild"; echo "$log"; exit 1; }
+after="$(cargo run --quiet)"
+[ "$before" != "$after" ] || { echo "FAIL: the rebuilt program prints the same"; exit 1; }
+echo "ok: an unchanged model does not rebuild; editing it rebuilds the crate and changes the results"
+
+# An undefined name: the build fails at the macro with file:line:col and the name.
+sed -i 's|mass = rho \* h \* e \* l|mass = rhoo * h * e * l|' arm.flex
+if log="$(cargo build 2>&1)"; then echo "FAIL: a model with an undefined name built"; exit 1; fi
+grep -q "arm.flex:15:12: unknown name \`rhoo\`" <<<"$log" || { echo "FAIL: no located error"; echo "$log"; exit 1; }
+echo "ok: an undefined name fails the build:"
+grep -A3 "arm.flex:15:12" <<<"$log" | sed 's/^/    /'
+
+if [ "${1:-}" = "--timing" ]; then
+    cd "$here"
+    cargo build --release --quiet
+    secs() {
+        local t0 t1
+        touch src/main.rs
+        t0=$(date +%s.%N)
+        cargo build --release --quiet "$@"
+        t1=$(date +%s.%N)
+        awk "BEGIN { printf \"%.2f\", $t1 - $t0 }"
+    }
+    # Warm both configurations, then time rebuilds of this crate alone.
+    cargo build --release --quiet --features uniform10
+    a=$(secs); b=$(secs --features uniform10); a2=$(secs); b2=$(secs --features uniform10)
+    echo "release rebuild of the crate: seed_arm only ${a}s, ${a2}s; with uniform10 ${b}s, ${b2}s"
+fi
