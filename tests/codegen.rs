@@ -250,6 +250,10 @@ fn gravity_out_of_equilibrium_is_refused_and_accelerations_follow_newton() {
         .acceleration(&[0.0; 2], &[0.0; 2], &[0.0])
         .expect("acceleration");
     assert!(a[0] < 0.0, "{a}");
+    // A derived parameter named like a trait method: the method call is the parameter, the
+    // trait's matrix stays reachable by path.
+    assert!((p.damping() - 40f64.sqrt() / 100.0).abs() < 1e-15);
+    assert_eq!(MechanicalModel::damping(&p).shape(), (2, 2));
     // Wrong lengths: an error, and NaN (not a panic) from the required methods.
     assert!(p.acceleration(&[0.0], &[0.0; 2], &[0.0]).is_err());
     assert!(p.mass(&[0.0]).iter().any(|x| x.is_nan()));

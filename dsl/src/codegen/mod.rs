@@ -71,9 +71,32 @@ pub fn pretty(tokens: &TokenStream) -> Result<String, syn::Error> {
     syn::parse2::<syn::File>(tokens.clone()).map(|f| prettyplease::unparse(&f))
 }
 
-/// Every link whose method the derivation cannot handle, as located errors (all of them).
+/// Degrees of freedom beyond which generated code stops being the compact thing it is for:
+/// M alone has DOF² entries, returned on the stack.
+pub const MAX_DOF: usize = 64;
+
+/// Every link whose method the derivation cannot handle, as located errors (all of them),
+/// and models too large to generate.
 fn unsupported(model: &Model) -> Diagnostics {
     let mut d = Diagnostics::default();
+    let dof = model.dof();
+    if dof > MAX_DOF {
+        let span = model
+            .links
+            .iter()
+            .max_by_key(|l| l.method.dof())
+            .map_or_else(Span::default, |l| l.span);
+        d.push(
+            Diagnostic::error(
+                span,
+                format!(
+                    "code generation is limited to {MAX_DOF} degrees of freedom; this model has {dof}"
+                ),
+                "this link contributes the most",
+            )
+            .with_help("use fewer joints for generated code, or analyse the model with the `flexdyn` command"),
+        );
+    }
     for link in &model.links {
         if !matches!(
             link.method,

@@ -19,6 +19,13 @@ use crate::units;
 /// Words that cannot even be raw identifiers.
 const NOT_RAW: [&str; 5] = ["self", "Self", "super", "crate", "_"];
 
+/// Reserved in some edition (`gen` in 2024, `try`, `async`, `dyn` in 2018) or for the future:
+/// always written raw, so the code compiles in a crate of any edition.
+const RESERVED: [&str; 17] = [
+    "abstract", "async", "await", "become", "box", "do", "dyn", "final", "gen", "macro",
+    "override", "priv", "try", "typeof", "unsized", "virtual", "yield",
+];
+
 /// A Rust identifier for a name of the file: itself where that is a plain identifier, a raw
 /// identifier (`r#as`) for a keyword, and `name_` for the few words that cannot be raw.
 /// `taken` keeps the spellings unique.
@@ -32,7 +39,7 @@ pub(crate) fn ident(name: &str, taken: &mut HashSet<String>) -> Ident {
         base.push('_');
     }
     taken.insert(base.clone());
-    if syn::parse_str::<Ident>(&base).is_ok() {
+    if syn::parse_str::<Ident>(&base).is_ok() && !RESERVED.contains(&base.as_str()) {
         Ident::new(&base, Span::call_site())
     } else {
         Ident::new_raw(&base, Span::call_site())

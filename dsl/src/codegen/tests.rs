@@ -120,14 +120,16 @@ fn literals_read_back_bit_for_bit() {
 #[test]
 fn names_become_valid_distinct_identifiers() {
     let mut taken = HashSet::new();
-    let names: Vec<String> = ["l", "type", "as", "self", "self_", "Self", "_", "EI"]
-        .iter()
-        .map(|n| ident(n, &mut taken).to_string())
-        .collect();
+    let names: Vec<String> = [
+        "l", "type", "as", "self", "self_", "Self", "_", "EI", "gen", "try",
+    ]
+    .iter()
+    .map(|n| ident(n, &mut taken).to_string())
+    .collect();
     assert_eq!(
         names,
         [
-            "l", "r#type", "r#as", "self_", "self__", "Self_", "__", "EI"
+            "l", "r#type", "r#as", "self_", "self__", "Self_", "__", "EI", "r#gen", "r#try"
         ]
     );
     for n in &names {
@@ -188,4 +190,19 @@ fn stats_count_each_function() {
     // No gravity in the file: nothing to compute.
     assert_eq!(get("gravity"), 0);
     assert!(get("mass_matrix") > 0);
+}
+
+#[test]
+fn models_too_large_are_refused_with_a_located_error() {
+    let big = SEED.replace(
+        "lumped(joints = 3)",
+        "lumped(joints = 70, layout = uniform)",
+    );
+    let l = load("big.flex", &big);
+    let d = generate(&l.model, &l.source).expect_err("too large");
+    let short = l.source.short(&d.0[0]);
+    assert!(
+        short.starts_with("big.flex:13:1: error: code generation is limited to 64 degrees of freedom; this model has 71"),
+        "{short}"
+    );
 }
