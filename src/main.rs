@@ -4,6 +4,8 @@ use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod codegen_cmd;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "flexdyn",
@@ -95,8 +97,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Print the Rust code that `flexdyn::model!` generates for the model. [not built yet]
-    Codegen { file: PathBuf },
+    /// Print the Rust code that `flexdyn::model!` generates for the model.
+    Codegen {
+        file: PathBuf,
+        /// Print the operation count of each generated function instead of the code.
+        #[arg(long)]
+        stats: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -114,7 +121,7 @@ fn main() -> ExitCode {
         Command::Compare { file, json, plot } => compare(&file, json, plot.as_deref()),
         Command::Sweep { .. } => not_built("sweep"),
         Command::Fit { .. } => not_built("fit"),
-        Command::Codegen { .. } => not_built("codegen"),
+        Command::Codegen { file, stats } => codegen_cmd::codegen(&file, stats),
     }
 }
 

@@ -2,6 +2,8 @@
 //! (eq. 3.15), the geometry assembled numerically, and Lagrange's equations applied to T
 //! by symbolic differentiation.
 
+// Index loops mirror the formulas' subscripts.
+
 use super::*;
 use crate::sym::Env;
 
