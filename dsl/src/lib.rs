@@ -10,6 +10,7 @@ pub mod ast;
 pub mod check;
 pub mod derive;
 pub mod diag;
+pub mod eval;
 pub mod lower;
 pub mod model;
 pub mod parse;
