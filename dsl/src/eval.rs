@@ -418,9 +418,7 @@ impl Iv {
             return Iv::point(1.0).div(self.powi(-n));
         }
         let (a, b) = (self.lo.powi(n), self.hi.powi(n));
-        if n % 2 == 1 {
-            Iv::new(a, b)
-        } else if self.lo >= 0.0 {
+        if n % 2 == 1 || self.lo >= 0.0 {
             Iv::new(a, b)
         } else if self.hi <= 0.0 {
             Iv::new(b, a)
@@ -452,7 +450,7 @@ impl Iv {
         };
         match f {
             F1::Sin | F1::Cos => {
-                if !(self.hi - self.lo < TAU) || !self.lo.is_finite() || !self.hi.is_finite() {
+                if self.hi - self.lo >= TAU || !self.lo.is_finite() || !self.hi.is_finite() {
                     return Iv::new(-1.0, 1.0);
                 }
                 // cos has maxima at 2kπ and minima at (2k+1)π; sin(x) = cos(x − π/2).
@@ -555,7 +553,7 @@ impl TimeFn {
         let mut switching = Vec::new();
         root.collect_switching(&mut switching);
         // A switching function that does not involve t never switches.
-        switching.retain(|g| contains_t(g));
+        switching.retain(contains_t);
         switching.dedup();
         Ok(TimeFn { root, switching })
     }
@@ -575,7 +573,7 @@ impl TimeFn {
     /// without duplicates (see the module docs for how they are found).
     pub fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
         let mut out = Vec::new();
-        if !(t1 > t0) {
+        if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
             return out;
         }
         for g in &self.switching {
