@@ -3,3 +3,4 @@
 
 pub mod exact;
 pub mod linear;
+pub mod sim;

@@ -1,0 +1,480 @@
+//! Simulation stage, linear models: `M q̈ + D q̇ + K q = B u`, `y = Cq q + Cv q̇`, advanced
+//! by exact discretisation.
+//!
+//! **Coordinates.** The undamped modes Φ of `(K, M)` (runtime [`crate::linear::modal_analysis`])
+//! are used only as a well-conditioned change of coordinates `q = Φ η`: the transformed
+//! matrices `Mm = ΦᵀMΦ`, `Km = ΦᵀKΦ`, `Dm = ΦᵀDΦ`, `Bm = ΦᵀB` are formed from the original
+//! ones and kept *full* (not assumed diagonal), so the transformation is exact up to the
+//! rounding of these products, whatever the accuracy of Φ. The state is frequency-scaled,
+//! `z = [S η; η̇]` with `S = diag(ω_i)` (1 for rigid-body modes), so that
+//!
+//! ```text
+//! z' = A z + B u,   A = [[0, S], [−Mm⁻¹Km S⁻¹, −Mm⁻¹Dm]],   B = [0; Mm⁻¹Bm].
+//! ```
+//!
+//! Its entries are of size ω (not ω²), and A = (skew) − (positive semidefinite) + O(ε): the
+//! flow is a contraction, ‖e^{Ah}‖₂ ≤ 1, which is what keeps the matrix exponential
+//! accurate for stiff chains (a 40-joint chain has ω up to 1.4e6 rad/s). A modal closed
+//! form would need the complex eigenvectors of A, which are ill-conditioned near critical
+//! damping and do not exist for an undamped rigid mode (a Jordan block); the Padé
+//! exponential of this A has neither problem.
+//!
+//! **Propagators.** For a step h and an input that is a polynomial of degree p in
+//! τ = (t − t₀)/h, one exponential of the augmented matrix (Van Loan's block form)
+//!
+//! ```text
+//! W = [[A h, B h, 0, …, 0], [0, 0, I, …, 0], …, [0, …, 0, I], [0, …, 0]],
+//! e^W = [[E, G₀, G₁, …, G_p], …],   z(t₀+h) = E z(t₀) + Σ_j j!·c_j·G_j   for u = Σ_j c_j τ^j
+//! ```
+//!
+//! gives E = e^{Ah} and the exact response to each τ^j/j!. It is computed once per distinct
+//! (h, p) and cached. Accuracy: (‖W‖₁ + 2^s)·u per step, s the number of squarings (about
+//! 1.5e-13 for h = 1 ms on the 40-joint chain).
+//!
+//! **Inputs.** Every input switch ([`super::Inputs::switches`]) inside a sample interval
+//! splits the step there (a switch within 16 ulps of a sample time is taken at the sample
+//! time). On a piece where every input is constant the step is the exact zero-order hold
+//! (p = 0): the seed's bang-bang is reproduced exactly, to rounding. Elsewhere u is
+//! interpolated at the Chebyshev points of degree [`LinearOptions::degree`] and checked at
+//! the points between them; the piece is halved until the interpolation error is at most
+//! `rtol · max|u|` (per input, the maximum over the run's samples). Since the flow is a
+//! contraction, the state error is then at most that fraction of the response to the
+//! input's largest value over the run's duration.
+
+use std::collections::HashMap;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
+use crate::linear::{SecondOrder, modal_analysis};
+
+/// Settings of a linear run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearOptions {
+    /// Relative tolerance of the input interpolation on pieces where an input varies
+    /// (default 1e-10, relative to each input's largest magnitude over the run).
+    pub rtol: f64,
+    /// Polynomial degree of the interpolation of varying inputs (default 5).
+    pub degree: usize,
+    /// Deepest halving of a sample interval while following a varying input (default 30).
+    pub max_halvings: u32,
+}
+
+impl Default for LinearOptions {
+    fn default() -> Self {
+        LinearOptions {
+            rtol: 1e-10,
+            degree: 5,
+            max_halvings: 30,
+        }
+    }
+}
+
+/// Propagator of one step: E = e^{Ah} and the input responses G_j (scaled by j!).
+#[derive(Clone, Debug)]
+struct Prop {
+    e: DMatrix<f64>,
+    /// `g[j]` is `j!·G_j` (N × m).
+    g: Vec<DMatrix<f64>>,
+}
+
+/// A linear model prepared for simulation (modal transformation done once).
+#[derive(Clone, Debug)]
+pub struct LinearSim {
+    n: usize,
+    m: usize,
+    /// A of the module docs (2n × 2n).
+    a: DMatrix<f64>,
+    /// B of the module docs (2n × m).
+    b: DMatrix<f64>,
+    /// Outputs of z: y = C z.
+    c: DMatrix<f64>,
+    /// q = Φ S⁻¹ z₁, q̇ = Φ z₂.
+    phi_s: DMatrix<f64>,
+    phi: DMatrix<f64>,
+    /// η = Mm⁻¹ Φᵀ M q (and likewise for rates).
+    to_modal: DMatrix<f64>,
+    s: DVector<f64>,
+    options: LinearOptions,
+}
+
+impl LinearSim {
+    /// Transform the model (see the module docs).
+    pub fn new(sys: &SecondOrder, options: LinearOptions) -> Result<LinearSim> {
+        let n = sys.dof();
+        let m = sys.inputs();
+        let modal = modal_analysis(sys)?;
+        let phi = modal.shapes.clone();
+        let pt = phi.transpose();
+        let mm = &pt * sys.m() * &phi;
+        let km = &pt * sys.k() * &phi;
+        let dm = &pt * sys.d() * &phi;
+        let bm = &pt * sys.b();
+        let chol = mm.clone().cholesky().ok_or(SimError::Singular {
+            what: "modal mass matrix ΦᵀMΦ",
+            time: 0.0,
+        })?;
+        let s = DVector::from_fn(n, |i, _| {
+            if modal.eigenvalues[i] > 0.0 && km[(i, i)] > 0.0 {
+                (km[(i, i)] / mm[(i, i)]).sqrt()
+            } else {
+                1.0
+            }
+        });
+        let sinv = s.map(|x| 1.0 / x);
+        let mut ks = chol.solve(&km);
+        for j in 0..n {
+            for i in 0..n {
+                ks[(i, j)] *= sinv[j];
+            }
+        }
+        let ds = chol.solve(&dm);
+        let bs = chol.solve(&bm);
+        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = s[i];
+        }
+        a.view_mut((n, 0), (n, n)).copy_from(&(-ks));
+        a.view_mut((n, n), (n, n)).copy_from(&(-ds));
+        let mut b = DMatrix::zeros(2 * n, m);
+        b.view_mut((n, 0), (n, m)).copy_from(&bs);
+        let mut phi_s = phi.clone();
+        for j in 0..n {
+            for i in 0..n {
+                phi_s[(i, j)] *= sinv[j];
+            }
+        }
+        let p = sys.outputs();
+        let mut c = DMatrix::zeros(p, 2 * n);
+        c.view_mut((0, 0), (p, n)).copy_from(&(sys.cq() * &phi_s));
+        c.view_mut((0, n), (p, n)).copy_from(&(sys.cv() * &phi));
+        let to_modal = chol.solve(&(&pt * sys.m()));
+        for x in a.iter().chain(b.iter()).chain(c.iter()) {
+            if !x.is_finite() {
+                return Err(SimError::NonFiniteState { time: 0.0 });
+            }
+        }
+        Ok(LinearSim {
+            n,
+            m,
+            a,
+            b,
+            c,
+            phi_s,
+            phi,
+            to_modal,
+            s,
+            options,
+        })
+    }
+
+    /// Degrees of freedom n (the state has 2n entries).
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
+    /// The scaled modal state matrix A (for tests and reports).
+    pub fn state_matrix(&self) -> &DMatrix<f64> {
+        &self.a
+    }
+
+    fn propagator(&self, h: f64, p: usize) -> Result<Prop> {
+        let nn = 2 * self.n;
+        let m = self.m;
+        let size = nn + (p + 1) * m;
+        let mut w = DMatrix::zeros(size, size);
+        w.view_mut((0, 0), (nn, nn)).copy_from(&(&self.a * h));
+        w.view_mut((0, nn), (nn, m)).copy_from(&(&self.b * h));
+        for j in 0..p {
+            let r = nn + j * m;
+            for i in 0..m {
+                w[(r + i, r + m + i)] = 1.0;
+            }
+        }
+        let e = super::expm::expm(&w)?;
+        let mut g = Vec::with_capacity(p + 1);
+        let mut fact = 1.0;
+        for j in 0..=p {
+            if j > 0 {
+                fact *= j as f64;
+            }
+            g.push(e.view((0, nn + j * m), (nn, m)) * fact);
+        }
+        Ok(Prop {
+            e: e.view((0, 0), (nn, nn)).into_owned(),
+            g,
+        })
+    }
+
+    /// Run from `(q0, q̇0)` at t = 0 over the grid. `observe` (if given) sees `(t, q, q̇)` at
+    /// every sample; `progress` is told the fraction done.
+    pub fn run(
+        &self,
+        inputs: &dyn Inputs,
+        q0: &[f64],
+        qd0: &[f64],
+        grid: Grid,
+        progress: Progress<'_>,
+        mut observe: Option<Observer<'_>>,
+    ) -> Result<Record> {
+        let (n, m) = (self.n, self.m);
+        if inputs.count() != m {
+            return Err(SimError::Shape {
+                what: "inputs",
+                expected: m,
+                found: inputs.count(),
+            });
+        }
+        for (what, v) in [("initial q", q0), ("initial q̇", qd0)] {
+            if v.len() != n {
+                return Err(SimError::Shape {
+                    what,
+                    expected: n,
+                    found: v.len(),
+                });
+            }
+        }
+        let count = grid.count.max(1);
+        let end = grid.time(count - 1);
+        let switches = inputs.switches(0.0, end);
+        // Input scale for the interpolation tolerance: the largest |u_j| at the samples.
+        let mut u = vec![0.0; m];
+        let mut scale = vec![0.0f64; m];
+        for k in 0..count {
+            inputs.eval(grid.time(k), &mut u);
+            for j in 0..m {
+                scale[j] = scale[j].max(u[j].abs());
+            }
+        }
+
+        let eta = &self.to_modal * DVector::from_column_slice(q0);
+        let etad = &self.to_modal * DVector::from_column_slice(qd0);
+        let mut z = DVector::zeros(2 * n);
+        for i in 0..n {
+            z[i] = self.s[i] * eta[i];
+            z[n + i] = etad[i];
+        }
+        let mut state = Stepping {
+            sim: self,
+            inputs,
+            cache: HashMap::new(),
+            scale,
+            stats: Stats::default(),
+            tmp: DVector::zeros(2 * n),
+            u: DVector::zeros(m),
+        };
+        let p = self.c.nrows();
+        let mut rec = Record {
+            t: Vec::with_capacity(count),
+            y: vec![Vec::with_capacity(count); p],
+            u: vec![Vec::with_capacity(count); m],
+            stats: Stats::default(),
+        };
+        let mut q = DVector::zeros(n);
+        let mut qd = DVector::zeros(n);
+        let mut record = |rec: &mut Record, t: f64, z: &DVector<f64>, u: &mut [f64]| {
+            rec.t.push(t);
+            let y = &self.c * z;
+            for i in 0..p {
+                rec.y[i].push(y[i]);
+            }
+            inputs.eval(t, u);
+            for j in 0..m {
+                rec.u[j].push(u[j]);
+            }
+            if let Some(obs) = observe.as_mut() {
+                q.gemv(1.0, &self.phi_s, &z.rows(0, n), 0.0);
+                qd.gemv(1.0, &self.phi, &z.rows(n, n), 0.0);
+                obs(t, q.as_slice(), qd.as_slice());
+            }
+        };
+        let mut ubuf = vec![0.0; m];
+        record(&mut rec, 0.0, &z, &mut ubuf);
+        let mut next_switch = 0;
+        let report_every = (count / 200).max(1);
+        for k in 0..count - 1 {
+            let (a, b) = (grid.time(k), grid.time(k + 1));
+            let snap = 16.0 * f64::EPSILON * b.abs().max(grid.dt);
+            let mut left = a;
+            while next_switch < switches.len() && switches[next_switch] < b - snap {
+                let s = switches[next_switch];
+                next_switch += 1;
+                if s <= left + snap {
+                    continue;
+                }
+                state.stats.switches += 1;
+                state.advance(&mut z, left, s, s - left)?;
+                left = s;
+            }
+            while next_switch < switches.len() && switches[next_switch] <= b + snap {
+                next_switch += 1;
+            }
+            // The nominal interval dt (not b − a, which varies by an ulp) keeps the cache hit.
+            let h = if left == a { grid.dt } else { b - left };
+            state.advance(&mut z, left, b, h)?;
+            if z.iter().any(|x| !x.is_finite()) {
+                return Err(SimError::NonFiniteState { time: b });
+            }
+            record(&mut rec, b, &z, &mut ubuf);
+            if k % report_every == 0 {
+                progress((k + 1) as f64 / (count - 1) as f64);
+            }
+        }
+        progress(1.0);
+        rec.stats = state.stats;
+        Ok(rec)
+    }
+}
+
+/// Working state of one run.
+struct Stepping<'a> {
+    sim: &'a LinearSim,
+    inputs: &'a dyn Inputs,
+    cache: HashMap<(u64, usize), Prop>,
+    scale: Vec<f64>,
+    stats: Stats,
+    tmp: DVector<f64>,
+    u: DVector<f64>,
+}
+
+impl Stepping<'_> {
+    fn prop(&mut self, h: f64, p: usize) -> Result<&Prop> {
+        let key = (h.to_bits(), p);
+        if !self.cache.contains_key(&key) {
+            let prop = self.sim.propagator(h, p)?;
+            self.stats.exponentials += 1;
+            self.cache.insert(key, prop);
+        }
+        self.cache.get(&key).ok_or(SimError::Singular {
+            what: "propagator cache",
+            time: 0.0,
+        })
+    }
+
+    /// Advance z over [a, b] (duration h, no switch inside).
+    fn advance(&mut self, z: &mut DVector<f64>, a: f64, b: f64, h: f64) -> Result<()> {
+        let mid = 0.5 * (a + b);
+        if !self.inputs.constant_near(mid) {
+            return self.smooth(z, a, h, 0);
+        }
+        let mut u = std::mem::replace(&mut self.u, DVector::zeros(0));
+        let mut tmp = std::mem::replace(&mut self.tmp, DVector::zeros(0));
+        self.inputs.eval(mid, u.as_mut_slice());
+        check_inputs(u.as_slice(), mid)?;
+        {
+            let prop = self.prop(h, 0)?;
+            tmp.gemv(1.0, &prop.e, z, 0.0);
+            tmp.gemv(1.0, &prop.g[0], &u, 1.0);
+        }
+        std::mem::swap(z, &mut tmp);
+        self.tmp = tmp;
+        self.u = u;
+        self.stats.steps += 1;
+        Ok(())
+    }
+
+    /// A piece where some input varies: polynomial interpolation with error control,
+    /// halving the piece until the interpolation meets the tolerance.
+    fn smooth(&mut self, z: &mut DVector<f64>, a: f64, h: f64, depth: u32) -> Result<()> {
+        let (m, p) = (self.sim.m, self.sim.options.degree);
+        let nodes: Vec<f64> = (0..=p)
+            .map(|i| {
+                0.5 * (1.0
+                    - ((2 * i + 1) as f64 * std::f64::consts::PI / (2 * (p + 1)) as f64).cos())
+            })
+            .collect();
+        let mut values = vec![vec![0.0; p + 1]; m];
+        let mut u = vec![0.0; m];
+        for (i, tau) in nodes.iter().enumerate() {
+            let t = a + tau * h;
+            self.inputs.eval(t, &mut u);
+            check_inputs(&u, t)?;
+            for j in 0..m {
+                values[j][i] = u[j];
+            }
+        }
+        let coeffs: Vec<Vec<f64>> = values
+            .iter()
+            .map(|v| newton_to_monomial(&nodes, v))
+            .collect();
+        // Check between the nodes and between the outer nodes and the ends (not at the ends
+        // themselves: a switch there already carries the next piece's value).
+        let mut checks = vec![0.5 * nodes[0], 0.5 * (1.0 + nodes[p])];
+        checks.extend(nodes.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+        let mut ok = true;
+        for tau in checks {
+            let t = a + tau * h;
+            self.inputs.eval(t, &mut u);
+            for j in 0..m {
+                let approx = horner(&coeffs[j], tau);
+                if (approx - u[j]).abs() > self.sim.options.rtol * self.scale[j] {
+                    ok = false;
+                }
+            }
+        }
+        if !ok {
+            if depth >= self.sim.options.max_halvings {
+                return Err(SimError::InputTooRough { time: a });
+            }
+            self.smooth(z, a, 0.5 * h, depth + 1)?;
+            return self.smooth(z, a + 0.5 * h, 0.5 * h, depth + 1);
+        }
+        let prop = self.prop(h, p)?;
+        let mut tmp = &prop.e * &*z;
+        for (jdeg, g) in prop.g.iter().enumerate() {
+            let cj = DVector::from_fn(m, |j, _| coeffs[j][jdeg]);
+            tmp.gemv(1.0, g, &cj, 1.0);
+        }
+        *z = tmp;
+        self.stats.steps += 1;
+        Ok(())
+    }
+}
+
+/// Coefficients (ascending powers of τ) of the polynomial through `(x_i, y_i)`, via divided
+/// differences.
+fn newton_to_monomial(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut dd = y.to_vec();
+    for k in 1..n {
+        for i in (k..n).rev() {
+            dd[i] = (dd[i] - dd[i - 1]) / (x[i] - x[i - k]);
+        }
+    }
+    // Expand Σ dd_k Π_{i<k} (τ − x_i) by Horner's scheme on the Newton form.
+    let mut c = vec![0.0; n];
+    for k in (0..n).rev() {
+        // c ← c·(τ − x_k) + dd_k
+        let mut next = vec![0.0; n];
+        for i in 0..n {
+            if i + 1 < n {
+                next[i + 1] += c[i];
+            }
+            next[i] -= c[i] * x[k];
+        }
+        next[0] += dd[k];
+        c = next;
+    }
+    c
+}
+
+fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, ci| acc * x + ci)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolation_coefficients_reproduce_a_quintic() {
+        let x: Vec<f64> = (0..6).map(|i| i as f64 / 5.0).collect();
+        let f = |t: f64| 1.0 - 2.0 * t + 0.5 * t.powi(3) + 3.0 * t.powi(5);
+        let y: Vec<f64> = x.iter().map(|&t| f(t)).collect();
+        let c = newton_to_monomial(&x, &y);
+        for (got, want) in c.iter().zip([1.0, -2.0, 0.0, 0.5, 0.0, 3.0]) {
+            assert!((got - want).abs() < 1e-12, "{c:?}");
+        }
+        assert!((horner(&c, 0.37) - f(0.37)).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,142 @@
+//! Simulation stage of the flexdyn pipeline: time runs of evaluated models, sampled on a
+//! uniform grid.
+//!
+//! * [`linear`]: `M q̈ + D q̇ + K q = B u` advanced *exactly* for piecewise-constant input and
+//!   to a stated tolerance for smooth input, with the matrix exponential of the modal,
+//!   frequency-scaled first-order form ([`expm`]); every input discontinuity is a step
+//!   boundary.
+//! * [`nonlinear`]: the full equations `M(q) q̈ + h(q, q̇) + D q̇ + K q + g(q) = B u + f_dry`
+//!   with Coulomb friction and real stiction as a switched system, integrated by an
+//!   error-controlled stiff solver behind our own [`ode::Stepper`] trait, with event location.
+//!
+//! The inputs reach this stage as an [`Inputs`] implementation (the facade evaluates the
+//! experiment's expressions); the runtime never parses text.
+
+pub mod expm;
+pub mod linear;
+pub mod nonlinear;
+pub mod ode;
+
+#[cfg(test)]
+mod tests;
+
+/// Typed failures of a simulation; every one says when it happened.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The integrator's step size fell below what the arithmetic can resolve.
+    #[error("the step size became too small at t = {time} s (the integrator cannot proceed)")]
+    StepSizeTooSmall { time: f64 },
+    /// The state or an output became NaN or infinite.
+    #[error("the state is no longer finite at t = {time} s")]
+    NonFiniteState { time: f64 },
+    /// The integrator gave up for another reason.
+    #[error("the integrator failed at t = {time} s: {reason}")]
+    IntegratorFailed { time: f64, reason: String },
+    /// The input could not be approximated to the tolerance even by tiny steps.
+    #[error(
+        "the input cannot be followed to the tolerance near t = {time} s (a discontinuity that was not located?)"
+    )]
+    InputTooRough { time: f64 },
+    /// An input value is NaN or infinite.
+    #[error("input {input} is not finite at t = {time} s")]
+    NonFiniteInput { input: usize, time: f64 },
+    /// The mode logic of dry friction found no consistent state.
+    #[error("dry friction: {reason} at t = {time} s")]
+    Friction { time: f64, reason: String },
+    /// More events than the limit (a Zeno-like accumulation of stick–slip switches).
+    #[error("more than {limit} friction events by t = {time} s")]
+    TooManyEvents { time: f64, limit: usize },
+    /// The linear model could not be transformed (its modal analysis failed).
+    #[error("linear model: {0}")]
+    Linear(#[from] crate::linear::LinearError),
+    /// Sizes of arguments disagree.
+    #[error("{what}: expected {expected} values, found {found}")]
+    Shape {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    /// A singular matrix where an invertible one is needed.
+    #[error("{what} is singular at t = {time} s")]
+    Singular { what: &'static str, time: f64 },
+}
+
+/// Result of this stage.
+pub type Result<T> = std::result::Result<T, SimError>;
+
+/// The inputs of a run: `m` functions of time, smooth between their switch times.
+pub trait Inputs {
+    /// Number of inputs `m`.
+    fn count(&self) -> usize;
+    /// `u(t)` into `out` (length `m`).
+    fn eval(&self, t: f64, out: &mut [f64]);
+    /// Every time in the open interval `(t0, t1)` where some input may be discontinuous or
+    /// not smooth, ascending.
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64>;
+    /// Whether every input is constant on the open interval between the switches around
+    /// `t` (`t` itself is not a switch).
+    fn constant_near(&self, t: f64) -> bool;
+}
+
+/// The sample times `t_k = k·dt`, `k = 0 … count − 1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    /// Sample interval in s (> 0).
+    pub dt: f64,
+    /// Number of samples (≥ 1).
+    pub count: usize,
+}
+
+impl Grid {
+    /// Time of sample `k` (a product, not a running sum, so no drift).
+    pub fn time(&self, k: usize) -> f64 {
+        k as f64 * self.dt
+    }
+    /// The last sample time.
+    pub fn end(&self) -> f64 {
+        self.time(self.count.saturating_sub(1))
+    }
+}
+
+/// What a run produces: outputs and inputs at every sample time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Record {
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// `y[i][k]`: output `i` at sample `k`.
+    pub y: Vec<Vec<f64>>,
+    /// `u[j][k]`: input `j` at sample `k`.
+    pub u: Vec<Vec<f64>>,
+    /// Work done, for reports and benchmarks.
+    pub stats: Stats,
+}
+
+/// Counters of a run.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Steps taken (linear: propagator applications; nonlinear: accepted integrator steps).
+    pub steps: usize,
+    /// Rejected integrator steps (nonlinear).
+    pub rejected: usize,
+    /// Distinct matrix exponentials computed (linear).
+    pub exponentials: usize,
+    /// Input switch times stepped onto.
+    pub switches: usize,
+    /// Friction mode changes (nonlinear).
+    pub events: usize,
+    /// Right-hand-side evaluations (nonlinear).
+    pub evaluations: usize,
+}
+
+/// A callback told the fraction of the run done (0 … 1), for progress bars.
+pub type Progress<'a> = &'a mut dyn FnMut(f64);
+
+/// A callback given `(t, q, q̇)` at every sample, for tests and energy checks.
+pub type Observer<'a> = &'a mut dyn FnMut(f64, &[f64], &[f64]);
+
+pub(crate) fn check_inputs(u: &[f64], time: f64) -> Result<()> {
+    match u.iter().position(|x| !x.is_finite()) {
+        Some(input) => Err(SimError::NonFiniteInput { input, time }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,719 @@
+//! Simulation stage, nonlinear models with dry friction:
+//! `M(q) q̈ = f(t, q, q̇) + Σ_e φ_e w_e`, `f = B u − h(q, q̇) − D q̇ − K q − ∂V_g/∂q`,
+//! integrated by Radau IIA (order 5, [`super::ode::radau5`]) with event location.
+//!
+//! **Dry friction as a switched system.** Each friction element e acts on the rate
+//! `s_e = w_eᵀ q̇` (the rotor's rate relative to its stator; `w_e` is the generalised force of
+//! a unit torque on the rotor) with level `a_e`. Its mode is
+//! * *slipping* with direction σ = ±1: `φ_e = −a_e σ` (fixed in the mode, never `sign(s)`
+//!   of the state: no chattering, no smoothing). The mode ends when `σ s_e` falls to 0
+//!   (event on the rate).
+//! * *stuck*: the constraint `s_e = 0` is imposed exactly by *reduced coordinates*: a pivot
+//!   coordinate p_e is eliminated, `q̇_P = R q̇_F` with `R = −W_PS⁻ᵀ W_FSᵀ` (W_S the stuck
+//!   columns, split into pivot rows P and free rows F), and the equations are projected,
+//!   `NᵀMN ξ̈ = Nᵀf` with `q̇ = N ξ̇`, `N = [I; R]`. When `w_e` is a unit vector (a rotor
+//!   coordinate) R = 0 and the stuck coordinate is *exactly* constant: no creep, no drift.
+//!   The constraint torque is `λ = W_PS⁻¹ (M q̈ − f)_P`; the mode ends when `|λ_e|` reaches
+//!   `a_e` (event on the torque).
+//!
+//! **Mode decisions** (at t = 0, at every input switch and at every event): an element at
+//! rest (or arriving at rest) is tried stuck; if the holding torque it needs exceeds its
+//! level it slips in the direction of the net torque, `σ = −sign(λ_e)`, and the others are
+//! re-tried — one release at a time, the largest excess first (for a single element this is
+//! exact; for several coupled elements it is the usual active-set heuristic, not a full
+//! complementarity solve). An arriving element whose torque is insufficient to hold it
+//! reverses.
+//!
+//! **Events** are checked at the end of every step and at [`NonlinearOptions::checks`]
+//! interior points of the dense output, and located by bisection to adjacent floating-point
+//! times; the integrator restarts at each event. Input switches are segment boundaries, so
+//! every step sees a smooth input.
+
+use std::cell::RefCell;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::ode::{Frozen, Stepper, System, Tolerances, radau5};
+use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
+
+/// The mechanics of a model, evaluated numerically.
+pub trait Mechanics {
+    /// Degrees of freedom n.
+    fn dof(&self) -> usize;
+    /// Number of outputs.
+    fn outputs(&self) -> usize;
+    /// `M(q)` (n × n, symmetric positive definite) into `m`.
+    fn mass(&self, q: &[f64], m: &mut DMatrix<f64>);
+    /// `f = B u − h(q, q̇) − D q̇ − K q − ∂V_g/∂q` into `f` (length n).
+    fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]);
+    /// The outputs at `(q, q̇)` into `y`.
+    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]);
+}
+
+/// A dry-friction element: level `a` (> 0) on the rate `wᵀq̇`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dry {
+    /// Generalised force of a unit torque on the rotor (length n).
+    pub w: Vec<f64>,
+    /// Friction level a_s, N·m.
+    pub level: f64,
+}
+
+/// The mode of one friction element.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Contact {
+    Stuck,
+    /// Slipping in direction σ = ±1 (friction −a·σ).
+    Slip(f64),
+}
+
+/// Settings of a nonlinear run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NonlinearOptions {
+    /// Integrator tolerances (default rtol 1e-8, atol 1e-10).
+    pub tol: Tolerances,
+    /// Interior points of each step at which events are checked (default 4).
+    pub checks: usize,
+    /// Most friction events in a run (default 100 000).
+    pub max_events: usize,
+}
+
+impl Default for NonlinearOptions {
+    fn default() -> Self {
+        NonlinearOptions {
+            tol: Tolerances::default(),
+            checks: 4,
+            max_events: 100_000,
+        }
+    }
+}
+
+struct Scratch {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    u: Vec<f64>,
+    f: Vec<f64>,
+    m: DMatrix<f64>,
+    lambda: Vec<f64>,
+}
+
+/// The equations in one mode, in reduced coordinates.
+struct Reduced<'a, M: Mechanics> {
+    mech: &'a M,
+    inputs: &'a dyn Inputs,
+    dry: &'a [Dry],
+    modes: Vec<Contact>,
+    free: Vec<usize>,
+    piv: Vec<usize>,
+    /// Stuck elements, in the order of `piv`.
+    stuck: Vec<usize>,
+    /// q̇_P = R q̇_F (ns × nf).
+    r: DMatrix<f64>,
+    /// W_PS (ns × ns), for the constraint torques.
+    wps: DMatrix<f64>,
+    /// Positions when the mode began.
+    anchor: Vec<f64>,
+    /// Σ over slipping elements of −a σ w.
+    slip: Vec<f64>,
+    /// The inputs are evaluated at times clamped into this window: the open segment
+    /// between two switches, so that a step ending on a switch sees the input's limit
+    /// from inside (the switch time itself already carries the next piece's value).
+    window: (f64, f64),
+    scratch: RefCell<Scratch>,
+}
+
+impl<'a, M: Mechanics> Reduced<'a, M> {
+    #[allow(clippy::too_many_arguments)]
+    /// Set up the mode at `(q, q̇)`, making the stuck rates exactly zero.
+    fn new(
+        mech: &'a M,
+        inputs: &'a dyn Inputs,
+        dry: &'a [Dry],
+        modes: &[Contact],
+        q: &[f64],
+        qd: &mut [f64],
+        time: f64,
+        window: (f64, f64),
+    ) -> Result<Self> {
+        let n = mech.dof();
+        let stuck: Vec<usize> = (0..dry.len())
+            .filter(|&e| modes[e] == Contact::Stuck)
+            .collect();
+        // Pivots: greedy elimination on W_Sᵀ with the largest remaining entry.
+        let mut rows: Vec<Vec<f64>> = stuck.iter().map(|&e| dry[e].w.clone()).collect();
+        let mut piv = Vec::new();
+        for k in 0..rows.len() {
+            let scale = rows[k].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let (p, v) = (0..n)
+                .filter(|c| !piv.contains(c))
+                .map(|c| (c, rows[k][c]))
+                .fold((usize::MAX, 0.0f64), |best, (c, v)| {
+                    if v.abs() > best.1.abs() { (c, v) } else { best }
+                });
+            if p == usize::MAX || v.abs() <= 1e-12 * scale.max(f64::MIN_POSITIVE) || scale == 0.0 {
+                return Err(SimError::Friction {
+                    time,
+                    reason: "two stuck friction elements constrain the same motion".into(),
+                });
+            }
+            for j in k + 1..rows.len() {
+                let fac = rows[j][p] / v;
+                if fac != 0.0 {
+                    for c in 0..n {
+                        rows[j][c] -= fac * rows[k][c];
+                    }
+                }
+            }
+            piv.push(p);
+        }
+        let free: Vec<usize> = (0..n).filter(|c| !piv.contains(c)).collect();
+        let ns = stuck.len();
+        let nf = free.len();
+        let wps = DMatrix::from_fn(ns, ns, |i, k| dry[stuck[k]].w[piv[i]]);
+        let wfs_t = DMatrix::from_fn(ns, nf, |k, j| dry[stuck[k]].w[free[j]]);
+        let r = if ns == 0 {
+            DMatrix::zeros(0, nf)
+        } else {
+            let lu = wps.transpose().lu();
+            lu.solve(&(-wfs_t)).ok_or(SimError::Singular {
+                what: "stuck friction constraints",
+                time,
+            })?
+        };
+        for (k, &p) in piv.iter().enumerate() {
+            qd[p] = (0..nf).map(|j| r[(k, j)] * qd[free[j]]).sum();
+        }
+        let mut slip = vec![0.0; n];
+        for (e, d) in dry.iter().enumerate() {
+            if let Contact::Slip(sigma) = modes[e] {
+                for c in 0..n {
+                    slip[c] -= d.level * sigma * d.w[c];
+                }
+            }
+        }
+        Ok(Reduced {
+            mech,
+            inputs,
+            dry,
+            modes: modes.to_vec(),
+            free,
+            piv,
+            stuck,
+            r,
+            wps,
+            anchor: q.to_vec(),
+            slip,
+            window,
+            scratch: RefCell::new(Scratch {
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                qdd: vec![0.0; n],
+                u: vec![0.0; inputs.count()],
+                f: vec![0.0; n],
+                m: DMatrix::zeros(n, n),
+                lambda: vec![0.0; ns],
+            }),
+        })
+    }
+
+    fn nf(&self) -> usize {
+        self.free.len()
+    }
+
+    /// The reduced state of full coordinates.
+    fn reduce(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let mut y: Vec<f64> = self.free.iter().map(|&c| q[c]).collect();
+        y.extend(self.free.iter().map(|&c| qd[c]));
+        y
+    }
+
+    /// Full coordinates of a reduced state.
+    fn expand(&self, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
+        let nf = self.nf();
+        for (j, &c) in self.free.iter().enumerate() {
+            q[c] = y[j];
+            qd[c] = y[nf + j];
+        }
+        for (k, &p) in self.piv.iter().enumerate() {
+            let mut dq = 0.0;
+            let mut v = 0.0;
+            for (j, &c) in self.free.iter().enumerate() {
+                let rkj = self.r[(k, j)];
+                if rkj != 0.0 {
+                    dq += rkj * (y[j] - self.anchor[c]);
+                    v += rkj * y[nf + j];
+                }
+            }
+            q[p] = self.anchor[p] + dq;
+            qd[p] = v;
+        }
+    }
+
+    /// q̈ (full) and the constraint torques λ at `(t, q, q̇)` in `s`. False if the reduced
+    /// mass matrix is not positive definite (a non-finite state).
+    fn dynamics(&self, t: f64, s: &mut Scratch) -> bool {
+        let n = s.q.len();
+        self.inputs
+            .eval(t.clamp(self.window.0, self.window.1), &mut s.u);
+        self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
+        for c in 0..n {
+            s.f[c] += self.slip[c];
+        }
+        self.mech.mass(&s.q, &mut s.m);
+        let nf = self.nf();
+        if self.stuck.is_empty() {
+            let Some(ch) = s.m.clone().cholesky() else {
+                return false;
+            };
+            let x = ch.solve(&DVector::from_column_slice(&s.f));
+            s.qdd.copy_from_slice(x.as_slice());
+            return true;
+        }
+        // N = [I on F; R on P]: MN, NᵀMN and Nᵀf.
+        let mut mn = DMatrix::zeros(n, nf);
+        for (j, &c) in self.free.iter().enumerate() {
+            for i in 0..n {
+                let mut v = s.m[(i, c)];
+                for (k, &p) in self.piv.iter().enumerate() {
+                    let rkj = self.r[(k, j)];
+                    if rkj != 0.0 {
+                        v += s.m[(i, p)] * rkj;
+                    }
+                }
+                mn[(i, j)] = v;
+            }
+        }
+        let mut mr = DMatrix::zeros(nf, nf);
+        let mut rhs = DVector::zeros(nf);
+        for (i, &ci) in self.free.iter().enumerate() {
+            rhs[i] = s.f[ci];
+            for j in 0..nf {
+                mr[(i, j)] = mn[(ci, j)];
+            }
+            for (k, &p) in self.piv.iter().enumerate() {
+                let rki = self.r[(k, i)];
+                if rki != 0.0 {
+                    rhs[i] += rki * s.f[p];
+                    for j in 0..nf {
+                        mr[(i, j)] += rki * mn[(p, j)];
+                    }
+                }
+            }
+        }
+        let xi = if nf == 0 {
+            DVector::zeros(0)
+        } else {
+            let Some(ch) = mr.cholesky() else {
+                return false;
+            };
+            ch.solve(&rhs)
+        };
+        for (j, &c) in self.free.iter().enumerate() {
+            s.qdd[c] = xi[j];
+        }
+        for (k, &p) in self.piv.iter().enumerate() {
+            s.qdd[p] = (0..nf)
+                .filter(|&j| self.r[(k, j)] != 0.0)
+                .map(|j| self.r[(k, j)] * xi[j])
+                .sum();
+        }
+        // λ = W_PS⁻¹ (M q̈ − f)_P.
+        let resid = DVector::from_fn(self.piv.len(), |k, _| {
+            let p = self.piv[k];
+            (0..n).map(|c| s.m[(p, c)] * s.qdd[c]).sum::<f64>() - s.f[p]
+        });
+        match self.wps.clone().lu().solve(&resid) {
+            Some(l) => s.lambda.copy_from_slice(l.as_slice()),
+            None => return false,
+        }
+        true
+    }
+
+    /// Event functions at a reduced state: σ·s for slipping elements, a − |λ| for stuck
+    /// ones; `None` if the dynamics cannot be evaluated.
+    fn events(&self, t: f64, y: &[f64]) -> Option<Vec<f64>> {
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand(y, &mut s.q, &mut s.qd);
+        let need_lambda = !self.stuck.is_empty();
+        if need_lambda && !self.dynamics(t, s) {
+            return None;
+        }
+        let mut g = Vec::with_capacity(self.dry.len());
+        for (e, d) in self.dry.iter().enumerate() {
+            g.push(match self.modes[e] {
+                Contact::Slip(sigma) => {
+                    sigma * d.w.iter().zip(&s.qd).map(|(a, b)| a * b).sum::<f64>()
+                }
+                Contact::Stuck => {
+                    let k = self.stuck.iter().position(|&x| x == e).unwrap_or(0);
+                    d.level - s.lambda.get(k).copied().unwrap_or(0.0).abs()
+                }
+            });
+        }
+        Some(g)
+    }
+
+    /// Constraint torques of the stuck elements at full `(q, q̇)` (already projected).
+    fn lambdas(&self, t: f64, q: &[f64], qd: &[f64]) -> Option<Vec<f64>> {
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        s.q.copy_from_slice(q);
+        s.qd.copy_from_slice(qd);
+        self.dynamics(t, s).then(|| s.lambda.clone())
+    }
+}
+
+impl<M: Mechanics> System for Reduced<'_, M> {
+    fn dim(&self) -> usize {
+        2 * self.nf()
+    }
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let nf = self.nf();
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand(y, &mut s.q, &mut s.qd);
+        if !self.dynamics(t, s) {
+            dy.fill(f64::NAN);
+            return;
+        }
+        dy[..nf].copy_from_slice(&y[nf..]);
+        for (j, &c) in self.free.iter().enumerate() {
+            dy[nf + j] = s.qdd[c];
+        }
+    }
+}
+
+/// Decide the friction modes at `(t, q, q̇)`: see the module docs. `fired[e]` marks an
+/// element whose event just occurred (arrived at rest, or reached its holding limit).
+#[allow(clippy::too_many_arguments)]
+fn decide<M: Mechanics>(
+    mech: &M,
+    inputs: &dyn Inputs,
+    dry: &[Dry],
+    prev: Option<&[Contact]>,
+    fired: &[bool],
+    t: f64,
+    q: &[f64],
+    qd: &mut [f64],
+    window: (f64, f64),
+) -> Result<Vec<Contact>> {
+    let mut modes: Vec<Contact> = dry
+        .iter()
+        .enumerate()
+        .map(|(e, d)| match prev {
+            None => {
+                let s: f64 = d.w.iter().zip(qd.iter()).map(|(a, b)| a * b).sum();
+                let scale: f64 = d.w.iter().zip(qd.iter()).map(|(a, b)| (a * b).abs()).sum();
+                if s.abs() <= 1e-14 * scale || s == 0.0 {
+                    Contact::Stuck
+                } else {
+                    Contact::Slip(s.signum())
+                }
+            }
+            Some(p) => match p[e] {
+                Contact::Slip(_) if fired[e] => Contact::Stuck,
+                other => other,
+            },
+        })
+        .collect();
+    for _ in 0..=dry.len() {
+        let mut qd_try = qd.to_vec();
+        let red = Reduced::new(mech, inputs, dry, &modes, q, &mut qd_try, t, window)?;
+        let lambda = red
+            .lambdas(t, q, &qd_try)
+            .ok_or(SimError::NonFiniteState { time: t })?;
+        // The element whose holding torque most exceeds its level (a fired element at
+        // exactly its level counts: it has reached the limit).
+        let mut worst: Option<(usize, f64, f64)> = None;
+        for (k, &e) in red.stuck.iter().enumerate() {
+            let excess = lambda[k].abs() - dry[e].level;
+            let over = excess > 0.0
+                || (fired[e] && prev.is_some_and(|p| p[e] == Contact::Stuck) && excess >= 0.0);
+            if over && worst.is_none_or(|(_, x, _)| excess > x) {
+                worst = Some((e, excess, lambda[k]));
+            }
+        }
+        match worst {
+            None => {
+                qd.copy_from_slice(&qd_try);
+                return Ok(modes);
+            }
+            Some((e, _, l)) => {
+                let sigma = if l > 0.0 { -1.0 } else { 1.0 };
+                modes[e] = Contact::Slip(sigma);
+            }
+        }
+    }
+    Err(SimError::Friction {
+        time: t,
+        reason: "no consistent stick/slip state".into(),
+    })
+}
+
+/// Run the nonlinear model from `(q0, q̇0)` at t = 0 over the grid.
+#[allow(clippy::too_many_arguments)]
+pub fn run<M: Mechanics>(
+    mech: &M,
+    dry: &[Dry],
+    inputs: &dyn Inputs,
+    q0: &[f64],
+    qd0: &[f64],
+    grid: Grid,
+    options: NonlinearOptions,
+    progress: Progress<'_>,
+    mut observe: Option<Observer<'_>>,
+) -> Result<Record> {
+    let n = mech.dof();
+    for (what, v) in [("initial q", q0), ("initial q̇", qd0)] {
+        if v.len() != n {
+            return Err(SimError::Shape {
+                what,
+                expected: n,
+                found: v.len(),
+            });
+        }
+    }
+    if let Some(d) = dry.iter().find(|d| d.w.len() != n) {
+        return Err(SimError::Shape {
+            what: "friction direction",
+            expected: n,
+            found: d.w.len(),
+        });
+    }
+    let count = grid.count.max(1);
+    let end = grid.time(count - 1);
+    let m = inputs.count();
+    let p = mech.outputs();
+    let mut rec = Record {
+        t: Vec::with_capacity(count),
+        y: vec![Vec::with_capacity(count); p],
+        u: vec![Vec::with_capacity(count); m],
+        stats: Stats::default(),
+    };
+    let mut ybuf = vec![0.0; p];
+    let mut ubuf = vec![0.0; m];
+    let mut sample = |rec: &mut Record, t: f64, q: &[f64], qd: &[f64]| -> Result<()> {
+        mech.output(q, qd, &mut ybuf);
+        inputs.eval(t, &mut ubuf);
+        if ybuf.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NonFiniteState { time: t });
+        }
+        rec.t.push(t);
+        for i in 0..p {
+            rec.y[i].push(ybuf[i]);
+        }
+        for j in 0..m {
+            rec.u[j].push(ubuf[j]);
+        }
+        if let Some(obs) = observe.as_mut() {
+            obs(t, q, qd);
+        }
+        Ok(())
+    };
+
+    let mut q = q0.to_vec();
+    let mut qd = qd0.to_vec();
+    let mut u0 = vec![0.0; m];
+    inputs.eval(0.0, &mut u0);
+    check_inputs(&u0, 0.0)?;
+    let none = vec![false; dry.len()];
+    let first = inputs.switches(0.0, end).first().copied().unwrap_or(end);
+    let window0 = (0.0, first.next_down().max(0.0));
+    let mut modes = decide(mech, inputs, dry, None, &none, 0.0, &q, &mut qd, window0)?;
+    sample(&mut rec, 0.0, &q, &qd)?;
+    let mut next = 1usize;
+    let mut bounds = vec![0.0];
+    let sw = inputs.switches(0.0, end);
+    rec.stats.switches = sw.len();
+    bounds.extend(sw);
+    bounds.push(end);
+    let mut h_hint = 0.0;
+    let near = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
+    let mut full_q = vec![0.0; n];
+    let mut full_qd = vec![0.0; n];
+    let mut reported = 0.0;
+
+    for seg in bounds.windows(2) {
+        let (sa, sb) = (seg[0], seg[1]);
+        if sb <= sa {
+            continue;
+        }
+        let mut t = sa;
+        let window = (
+            if sa > 0.0 { sa.next_up() } else { sa },
+            sb.next_down().max(sa),
+        );
+        if sa > 0.0 {
+            modes = decide(
+                mech,
+                inputs,
+                dry,
+                Some(&modes),
+                &none,
+                t,
+                &q,
+                &mut qd,
+                window,
+            )?;
+        }
+        'mode: loop {
+            if t >= sb || near(t, sb) {
+                break;
+            }
+            let red = Reduced::new(mech, inputs, dry, &modes, &q, &mut qd, t, window)?;
+            let y0 = red.reduce(&q, &qd);
+            let mut stepper: Box<dyn Stepper + '_> = if red.nf() == 0 {
+                Box::new(Frozen::new(t, 0.25 * grid.dt.min(sb - sa)))
+            } else {
+                radau5(&red, t, &y0, sb, options.tol, h_hint)?
+            };
+            let g0 = red
+                .events(t, &y0)
+                .ok_or(SimError::NonFiniteState { time: t })?;
+            let mut armed: Vec<bool> = (0..dry.len())
+                .map(|e| match modes[e] {
+                    Contact::Slip(_) => g0[e] > 0.0,
+                    Contact::Stuck => g0[e] >= 0.0,
+                })
+                .collect();
+            let mut yb = vec![0.0; y0.len()];
+            loop {
+                if stepper.t() >= sb || near(stepper.t(), sb) {
+                    let (a, b, r) = stepper.counts();
+                    rec.stats.steps += a;
+                    rec.stats.rejected += b;
+                    rec.stats.evaluations += r;
+                    // Carry the end state into the next segment.
+                    red.expand(stepper.y(), &mut q, &mut qd);
+                    h_hint = stepper.h();
+                    break 'mode;
+                }
+                stepper.step(sb)?;
+                let (tp, tn) = (stepper.t_prev(), stepper.t());
+                // Event search over the checkpoints of this step.
+                let k = options.checks + 1;
+                let mut event: Option<(f64, f64)> = None;
+                let mut lo = tp;
+                for i in 1..=k {
+                    let tau = if i == k {
+                        tn
+                    } else {
+                        tp + (tn - tp) * i as f64 / k as f64
+                    };
+                    if i == k {
+                        yb.copy_from_slice(stepper.y());
+                    } else {
+                        stepper.interpolate(tau, &mut yb)?;
+                    }
+                    let g = red
+                        .events(tau, &yb)
+                        .ok_or(SimError::NonFiniteState { time: tau })?;
+                    if (0..dry.len()).any(|e| armed[e] && g[e] <= 0.0) {
+                        event = Some((lo, tau));
+                        break;
+                    }
+                    for e in 0..dry.len() {
+                        if g[e] > 0.0 {
+                            armed[e] = true;
+                        }
+                    }
+                    lo = tau;
+                }
+                let upto = match event {
+                    Some((a, b)) => {
+                        let te = locate(&red, &mut *stepper, &armed, a, b)?;
+                        Some(te)
+                    }
+                    None => None,
+                };
+                let t_rec = upto.unwrap_or(tn);
+                while next < count {
+                    let ts = grid.time(next);
+                    if ts > t_rec && !near(ts, t_rec) {
+                        break;
+                    }
+                    stepper.interpolate(ts.min(tn), &mut yb)?;
+                    red.expand(&yb, &mut full_q, &mut full_qd);
+                    sample(&mut rec, ts, &full_q, &full_qd)?;
+                    next += 1;
+                }
+                if t_rec - reported > 0.005 * end {
+                    reported = t_rec;
+                    progress(t_rec / end);
+                }
+                if let Some(te) = upto {
+                    stepper.interpolate(te, &mut yb)?;
+                    let g = red
+                        .events(te, &yb)
+                        .ok_or(SimError::NonFiniteState { time: te })?;
+                    let fired: Vec<bool> =
+                        (0..dry.len()).map(|e| armed[e] && g[e] <= 0.0).collect();
+                    red.expand(&yb, &mut q, &mut qd);
+                    let (a, b, r) = stepper.counts();
+                    rec.stats.steps += a;
+                    rec.stats.rejected += b;
+                    rec.stats.evaluations += r;
+                    rec.stats.events += 1;
+                    if rec.stats.events > options.max_events {
+                        return Err(SimError::TooManyEvents {
+                            time: te,
+                            limit: options.max_events,
+                        });
+                    }
+                    h_hint = stepper.h();
+                    drop(stepper);
+                    modes = decide(
+                        mech,
+                        inputs,
+                        dry,
+                        Some(&modes),
+                        &fired,
+                        te,
+                        &q,
+                        &mut qd,
+                        window,
+                    )?;
+                    t = te;
+                    continue 'mode;
+                }
+            }
+        }
+    }
+    // Samples at the very end that the last step reached only to rounding.
+    while next < count {
+        let ts = grid.time(next);
+        sample(&mut rec, ts, &q, &qd)?;
+        next += 1;
+    }
+    progress(1.0);
+    Ok(rec)
+}
+
+/// Bisection for the first time in (a, b] where an armed event function is ≤ 0.
+fn locate<M: Mechanics>(
+    red: &Reduced<'_, M>,
+    stepper: &mut dyn Stepper,
+    armed: &[bool],
+    mut a: f64,
+    mut b: f64,
+) -> Result<f64> {
+    let mut y = vec![0.0; stepper.y().len()];
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        stepper.interpolate(m, &mut y)?;
+        let g = red
+            .events(m, &y)
+            .ok_or(SimError::NonFiniteState { time: m })?;
+        if (0..g.len()).any(|e| armed[e] && g[e] <= 0.0) {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    Ok(b)
+}

@@ -1,0 +1,122 @@
+//! Tests of the simulation stage on hand-made systems with closed-form answers.
+
+use super::nonlinear::{self, Dry, Mechanics, NonlinearOptions};
+use super::*;
+
+/// Piecewise-constant inputs given as (switch times, values on each piece).
+struct Steps {
+    times: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl Inputs for Steps {
+    fn count(&self) -> usize {
+        1
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        let k = self.times.iter().filter(|&&s| t >= s).count();
+        out[0] = self.values[k];
+    }
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+        self.times
+            .iter()
+            .copied()
+            .filter(|&s| s > t0 && s < t1)
+            .collect()
+    }
+    fn constant_near(&self, _t: f64) -> bool {
+        true
+    }
+}
+
+/// A rigid rotor J θ̈ = T (+ friction), output θ and θ̇.
+struct Rotor {
+    j: f64,
+}
+
+impl Mechanics for Rotor {
+    fn dof(&self) -> usize {
+        1
+    }
+    fn outputs(&self) -> usize {
+        2
+    }
+    fn mass(&self, _q: &[f64], m: &mut nalgebra::DMatrix<f64>) {
+        m[(0, 0)] = self.j;
+    }
+    fn forces(&self, _q: &[f64], _qd: &[f64], u: &[f64], f: &mut [f64]) {
+        f[0] = u[0];
+    }
+    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
+        y[0] = q[0];
+        y[1] = qd[0];
+    }
+}
+
+fn rotor_run(torque: f64, on: f64, level: f64, duration: f64) -> Record {
+    let inputs = Steps {
+        times: vec![on],
+        values: vec![torque, 0.0],
+    };
+    let grid = Grid {
+        dt: 0.01,
+        count: (duration / 0.01).round() as usize + 1,
+    };
+    nonlinear::run(
+        &Rotor { j: 2.0 },
+        &[Dry {
+            w: vec![1.0],
+            level,
+        }],
+        &inputs,
+        &[0.0],
+        &[0.0],
+        grid,
+        NonlinearOptions::default(),
+        &mut |_| {},
+        None,
+    )
+    .expect("runs")
+}
+
+#[test]
+fn torque_below_the_friction_level_never_moves_the_rotor() {
+    let rec = rotor_run(0.9, 0.5, 1.0, 1.0);
+    assert!(rec.y[0].iter().all(|&x| x == 0.0));
+    assert!(rec.y[1].iter().all(|&x| x == 0.0));
+}
+
+#[test]
+fn slip_and_stop_follow_the_closed_form() {
+    // J = 2, T = 3 for 0.5 s, a = 1: accelerates at (T − a)/J = 1 rad/s², reaches 0.5 rad/s,
+    // decelerates at a/J = 0.5 rad/s² and stops at t = 1.5 s, θ = 0.125 + 0.25 = 0.375 rad.
+    let rec = rotor_run(3.0, 0.5, 1.0, 3.0);
+    for (k, &t) in rec.t.iter().enumerate() {
+        let (theta, rate) = if t <= 0.5 {
+            (0.5 * t * t, t)
+        } else if t <= 1.5 {
+            let s = t - 0.5;
+            (0.125 + 0.5 * s - 0.25 * s * s, 0.5 - 0.5 * s)
+        } else {
+            (0.375, 0.0)
+        };
+        assert!(
+            (rec.y[0][k] - theta).abs() < 1e-12,
+            "t = {t}: θ = {} vs {theta}",
+            rec.y[0][k]
+        );
+        assert!(
+            (rec.y[1][k] - rate).abs() < 1e-12,
+            "t = {t}: rate {} vs {rate}",
+            rec.y[1][k]
+        );
+        if t > 1.5 {
+            assert_eq!(rec.y[1][k], 0.0, "at rest exactly after the stop");
+        }
+    }
+    let last = rec.y[0][rec.t.len() - 1];
+    assert!(
+        rec.y[0].iter().rev().take(100).all(|&x| x == last),
+        "no creep"
+    );
+}
