@@ -7,4 +7,6 @@ pub mod analyze;
 pub mod exact_model;
 pub mod pipeline;
 pub mod plot;
+pub mod sim_plot;
+pub mod simulate;
 pub mod summary;

@@ -45,19 +45,31 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         modes: usize,
     },
-    /// Run an experiment in time: outputs sampled from 0 to its duration. [not built yet]
+    /// Run an experiment in time: outputs sampled every `sample` from 0 to its duration
+    /// (CSV: t, outputs, inputs; SVG plots; JSON on stdout).
     Simulate {
         file: PathBuf,
+        /// The experiment to run (default: the first in the file).
         #[arg(long)]
         experiment: Option<String>,
+        /// Override the discretisation of every flexible link: lumped:N, …
         #[arg(long)]
         method: Option<String>,
+        /// Write the samples as CSV (columns t, every output, every input).
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Write one SVG per output (against time, inputs beneath) into this directory.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Print {"t": [...], "outputs": {name: [...]}, "inputs": {name: [...]}, ...}.
         #[arg(long)]
         json: bool,
+        /// Integrate the linearisation about rest exactly (no dry friction).
+        #[arg(long)]
+        linear: bool,
+        /// Integrate the full nonlinear equations with dry friction.
+        #[arg(long)]
+        nonlinear: bool,
     },
     /// Every discretisation method at rising orders against the exact solution. [not built yet]
     Compare {
@@ -108,7 +120,37 @@ fn main() -> ExitCode {
             plot,
             modes,
         } => analyze(&file, method.as_deref(), json, plot.as_deref(), modes),
-        Command::Simulate { .. } => not_built("simulate"),
+        Command::Simulate {
+            file,
+            experiment,
+            method,
+            csv,
+            plot,
+            json,
+            linear,
+            nonlinear,
+        } => {
+            let Some(l) = load(&file) else {
+                return ExitCode::from(2);
+            };
+            let args = flexdyn::simulate::Args {
+                experiment,
+                method,
+                csv,
+                plot,
+                json,
+                linear,
+                nonlinear,
+            };
+            match flexdyn::simulate::command(&l.model, &args) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(flexdyn::simulate::CommandError::Usage(msg)) => {
+                    eprintln!("error: {msg}");
+                    ExitCode::from(2)
+                }
+                Err(flexdyn::simulate::CommandError::Pipeline(f)) => fail(&l.source, f),
+            }
+        }
         Command::Compare { .. } => not_built("compare"),
         Command::Sweep { .. } => not_built("sweep"),
         Command::Fit { .. } => not_built("fit"),

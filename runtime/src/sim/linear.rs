@@ -302,7 +302,6 @@ impl LinearSim {
                 if s <= left + snap {
                     continue;
                 }
-                state.stats.switches += 1;
                 state.advance(&mut z, left, s, s - left)?;
                 left = s;
             }
@@ -322,6 +321,7 @@ impl LinearSim {
         }
         progress(1.0);
         rec.stats = state.stats;
+        rec.stats.switches = switches.len();
         Ok(rec)
     }
 }

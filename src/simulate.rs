@@ -1,0 +1,741 @@
+//! Simulation wiring stage: resolved model + experiment → evaluated inputs, linear or
+//! nonlinear mechanics → the runtime's simulator → CSV, JSON and SVG renderings.
+//!
+//! Mode. `linear` integrates the linearisation about rest exactly (runtime
+//! [`flexdyn_runtime::sim::linear`]); `nonlinear` integrates the full equations
+//! `M(q) q̈ + h(q, q̇) + D q̇ + K q + ∂V_g/∂q = B u` with Coulomb friction and stiction on the
+//! rotors (runtime [`flexdyn_runtime::sim::nonlinear`]). Without `--linear`/`--nonlinear`
+//! the run is linear when the model is: no actuator has `coulomb`, there is no `gravity`,
+//! and the chain has a single actuator (its only nonlinearity is then the kinematics of the
+//! small elastic angles, which the seed linearises too); otherwise nonlinear.
+//!
+//! Initial values (`initial PATH = v` in the experiment) are imposed through the
+//! linearisation at rest (exact for angles, slopes and deflections, which are linear in q;
+//! first order for tip positions): unspecified actuator angles (rates) are 0 — the motors
+//! hold their position — and among the states meeting the values the one of least
+//! strain energy ½qᵀKq (least ½q̇ᵀKq̇ for rates: a rigid spin, if it can) is taken, the
+//! static deflection shape.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use flexdyn_dsl::ast::Span;
+use flexdyn_dsl::derive::{self, Derived};
+use flexdyn_dsl::eval::TimeFn;
+use flexdyn_dsl::model::{ChainItem, Experiment, Input, Model, Output, Signal};
+use flexdyn_dsl::sym::{Env, Expr, Tape, compile};
+use flexdyn_dsl::{Diagnostic, Diagnostics};
+use flexdyn_runtime::linear::SecondOrder;
+use flexdyn_runtime::sim::{
+    self, Grid, Record, SimError,
+    linear::{LinearOptions, LinearSim},
+    nonlinear::{Dry, Mechanics, NonlinearOptions},
+};
+use nalgebra::{DMatrix, DVector};
+
+use crate::pipeline::{self, Failure};
+
+/// Which equations to integrate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Linear,
+    Nonlinear,
+}
+
+impl Mode {
+    pub fn label(self) -> &'static str {
+        match self {
+            Mode::Linear => "linear",
+            Mode::Nonlinear => "nonlinear",
+        }
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug, Default)]
+pub struct Settings {
+    /// Experiment name (default: the first of the file).
+    pub experiment: Option<String>,
+    /// Forced mode (default: see the module docs).
+    pub mode: Option<Mode>,
+    /// Nonlinear integrator tolerances (default rtol 1e-8, atol 1e-10).
+    pub tolerances: Option<sim::ode::Tolerances>,
+}
+
+/// A finished run.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub model: String,
+    pub experiment: String,
+    pub mode: Mode,
+    pub method: String,
+    pub outputs: Vec<String>,
+    pub inputs: Vec<String>,
+    /// For each output: the output-side dry-friction level n·a_s when the output is the
+    /// reducer torque of an actuator with `coulomb` (drawn on its plot).
+    pub friction_levels: Vec<Option<f64>>,
+    /// Remarks for the user (dropped friction in a linear run, …).
+    pub notes: Vec<String>,
+    pub record: Record,
+}
+
+/// A failure of the command: bad arguments (exit 2) or a pipeline failure.
+#[derive(Debug)]
+pub enum CommandError {
+    Usage(String),
+    Pipeline(Failure),
+}
+
+impl From<Failure> for CommandError {
+    fn from(f: Failure) -> Self {
+        CommandError::Pipeline(f)
+    }
+}
+
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Self {
+        Failure::Numeric(format!("simulation failed: {e}"))
+    }
+}
+
+/// The experiment's input expressions, compiled.
+#[derive(Clone, Debug)]
+pub struct ExperimentInputs(Vec<TimeFn>);
+
+impl ExperimentInputs {
+    pub fn new(model: &Model, e: &Experiment) -> Result<Self, Failure> {
+        let fns = e
+            .inputs
+            .iter()
+            .map(|x| {
+                TimeFn::compile(model, x).map_err(|err| {
+                    Failure::from(Diagnostic::error(x.span, err.to_string(), "here"))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(ExperimentInputs(fns))
+    }
+}
+
+impl sim::Inputs for ExperimentInputs {
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        for (o, f) in out.iter_mut().zip(&self.0) {
+            *o = f.eval(t);
+        }
+    }
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+        let mut all: Vec<f64> = self.0.iter().flat_map(|f| f.switches(t0, t1)).collect();
+        all.sort_by(f64::total_cmp);
+        all.dedup();
+        all
+    }
+    fn constant_near(&self, t: f64) -> bool {
+        self.0.iter().all(|f| f.constant_near(t))
+    }
+}
+
+fn actuators_in_chain(model: &Model) -> usize {
+    model
+        .chain
+        .iter()
+        .filter(|c| matches!(c, ChainItem::Actuator(_)))
+        .count()
+}
+
+/// The default mode of a model (module docs).
+pub fn default_mode(model: &Model) -> Mode {
+    let friction = model.actuators.iter().any(|a| a.coulomb.is_some());
+    if friction || model.gravity_value() != 0.0 || actuators_in_chain(model) > 1 {
+        Mode::Nonlinear
+    } else {
+        Mode::Linear
+    }
+}
+
+/// Run an experiment of a model.
+pub fn run(
+    model: &Model,
+    settings: &Settings,
+    progress: sim::Progress<'_>,
+    observe: Option<sim::Observer<'_>>,
+) -> Result<Run, CommandError> {
+    let exp = match &settings.experiment {
+        Some(name) => model.experiment(name).ok_or_else(|| {
+            let known: Vec<&str> = model.experiments.iter().map(|e| e.name.as_str()).collect();
+            CommandError::Usage(format!(
+                "--experiment {name}: no such experiment (the model has: {})",
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
+            ))
+        })?,
+        None => model.experiments.first().ok_or_else(|| {
+            CommandError::Usage(format!(
+                "model `{}` has no experiment to simulate",
+                model.name
+            ))
+        })?,
+    };
+    let mode = settings.mode.unwrap_or_else(|| default_mode(model));
+    let inputs = ExperimentInputs::new(model, exp)?;
+    let grid = Grid {
+        dt: exp.sample.value,
+        count: exp.samples(),
+    };
+    let mut notes = Vec::new();
+    let record = match mode {
+        Mode::Linear => {
+            for a in &model.actuators {
+                if let Some(c) = &a.coulomb {
+                    notes.push(format!(
+                        "the linear model has no dry friction: `{}.coulomb` = {} N·m is left out",
+                        a.name, c.value
+                    ));
+                }
+            }
+            let nm = pipeline::linear_model(model)?;
+            let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
+                .map_err(|e| Failure::Numeric(e.to_string()))?;
+            let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
+            let lin = LinearSim::new(&sys, LinearOptions::default()).map_err(Failure::from)?;
+            lin.run(&inputs, &q0, &qd0, grid, progress, observe)
+                .map_err(Failure::from)?
+        }
+        Mode::Nonlinear => {
+            let mech = TapeMechanics::new(model)?;
+            let (q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
+            let mut options = NonlinearOptions::default();
+            if let Some(t) = settings.tolerances {
+                options.tol = t;
+            }
+            sim::nonlinear::run(
+                &mech, &mech.dry, &inputs, &q0, &qd0, grid, options, progress, observe,
+            )
+            .map_err(Failure::from)?
+        }
+    };
+    let friction_levels = model
+        .outputs
+        .iter()
+        .map(|o| match o.signal {
+            Signal::OutputTorque(a) if !o.rate => {
+                let act = &model.actuators[a];
+                act.coulomb.as_ref().map(|c| c.value * act.gear_ratio())
+            }
+            _ => None,
+        })
+        .collect();
+    Ok(Run {
+        model: model.name.clone(),
+        experiment: exp.name.clone(),
+        mode,
+        method: pipeline::method_label(model),
+        outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+        inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
+        friction_levels,
+        notes,
+        record,
+    })
+}
+
+fn eval_params(
+    e: &[Vec<Expr>],
+    p: &[f64],
+    rows: usize,
+    cols: usize,
+) -> Result<DMatrix<f64>, Failure> {
+    pipeline::eval_matrix(e, p, rows, cols)
+}
+
+/// The nonlinear equations of a model, evaluated from compiled tapes.
+pub struct TapeMechanics {
+    n: usize,
+    params: Vec<f64>,
+    /// M(q), row-major n × n.
+    mass: Tape,
+    /// h(q, q̇) and ∂V_g/∂q, n each.
+    forces: Tape,
+    outputs: Tape,
+    p: usize,
+    k: DMatrix<f64>,
+    d: DMatrix<f64>,
+    b: DMatrix<f64>,
+    /// M at rest (for the initial-value problem).
+    m0: DMatrix<f64>,
+    dry: Vec<Dry>,
+    scratch: std::sync::Mutex<Vec<f64>>,
+}
+
+impl std::fmt::Debug for TapeMechanics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TapeMechanics")
+            .field("dof", &self.n)
+            .finish()
+    }
+}
+
+impl TapeMechanics {
+    /// Derive the model (with one extra input column per dry-friction actuator, whose
+    /// generalised force is the friction direction w) and compile its terms.
+    pub fn new(model: &Model) -> Result<Self, Failure> {
+        let mut aug = model.clone();
+        let dry_acts: Vec<usize> = (0..model.actuators.len())
+            .filter(|&a| model.actuators[a].coulomb.is_some())
+            .collect();
+        for &a in &dry_acts {
+            aug.inputs.push(Input {
+                name: format!("#dry{a}"),
+                actuator: a,
+                span: Span::default(),
+            });
+        }
+        let d: Derived = derive::derive(&aug)?;
+        let n = d.dof();
+        let params = model.param_values();
+        let m_in = model.inputs.len();
+        let mass_exprs: Vec<Expr> = d.mass_matrix().into_iter().flatten().collect();
+        let mut force_exprs = d.velocity_terms();
+        force_exprs.extend(d.gravity_forces());
+        let b_all = eval_params(&d.input, &params, n, aug.inputs.len())?;
+        let dry = dry_acts
+            .iter()
+            .enumerate()
+            .map(|(k, &a)| Dry {
+                w: b_all.column(m_in + k).iter().copied().collect(),
+                level: model.actuators[a].coulomb.as_ref().map_or(0.0, |c| c.value),
+            })
+            .collect();
+        let lin = d.linearize();
+        Ok(TapeMechanics {
+            n,
+            mass: compile(&mass_exprs),
+            forces: compile(&force_exprs),
+            outputs: compile(&d.outputs),
+            p: d.outputs.len(),
+            k: eval_params(&d.stiffness, &params, n, n)?,
+            d: eval_params(&d.damping, &params, n, n)?,
+            b: b_all.columns(0, m_in).into_owned(),
+            m0: eval_params(&lin.mass, &params, n, n)?,
+            params,
+            dry,
+            scratch: std::sync::Mutex::new(vec![0.0; 2 * n]),
+        })
+    }
+
+    /// The dry-friction elements (one per actuator with `coulomb`).
+    pub fn dry(&self) -> &[Dry] {
+        &self.dry
+    }
+
+    fn env<'a>(&'a self, q: &'a [f64], qd: &'a [f64]) -> Env<'a> {
+        Env {
+            params: &self.params,
+            q,
+            qd,
+            t: 0.0,
+        }
+    }
+
+    /// K, the springs of the fictitious joints and reducers.
+    pub fn stiffness(&self) -> &DMatrix<f64> {
+        &self.k
+    }
+}
+
+impl Mechanics for TapeMechanics {
+    fn dof(&self) -> usize {
+        self.n
+    }
+    fn outputs(&self) -> usize {
+        self.p
+    }
+    fn mass(&self, q: &[f64], m: &mut DMatrix<f64>) {
+        let n = self.n;
+        let mut buf = vec![0.0; n * n];
+        self.mass.eval(&self.env(q, &[]), &mut buf);
+        for i in 0..n {
+            for j in 0..n {
+                m[(i, j)] = buf[i * n + j];
+            }
+        }
+    }
+    fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
+        let n = self.n;
+        let mut s = match self.scratch.lock() {
+            Ok(s) => s,
+            Err(p) => p.into_inner(),
+        };
+        self.forces.eval(&self.env(q, qd), &mut s[..]);
+        for i in 0..n {
+            let mut v = -s[i] - s[n + i];
+            for j in 0..n {
+                v -= self.d[(i, j)] * qd[j] + self.k[(i, j)] * q[j];
+            }
+            for (j, uj) in u.iter().enumerate() {
+                v += self.b[(i, j)] * uj;
+            }
+            f[i] = v;
+        }
+    }
+    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
+        self.outputs.eval(&self.env(q, qd), y);
+    }
+}
+
+/// Initial (q, q̇) from the experiment's `initial` values (module docs).
+fn initial_state(
+    model: &Model,
+    exp: &Experiment,
+    m: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+) -> Result<(Vec<f64>, Vec<f64>), Failure> {
+    let n = m.nrows();
+    if exp.initial.is_empty() {
+        return Ok((vec![0.0; n], vec![0.0; n]));
+    }
+    // The constraint rows: every named signal, then the angles of the actuators not named.
+    let mut aug = model.clone();
+    aug.outputs.clear();
+    let mut values_q = Vec::new();
+    let mut values_v = Vec::new();
+    for (i, init) in exp.initial.iter().enumerate() {
+        aug.outputs.push(Output {
+            name: format!("#init{i}"),
+            signal: init.signal.clone(),
+            rate: false,
+            path: init.path.clone(),
+            span: init.span,
+        });
+        if init.rate {
+            values_v.push((i, init.value.value));
+        } else {
+            values_q.push((i, init.value.value));
+        }
+    }
+    let first_extra = aug.outputs.len();
+    for a in 0..model.actuators.len() {
+        aug.outputs.push(Output {
+            name: format!("#act{a}"),
+            signal: Signal::ActuatorAngle(a),
+            rate: false,
+            path: String::new(),
+            span: Span::default(),
+        });
+    }
+    let d = derive::derive(&aug)?;
+    let lin = d.linearize();
+    let params = model.param_values();
+    let rows = eval_params(&lin.cq, &params, aug.outputs.len(), n)?;
+    let solve = |given: &[(usize, f64)],
+                 named: &dyn Fn(usize) -> bool|
+     -> Result<Vec<f64>, Failure> {
+        let mut cons: Vec<(usize, f64)> = given.to_vec();
+        for a in 0..model.actuators.len() {
+            let path_given = exp.initial.iter().enumerate().any(|(i, init)| {
+                named(i) && matches!(init.signal, Signal::ActuatorAngle(x) if x == a)
+            });
+            if !path_given {
+                cons.push((first_extra + a, 0.0));
+            }
+        }
+        if cons.iter().all(|(_, v)| *v == 0.0) {
+            return Ok(vec![0.0; n]);
+        }
+        // min ½xᵀHx s.t. Cx = v, H = K + δM (δ breaks ties in the rigid directions).
+        let c = DMatrix::from_fn(cons.len(), n, |r, j| rows[(cons[r].0, j)]);
+        let delta = 1e-9 * k.amax().max(1e-300) / m.amax().max(1e-300);
+        let h = k + m * delta;
+        let nc = cons.len();
+        let mut kkt = DMatrix::zeros(n + nc, n + nc);
+        kkt.view_mut((0, 0), (n, n)).copy_from(&h);
+        kkt.view_mut((0, n), (n, nc)).copy_from(&c.transpose());
+        kkt.view_mut((n, 0), (nc, n)).copy_from(&c);
+        let mut rhs = DVector::zeros(n + nc);
+        for (r, (_, v)) in cons.iter().enumerate() {
+            rhs[n + r] = *v;
+        }
+        let x = kkt
+            .lu()
+            .solve(&rhs)
+            .filter(|x| x.iter().all(|v| v.is_finite()));
+        let bad = || {
+            Failure::Model(Diagnostics(vec![
+                Diagnostic::error(
+                    exp.span,
+                    format!(
+                        "the initial values of experiment `{}` contradict each other or fix the same motion twice",
+                        exp.name
+                    ),
+                    "in this experiment",
+                )
+                .with_help("unnamed actuator angles and rates are held at 0"),
+            ]))
+        };
+        let x = x.ok_or_else(bad)?;
+        let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
+        let resid = (&c * DVector::from_column_slice(&q)) - rhs.rows(n, nc);
+        let scale = cons.iter().map(|(_, v)| v.abs()).fold(0.0, f64::max);
+        if resid.amax() > 1e-9 * scale {
+            return Err(bad());
+        }
+        Ok(q)
+    };
+    let rate_named = |i: usize| exp.initial[i].rate;
+    let pos_named = |i: usize| !exp.initial[i].rate;
+    let q0 = solve(&values_q, &pos_named)?;
+    let qd0 = solve(&values_v, &rate_named)?;
+    Ok((q0, qd0))
+}
+
+// ---------------------------------------------------------------------------------------
+// Renderings.
+
+/// Write a file through a temporary in the same directory and a rename: never half-written,
+/// and nothing left behind on failure.
+pub fn write_streamed(
+    path: &Path,
+    fill: &dyn Fn(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let file = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::new(file);
+        fill(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// CSV: `t`, every output, every input (spec: Data files).
+pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
+    let mut header = vec!["t".to_string()];
+    header.extend(run.outputs.iter().cloned());
+    header.extend(run.inputs.iter().cloned());
+    writeln!(w, "{}", header.join(","))?;
+    let r = &run.record;
+    for k in 0..r.t.len() {
+        write!(w, "{}", r.t[k])?;
+        for y in &r.y {
+            write!(w, ",{}", y[k])?;
+        }
+        for u in &r.u {
+            write!(w, ",{}", u[k])?;
+        }
+        writeln!(w)?;
+    }
+    Ok(())
+}
+
+/// Named series in file order, serialised as a JSON object.
+struct Series<'a>(&'a [String], &'a [Vec<f64>]);
+
+impl serde::Serialize for Series<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (name, v) in self.0.iter().zip(self.1) {
+            map.serialize_entry(name, v)?;
+        }
+        map.end()
+    }
+}
+
+/// `--json`: `{ "model", "experiment", "mode", "method", "t": [...], "outputs": {name: [...]},
+/// "inputs": {name: [...]}, "stats": {...} }`, series in the file's order, SI units.
+pub fn json(run: &Run) -> Result<String, Failure> {
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        model: &'a str,
+        experiment: &'a str,
+        mode: &'a str,
+        method: &'a str,
+        t: &'a [f64],
+        outputs: Series<'a>,
+        inputs: Series<'a>,
+        stats: Stats<'a>,
+    }
+    #[derive(serde::Serialize)]
+    struct Stats<'a> {
+        steps: usize,
+        rejected_steps: usize,
+        exponentials: usize,
+        input_switches: usize,
+        friction_events: usize,
+        evaluations: usize,
+        notes: &'a [String],
+    }
+    let r = &run.record;
+    let out = Out {
+        model: &run.model,
+        experiment: &run.experiment,
+        mode: run.mode.label(),
+        method: &run.method,
+        t: &r.t,
+        outputs: Series(&run.outputs, &r.y),
+        inputs: Series(&run.inputs, &r.u),
+        stats: Stats {
+            steps: r.stats.steps,
+            rejected_steps: r.stats.rejected,
+            exponentials: r.stats.exponentials,
+            input_switches: r.stats.switches,
+            friction_events: r.stats.events,
+            evaluations: r.stats.evaluations,
+            notes: &run.notes,
+        },
+    };
+    serde_json::to_string(&out).map_err(|e| Failure::Numeric(e.to_string()))
+}
+
+/// One SVG per output (the output against time, the inputs beneath), into `dir`.
+pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
+    let mut written = Vec::new();
+    for (i, name) in run.outputs.iter().enumerate() {
+        let svg = crate::sim_plot::time_svg(
+            &format!("{} · {}: {}", run.model, run.experiment, name),
+            &run.record.t,
+            name,
+            &run.record.y[i],
+            run.friction_levels[i],
+            &run.inputs,
+            &run.record.u,
+        )
+        .map_err(Failure::Numeric)?;
+        let safe: String = name
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let path = dir.join(format!("{}_{}_{safe}.svg", run.model, run.experiment));
+        crate::analyze::write_atomic(&path, &svg)
+            .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// Arguments of `flexdyn simulate`.
+#[derive(Clone, Debug, Default)]
+pub struct Args {
+    pub experiment: Option<String>,
+    pub method: Option<String>,
+    pub csv: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+    pub json: bool,
+    pub linear: bool,
+    pub nonlinear: bool,
+}
+
+/// `flexdyn simulate`: run, then write what was asked (all files only after a successful
+/// run). Without `--csv`, `--json` or `--plot`, a short summary is printed.
+pub fn command(model: &Model, args: &Args) -> Result<(), CommandError> {
+    let model = match args.method.as_deref() {
+        None => model.clone(),
+        Some("exact") => {
+            return Err(CommandError::Usage(
+                "--method exact is for analysis only; simulate needs a discretisation (lumped:N, …)"
+                    .into(),
+            ));
+        }
+        Some(m) => match pipeline::parse_method(m) {
+            Ok(d) => model.clone().with_method(&d),
+            Err(e) => return Err(CommandError::Usage(format!("--method {e}"))),
+        },
+    };
+    let mode = match (args.linear, args.nonlinear) {
+        (true, true) => {
+            return Err(CommandError::Usage(
+                "--linear and --nonlinear exclude each other".into(),
+            ));
+        }
+        (true, false) => Some(Mode::Linear),
+        (false, true) => Some(Mode::Nonlinear),
+        _ => None,
+    };
+    let settings = Settings {
+        experiment: args.experiment.clone(),
+        mode,
+        tolerances: None,
+    };
+    let bar = crate::sim_plot::progress_bar();
+    let mut tick = |f: f64| {
+        if let Some(b) = &bar {
+            b.set_position((f * 1000.0) as u64);
+        }
+    };
+    let result = run(&model, &settings, &mut tick, None);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let run = result?;
+    for note in &run.notes {
+        eprintln!("note: {note}");
+    }
+    if let Some(path) = &args.csv {
+        write_streamed(path, &|w| write_csv(w, &run))
+            .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+        eprintln!("wrote {}", path.display());
+    }
+    if let Some(dir) = &args.plot {
+        for p in plots(dir, &run)? {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if args.json {
+        println!("{}", json(&run)?);
+    } else if args.csv.is_none() && args.plot.is_none() {
+        print!("{}", summary(&run));
+    }
+    Ok(())
+}
+
+/// A few lines about a run: samples, extremes of every output.
+pub fn summary(run: &Run) -> String {
+    let r = &run.record;
+    let mut s = format!(
+        "{} · experiment {} · {} model ({}) · {} samples to t = {} s\n",
+        run.model,
+        run.experiment,
+        run.mode.label(),
+        run.method,
+        r.t.len(),
+        r.t.last().copied().unwrap_or(0.0)
+    );
+    for (name, y) in run.outputs.iter().zip(&r.y) {
+        let (lo, hi) = y
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        s += &format!(
+            "  {name:<16} min {lo:>14.6e}  max {hi:>14.6e}  final {:>14.6e}\n",
+            y.last().copied().unwrap_or(0.0)
+        );
+    }
+    s += &format!(
+        "  steps {}, input switches {}, exponentials {}, friction events {}\n",
+        r.stats.steps, r.stats.switches, r.stats.exponentials, r.stats.events
+    );
+    s
+}
