@@ -590,7 +590,14 @@ pub fn run<M: Mechanics>(
                     h_hint = stepper.h();
                     break 'mode;
                 }
-                stepper.step(sb)?;
+                // Steps end on every sample time, so samples are step ends (the dense
+                // output, of lower order, only serves the event search).
+                let y_start = stepper.y().to_vec();
+                let target = match (next < count).then(|| grid.time(next)) {
+                    Some(ts) if ts < sb && !near(ts, sb) => ts,
+                    _ => sb,
+                };
+                stepper.step(target)?;
                 let (tp, tn) = (stepper.t_prev(), stepper.t());
                 // Event search over the checkpoints of this step.
                 let k = options.checks + 1;
@@ -624,9 +631,27 @@ pub fn run<M: Mechanics>(
                 let upto = match event {
                     Some((a, b)) => {
                         let te = locate(&red, &mut *stepper, &armed, a, b)?;
+                        // The state at the event by a step that ends on it (as accurate as
+                        // any step end), not by the dense output.
+                        yb = if red.nf() == 0 {
+                            Vec::new()
+                        } else {
+                            let mut again = radau5(&red, tp, &y_start, te, options.tol, te - tp)?;
+                            while !(again.t() >= te || near(again.t(), te)) {
+                                again.step(te)?;
+                            }
+                            let (a, b, r) = again.counts();
+                            rec.stats.steps += a;
+                            rec.stats.rejected += b;
+                            rec.stats.evaluations += r;
+                            again.y().to_vec()
+                        };
                         Some(te)
                     }
-                    None => None,
+                    None => {
+                        yb.copy_from_slice(stepper.y());
+                        None
+                    }
                 };
                 let t_rec = upto.unwrap_or(tn);
                 while next < count {
@@ -634,8 +659,13 @@ pub fn run<M: Mechanics>(
                     if ts > t_rec && !near(ts, t_rec) {
                         break;
                     }
-                    stepper.interpolate(ts.min(tn), &mut yb)?;
-                    red.expand(&yb, &mut full_q, &mut full_qd);
+                    if near(ts, t_rec) {
+                        red.expand(&yb, &mut full_q, &mut full_qd);
+                    } else {
+                        let mut yi = vec![0.0; yb.len()];
+                        stepper.interpolate(ts.min(tn), &mut yi)?;
+                        red.expand(&yi, &mut full_q, &mut full_qd);
+                    }
                     sample(&mut rec, ts, &full_q, &full_qd)?;
                     next += 1;
                 }
@@ -644,7 +674,6 @@ pub fn run<M: Mechanics>(
                     progress(t_rec / end);
                 }
                 if let Some(te) = upto {
-                    stepper.interpolate(te, &mut yb)?;
                     let g = red
                         .events(te, &yb)
                         .ok_or(SimError::NonFiniteState { time: te })?;
