@@ -420,3 +420,81 @@ fn cli_argument_errors_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
     }
 }
+
+fn uniform_chain(joints: usize) -> flexdyn::dsl::Model {
+    load(&SEED.replace(
+        "joints = 3",
+        &format!("joints = {joints}, layout = uniform"),
+    ))
+}
+
+/// The 10- and 40-joint uniform chains' bang-bang runs (the benchmarks' cases) against the
+/// eigen closed form of the same scaled modal system (near-normal, so its eigenvectors are
+/// well conditioned), and against runs on a 4× finer grid (other propagators).
+#[test]
+fn uniform_chain_bang_bang_runs_are_accurate_to_1e_6() {
+    for joints in [10, 40] {
+        let model = uniform_chain(joints);
+        let nm = flexdyn::pipeline::linear_model(&model).unwrap();
+        let sys = flexdyn::runtime::linear::SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
+            .unwrap();
+        let lin = flexdyn::runtime::sim::linear::LinearSim::new(&sys, Default::default()).unwrap();
+        let inputs = simulate::ExperimentInputs::new(&model, &model.experiments[0]).unwrap();
+        let n = sys.dof();
+        let grid = flexdyn::runtime::sim::Grid {
+            dt: 1e-3,
+            count: 2001,
+        };
+        let r = lin
+            .run(
+                &inputs,
+                &vec![0.0; n],
+                &vec![0.0; n],
+                grid,
+                &mut |_| {},
+                None,
+            )
+            .unwrap();
+        let eig = EigenReference::new(lin.state_matrix());
+        let b = lin.input_matrix().column(0).into_owned();
+        let c = lin.output_matrix();
+        let z0 = DVector::zeros(2 * n);
+        let z02 = eig.advance(&z0, &(&b * 8.0), 0.2);
+        let z04 = eig.advance(&z02, &(&b * -8.0), 0.2);
+        let fine_grid = flexdyn::runtime::sim::Grid {
+            dt: 2.5e-4,
+            count: 8001,
+        };
+        let fine = lin
+            .run(
+                &inputs,
+                &vec![0.0; n],
+                &vec![0.0; n],
+                fine_grid,
+                &mut |_| {},
+                None,
+            )
+            .unwrap();
+        let mut worst = 0.0f64;
+        let mut worst_fine = 0.0f64;
+        for (k, &t) in r.t.iter().enumerate() {
+            let z = if t <= 0.2 {
+                eig.advance(&z0, &(&b * 8.0), t)
+            } else if t <= 0.4 {
+                eig.advance(&z02, &(&b * -8.0), t - 0.2)
+            } else {
+                eig.advance(&z04, &(&b * 0.0), t - 0.4)
+            };
+            let y = c * z;
+            for i in 0..r.y.len() {
+                let scale = r.y[i].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                worst = worst.max((r.y[i][k] - y[i]).abs() / scale);
+                worst_fine = worst_fine.max((r.y[i][k] - fine.y[i][4 * k]).abs() / scale);
+            }
+        }
+        println!(
+            "{joints} joints: vs eigen closed form {worst:e}, vs 4× finer grid {worst_fine:e}"
+        );
+        assert!(worst < 1e-6 && worst_fine < 1e-6);
+    }
+}

@@ -178,6 +178,16 @@ impl LinearSim {
         &self.a
     }
 
+    /// The input matrix B of the scaled modal form.
+    pub fn input_matrix(&self) -> &DMatrix<f64> {
+        &self.b
+    }
+
+    /// The output matrix C of the scaled modal form (y = C z).
+    pub fn output_matrix(&self) -> &DMatrix<f64> {
+        &self.c
+    }
+
     fn propagator(&self, h: f64, p: usize) -> Result<Prop> {
         let nn = 2 * self.n;
         let m = self.m;
