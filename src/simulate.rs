@@ -385,6 +385,9 @@ impl Mechanics for TapeMechanics {
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
         self.outputs.eval(&self.env(q, qd), y);
     }
+    fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        Some((&self.k, &self.d))
+    }
 }
 
 /// Initial (q, q̇) from the experiment's `initial` values (module docs).

@@ -48,6 +48,13 @@ pub trait Mechanics {
     fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]);
     /// The outputs at `(q, q̇)` into `y`.
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]);
+    /// The constant stiffness and damping matrices (K, D), if known: they give the
+    /// integrator an approximate Jacobian [[0, I], [−M⁻¹K, −M⁻¹D]] instead of finite
+    /// differences (the configuration dependence of M and h is left out; it only slows
+    /// the Newton iteration where it matters).
+    fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        None
+    }
 }
 
 /// A dry-friction element: level `a` (> 0) on the rate `wᵀq̇`.
@@ -369,6 +376,41 @@ impl<M: Mechanics> System for Reduced<'_, M> {
     fn dim(&self) -> usize {
         2 * self.nf()
     }
+    fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) -> bool {
+        let Some((k, d)) = self.mech.linear_terms() else {
+            return false;
+        };
+        let nf = self.nf();
+        let n = self.mech.dof();
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand(y, &mut s.q, &mut s.qd);
+        self.mech.mass(&s.q, &mut s.m);
+        // N (n × nf): q̇ = N ξ̇.
+        let mut nb = DMatrix::zeros(n, nf);
+        for (jj, &c) in self.free.iter().enumerate() {
+            nb[(c, jj)] = 1.0;
+            for (kk, &p) in self.piv.iter().enumerate() {
+                nb[(p, jj)] = self.r[(kk, jj)];
+            }
+        }
+        let nt = nb.transpose();
+        let Some(ch) = (&nt * &s.m * &nb).cholesky() else {
+            return false;
+        };
+        let kr = ch.solve(&(&nt * k * &nb));
+        let dr = ch.solve(&(&nt * d * &nb));
+        let dim = 2 * nf;
+        j.fill(0.0);
+        for i in 0..nf {
+            j[(nf + i) * dim + i] = 1.0;
+            for c in 0..nf {
+                j[c * dim + nf + i] = -kr[(i, c)];
+                j[(nf + c) * dim + nf + i] = -dr[(i, c)];
+            }
+        }
+        true
+    }
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         let nf = self.nf();
         let mut s = self.scratch.borrow_mut();
@@ -384,6 +426,9 @@ impl<M: Mechanics> System for Reduced<'_, M> {
         }
     }
 }
+
+/// Relative slack on a friction level when an element that reached it is released.
+const LIMIT_REL: f64 = 1e-10;
 
 /// Decide the friction modes at `(t, q, q̇)`: see the module docs. `fired[e]` marks an
 /// element whose event just occurred (arrived at rest, or reached its holding limit).
@@ -429,8 +474,11 @@ fn decide<M: Mechanics>(
         let mut worst: Option<(usize, f64, f64)> = None;
         for (k, &e) in red.stuck.iter().enumerate() {
             let excess = lambda[k].abs() - dry[e].level;
-            let over = excess > 0.0
-                || (fired[e] && prev.is_some_and(|p| p[e] == Contact::Stuck) && excess >= 0.0);
+            // A stuck element whose event fired has reached its limit (to rounding).
+            let at_limit = fired[e]
+                && prev.is_some_and(|p| p[e] == Contact::Stuck)
+                && excess >= -LIMIT_REL * dry[e].level;
+            let over = excess > 0.0 || at_limit;
             if over && worst.is_none_or(|(_, x, _)| excess > x) {
                 worst = Some((e, excess, lambda[k]));
             }
@@ -617,7 +665,7 @@ pub fn run<M: Mechanics>(
                     let g = red
                         .events(tau, &yb)
                         .ok_or(SimError::NonFiniteState { time: tau })?;
-                    if (0..dry.len()).any(|e| armed[e] && g[e] <= 0.0) {
+                    if (0..dry.len()).any(|e| triggers(modes[e], armed[e], g[e])) {
                         event = Some((lo, tau));
                         break;
                     }
@@ -628,9 +676,16 @@ pub fn run<M: Mechanics>(
                     }
                     lo = tau;
                 }
+                let mut fired = vec![false; dry.len()];
                 let upto = match event {
                     Some((a, b)) => {
-                        let te = locate(&red, &mut *stepper, &armed, a, b)?;
+                        let (te, g) = locate(&red, &mut *stepper, &modes, &armed, a, b)?;
+                        // Which element switched is decided on the function that located
+                        // the event (the re-integrated state may sit an ulp on the other
+                        // side).
+                        for e in 0..dry.len() {
+                            fired[e] = triggers(modes[e], armed[e], g[e]);
+                        }
                         // The state at the event by a step that ends on it (as accurate as
                         // any step end), not by the dense output.
                         yb = if red.nf() == 0 {
@@ -674,11 +729,6 @@ pub fn run<M: Mechanics>(
                     progress(t_rec / end);
                 }
                 if let Some(te) = upto {
-                    let g = red
-                        .events(te, &yb)
-                        .ok_or(SimError::NonFiniteState { time: te })?;
-                    let fired: Vec<bool> =
-                        (0..dry.len()).map(|e| armed[e] && g[e] <= 0.0).collect();
                     red.expand(&yb, &mut q, &mut qd);
                     let (a, b, r) = stepper.counts();
                     rec.stats.steps += a;
@@ -720,29 +770,44 @@ pub fn run<M: Mechanics>(
     Ok(rec)
 }
 
-/// Bisection for the first time in (a, b] where an armed event function is ≤ 0.
+/// Whether an element's event function says its mode ends: a slipping element whose rate
+/// has fallen to zero (after being positive) or turned against its direction, a stuck one
+/// whose holding torque has reached its level.
+fn triggers(mode: Contact, armed: bool, g: f64) -> bool {
+    match mode {
+        Contact::Slip(_) => g < 0.0 || (armed && g <= 0.0),
+        Contact::Stuck => armed && g <= 0.0,
+    }
+}
+
+/// Bisection for the first time in (a, b] where an event triggers; returns the time and
+/// the event functions there.
 fn locate<M: Mechanics>(
     red: &Reduced<'_, M>,
     stepper: &mut dyn Stepper,
+    modes: &[Contact],
     armed: &[bool],
     mut a: f64,
     mut b: f64,
-) -> Result<f64> {
+) -> Result<(f64, Vec<f64>)> {
     let mut y = vec![0.0; stepper.y().len()];
+    let at = |stepper: &mut dyn Stepper, y: &mut Vec<f64>, t: f64| -> Result<Vec<f64>> {
+        stepper.interpolate(t, y)?;
+        red.events(t, y).ok_or(SimError::NonFiniteState { time: t })
+    };
+    let mut gb = at(stepper, &mut y, b)?;
     for _ in 0..200 {
         let m = 0.5 * (a + b);
         if m <= a || m >= b {
             break;
         }
-        stepper.interpolate(m, &mut y)?;
-        let g = red
-            .events(m, &y)
-            .ok_or(SimError::NonFiniteState { time: m })?;
-        if (0..g.len()).any(|e| armed[e] && g[e] <= 0.0) {
+        let g = at(stepper, &mut y, m)?;
+        if (0..g.len()).any(|e| triggers(modes[e], armed[e], g[e])) {
             b = m;
+            gb = g;
         } else {
             a = m;
         }
     }
-    Ok(b)
+    Ok((b, gb))
 }

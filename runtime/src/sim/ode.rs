@@ -12,6 +12,7 @@
 
 use differential_equations::error::Error as DeError;
 use differential_equations::interpolate::Interpolation;
+use differential_equations::linalg::Matrix;
 use differential_equations::methods::{ImplicitRungeKutta, Ordinary};
 use differential_equations::ode::{ODE, OrdinaryNumericalMethod};
 use differential_equations::status::Status;
@@ -25,6 +26,12 @@ pub trait System {
     fn dim(&self) -> usize;
     /// `f(t, y)` into `dy` (both of length [`System::dim`]).
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]);
+    /// An approximation of ∂f/∂y into `j` (column-major, dim × dim), or false to have it
+    /// computed by forward differences. It only steers the Newton iterations of an
+    /// implicit method (their convergence, not the accuracy of the result).
+    fn jacobian(&self, _t: f64, _y: &[f64], _j: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// One-step integrator with dense output over the last step.
@@ -125,6 +132,34 @@ impl<S: System> ODE<f64, DynState> for Adapter<'_, S> {
         self.evals.set(self.evals.get() + 1);
         dydt.0.resize(y.0.len(), 0.0);
         self.sys.rhs(t, &y.0, &mut dydt.0);
+    }
+
+    fn jacobian(&self, t: f64, y: &DynState, j: &mut Matrix<f64>) {
+        let n = y.0.len();
+        let mut buf = vec![0.0; n * n];
+        if self.sys.jacobian(t, &y.0, &mut buf) {
+            for c in 0..n {
+                for r in 0..n {
+                    j[(r, c)] = buf[c * n + r];
+                }
+            }
+            return;
+        }
+        // Forward differences, as the crate's default (which an override replaces).
+        let mut f0 = vec![0.0; n];
+        let mut f1 = vec![0.0; n];
+        self.sys.rhs(t, &y.0, &mut f0);
+        let mut yp = y.0.clone();
+        for c in 0..n {
+            let h = f64::EPSILON.sqrt() * y.0[c].abs().max(1.0);
+            yp[c] = y.0[c] + h;
+            self.sys.rhs(t, &yp, &mut f1);
+            yp[c] = y.0[c];
+            for r in 0..n {
+                j[(r, c)] = (f1[r] - f0[r]) / h;
+            }
+        }
+        self.evals.set(self.evals.get() + n + 1);
     }
 }
 
