@@ -120,3 +120,36 @@ fn slip_and_stop_follow_the_closed_form() {
         "no creep"
     );
 }
+
+/// y' = y², y(0) = 1 blows up at t = 1: the integrator must stop with a typed error that
+/// says when, not loop or panic.
+struct BlowUp;
+
+impl super::ode::System for BlowUp {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        dy[0] = y[0] * y[0];
+    }
+}
+
+#[test]
+fn a_finite_time_blow_up_is_reported_with_its_time() {
+    let sys = BlowUp;
+    let mut s = super::ode::radau5(&sys, 0.0, &[1.0], 2.0, Default::default(), 0.0).unwrap();
+    let err = loop {
+        match s.step(2.0) {
+            Ok(()) if s.t() < 2.0 => continue,
+            Ok(()) => panic!("integrated through the singularity"),
+            Err(e) => break e,
+        }
+    };
+    let time = match err {
+        SimError::StepSizeTooSmall { time }
+        | SimError::NonFiniteState { time }
+        | SimError::IntegratorFailed { time, .. } => time,
+        other => panic!("unexpected error {other:?}"),
+    };
+    assert!((time - 1.0).abs() < 1e-2, "{err:?}");
+}
