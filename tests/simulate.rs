@@ -498,3 +498,28 @@ fn uniform_chain_bang_bang_runs_are_accurate_to_1e_6() {
         assert!(worst < 1e-6 && worst_fine < 1e-6);
     }
 }
+
+#[test]
+fn initial_values_are_met_with_the_motor_held_at_zero() {
+    let src = SEED.replace(
+        "    torque = if t < 0.2 then 8 else if t < 0.4 then -8 else 0\n",
+        "    torque = 0\n    initial blade.tip.slope = 0.01\n",
+    );
+    let model = load(&src);
+    for mode in [Mode::Linear, Mode::Nonlinear] {
+        let settings = Settings {
+            mode: Some(mode),
+            ..Settings::default()
+        };
+        let r = run(&model, &settings);
+        assert!(r.record.y[0][0].abs() < 1e-15, "{mode:?}: rotor held at 0");
+        assert!(
+            (r.record.y[1][0] - 0.01).abs() < 1e-12,
+            "{mode:?}: {}",
+            r.record.y[1][0]
+        );
+        // Released from a deflected shape, the blade vibrates.
+        let later = r.record.y[1][100];
+        assert!((later - 0.01).abs() > 1e-4, "{mode:?}");
+    }
+}
