@@ -11,4 +11,6 @@ pub mod compare;
 pub mod exact_model;
 pub mod pipeline;
 pub mod plot;
+pub mod sim_plot;
+pub mod simulate;
 pub mod summary;

@@ -12,6 +12,7 @@ pub mod codegen;
 pub mod continuous;
 pub mod derive;
 pub mod diag;
+pub mod eval;
 pub mod lower;
 pub mod model;
 pub mod parse;

@@ -5,3 +5,4 @@ pub mod exact;
 pub mod linear;
 pub mod modal;
 pub mod model;
+pub mod sim;
