@@ -11,10 +11,11 @@ pub struct FlexParser;
 
 /// Deepest nesting of brackets and sub-expressions accepted; deeper input is refused with
 /// an error rather than risking the stack.
-pub const MAX_NESTING: usize = 128;
+pub const MAX_NESTING: usize = 32;
 
-/// Deepest recursion of the syntax-tree builder (about a dozen grammar levels per bracket).
-const MAX_BUILD_DEPTH: usize = 2000;
+/// Deepest recursion of the syntax-tree builder (about a dozen grammar levels per bracket);
+/// bounded so that it fits a 2 MB thread stack (a test thread's) in release builds too.
+const MAX_BUILD_DEPTH: usize = 512;
 
 /// Parse a whole file. Each top-level statement is parsed on its own, so one syntax error
 /// does not hide the others; the AST holds every statement that did parse.
