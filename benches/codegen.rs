@@ -3,6 +3,11 @@
 //! sym tape (`Tape::eval`, the same expressions with shared subexpressions) and through the
 //! expression tree (`Expr::eval`). Target: generated well under 1 µs, the interpreter at
 //! least 10× slower.
+//!
+//! Continuous links: what one call of the generated `linear_model` costs when it computes
+//! (`linear_model_uncached`: the assumed modes of examples/seed_modes.flex, the modal damping
+//! of examples/seed_elements.flex) and when the per-thread cache answers; and the
+//! straight-line M of the 17-DOF element model.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flexdyn::dsl::sym::{Env, Expr, compile};
@@ -10,6 +15,9 @@ use flexdyn::nalgebra::SVector;
 use std::hint::black_box;
 
 flexdyn::model!("examples/uniform10.flex");
+flexdyn::model!("examples/seed_modes.flex");
+flexdyn::model!("examples/seed_elements.flex");
+flexdyn::model!("examples/seed_ritz.flex");
 
 fn mass_matrix(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/uniform10.flex");
@@ -69,5 +77,32 @@ fn mass_matrix(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mass_matrix);
+fn continuous(c: &mut Criterion) {
+    let mut g = c.benchmark_group("continuous links");
+    let modes = seed_modes::Params::default();
+    g.bench_function("seed_modes linear_model_uncached (modes:3)", |b| {
+        b.iter(|| seed_modes::linear_model_uncached(black_box(&modes)))
+    });
+    g.bench_function("seed_modes linear_model, cached", |b| {
+        b.iter(|| seed_modes::linear_model(black_box(&modes)))
+    });
+    let ritz = seed_ritz::Params::default();
+    g.bench_function("seed_ritz linear_model_uncached (ritz:5)", |b| {
+        b.iter(|| seed_ritz::linear_model_uncached(black_box(&ritz)))
+    });
+    let el = seed_elements::Params::default();
+    g.bench_function("seed_elements linear_model_uncached (elements:8)", |b| {
+        b.iter(|| seed_elements::linear_model_uncached(black_box(&el)))
+    });
+    g.bench_function("seed_elements linear_model, cached", |b| {
+        b.iter(|| seed_elements::linear_model(black_box(&el)))
+    });
+    let q = SVector::<f64, { seed_elements::DOF }>::zeros();
+    g.bench_function("seed_elements mass_matrix (17x17)", |b| {
+        b.iter(|| seed_elements::mass_matrix(black_box(&el), black_box(&q)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mass_matrix, continuous);
 criterion_main!(benches);

@@ -1,7 +1,9 @@
 //! Generated code against independent routes: the matrices `dsl::derive` gives, evaluated by
 //! the expression interpreter (`Expr::eval`, which shares nothing with the code generator
-//! but the derivation), at the file's values and at random configurations; and the seed's
-//! printed poles (reference-values.md, table 3.1).
+//! but the derivation), at the file's values and at random configurations; the linear model
+//! the command line builds (`flexdyn::pipeline::linear_model`) for every example and method,
+//! at the file's values and at changed parameters; and the seed's printed poles
+//! (reference-values.md, table 3.1).
 
 use flexdyn::dsl::derive::{Derived, derive};
 use flexdyn::dsl::sym::{Env, Expr};
@@ -15,6 +17,12 @@ flexdyn::model!("examples/seed_rigid.flex");
 flexdyn::model!("examples/uniform10.flex");
 flexdyn::model!("examples/seed_lumped_uniform.flex");
 flexdyn::model!("tests/models/hanging.flex");
+flexdyn::model!("examples/seed_ritz.flex");
+flexdyn::model!("examples/seed_ritz_shapes.flex");
+flexdyn::model!("examples/seed_elements.flex");
+flexdyn::model!("examples/seed_modes.flex");
+flexdyn::model!("tests/ui/models/ritz_cosine.flex");
+flexdyn::model!("tests/ui/models/modes_gear.flex");
 
 fn derived(path: &str) -> (flexdyn::dsl::Model, Derived) {
     let full = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
@@ -257,4 +265,390 @@ fn gravity_out_of_equilibrium_is_refused_and_accelerations_follow_newton() {
     // Wrong lengths: an error, and NaN (not a panic) from the required methods.
     assert!(p.acceleration(&[0.0], &[0.0; 2], &[0.0]).is_err());
     assert!(p.mass(&[0.0]).iter().any(|x| x.is_nan()));
+}
+
+fn load_text(name: &str, text: &str) -> flexdyn::dsl::Model {
+    flexdyn::dsl::load_str(name, text)
+        .unwrap_or_else(|e| panic!("{}", e.render()))
+        .model
+}
+
+fn file_text(path: &str) -> String {
+    std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
+        .expect("model file")
+}
+
+/// max |got − want| / max |want| over a matrix (0 for two zero matrices).
+fn relative_error(what: &str, got: &DMatrix<f64>, want: &DMatrix<f64>) -> f64 {
+    assert_eq!(got.shape(), want.shape(), "{what}: shape");
+    let scale = want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let err = got
+        .iter()
+        .zip(want.iter())
+        .fold(0.0f64, |a, (g, w)| a.max((g - w).abs()));
+    if scale == 0.0 { err } else { err / scale }
+}
+
+/// The generated model's linearisation against `pipeline::linear_model` of the same file (or
+/// text): coordinates, M(0), D, K + Kg, B, Cq, Cv, each to `tol` relative to its largest
+/// entry. Returns the largest relative error found and the matrix it is in.
+fn check_against_pipeline(
+    what: &str,
+    model: &flexdyn::dsl::Model,
+    generated: &dyn MechanicalModel,
+    tol: f64,
+) -> (f64, &'static str) {
+    let nm = flexdyn::pipeline::linear_model(model)
+        .unwrap_or_else(|e| panic!("{what}: the pipeline fails: {e}"));
+    assert_eq!(generated.coordinates(), nm.coords.as_slice(), "{what}");
+    assert_eq!(generated.inputs(), nm.inputs.as_slice(), "{what}");
+    assert_eq!(generated.outputs(), nm.outputs.as_slice(), "{what}");
+    let z = vec![0.0; nm.coords.len()];
+    let pairs = [
+        ("M", generated.mass(&z), &nm.m),
+        ("D", generated.damping(), &nm.d),
+        (
+            "K",
+            generated.stiffness() + generated.gravity_stiffness(),
+            &nm.k,
+        ),
+        ("B", generated.input(), &nm.b),
+        ("Cq", generated.output_position(), &nm.cq),
+        ("Cv", generated.output_rate(), &nm.cv),
+    ];
+    let mut worst = (0.0f64, "none");
+    for (name, got, want) in pairs {
+        let e = relative_error(name, &got, want);
+        assert!(
+            e <= tol,
+            "{what}: {name} differs by {e:e} relative (tolerance {tol:e})\ngot {got}\nwant {want}"
+        );
+        if e > worst.0 {
+            worst = (e, name);
+        }
+    }
+    worst
+}
+
+/// Every example (each with its own method) and the two continuous fixtures against the
+/// command line's linear model: 1e-12 relative, 1e-10 for assumed modes.
+#[test]
+fn generated_linear_models_equal_the_pipeline_for_every_example() {
+    let cases: [(&str, &dyn MechanicalModel, f64); 13] = [
+        (
+            "examples/seed_arm.flex",
+            &seed_arm::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/two_link.flex",
+            &two_link::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/harmonic_drive.flex",
+            &harmonic_drive::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_rigid.flex",
+            &seed_rigid::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/uniform10.flex",
+            &uniform10::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_lumped_uniform.flex",
+            &seed_lumped_uniform::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_ritz.flex",
+            &seed_ritz::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_ritz_shapes.flex",
+            &seed_ritz_shapes::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_elements.flex",
+            &seed_elements::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_modes.flex",
+            &seed_modes::Params::default(),
+            1e-10,
+        ),
+        (
+            "tests/ui/models/ritz_cosine.flex",
+            &ritz_cosine::Params::default(),
+            1e-12,
+        ),
+        (
+            "tests/ui/models/modes_gear.flex",
+            &modes_gear::Params::default(),
+            1e-10,
+        ),
+        (
+            "tests/models/hanging.flex",
+            &hanging::Params::default(),
+            1e-12,
+        ),
+    ];
+    let mut seen = std::collections::BTreeSet::new();
+    for (path, generated, tol) in cases {
+        let model = load_text(path, &file_text(path));
+        if path.starts_with("tests/models/hanging") {
+            // Gravity holds rest out of equilibrium: the pipeline refuses to linearise.
+            assert!(flexdyn::pipeline::linear_model(&model).is_err());
+            continue;
+        }
+        let (e, name) = check_against_pipeline(path, &model, generated, tol);
+        println!("{path}: largest relative difference {e:.1e} (in {name})");
+        seen.insert(path.to_string());
+    }
+    // Every example is covered.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    for entry in std::fs::read_dir(dir).expect("examples") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "flex") {
+            let name = format!(
+                "examples/{}",
+                path.file_name().and_then(|n| n.to_str()).unwrap_or("?")
+            );
+            assert!(seen.contains(&name), "{name} is not compared");
+        }
+    }
+}
+
+/// The generated functions follow `Params`: changed fields give the pipeline's model of the
+/// file with those values written in (ritz, user shapes, elements, modes).
+#[test]
+fn continuous_models_follow_changed_parameters() {
+    let edit = |path: &str| {
+        file_text(path)
+            .replace("param l   = 1.61 [m]", "param l   = 1.3 [m]")
+            .replace("param EI  = 77 [N*m^2]", "param EI  = 95 [N*m^2]")
+            .replace("param mc  = 6.1 [kg]", "param mc  = 2.5 [kg]")
+            .replace(
+                "param cr  = 2.56 [N*m*s/rad]",
+                "param cr  = 1.5 [N*m*s/rad]",
+            )
+    };
+    let ritz = seed_ritz::Params {
+        l: 1.3,
+        EI: 95.0,
+        mc: 2.5,
+        cr: 1.5,
+        ..Default::default()
+    };
+    let shapes = seed_ritz_shapes::Params {
+        l: 1.3,
+        EI: 95.0,
+        mc: 2.5,
+        cr: 1.5,
+        ..Default::default()
+    };
+    let elements = seed_elements::Params {
+        l: 1.3,
+        EI: 95.0,
+        mc: 2.5,
+        cr: 1.5,
+        ..Default::default()
+    };
+    let modes = seed_modes::Params {
+        l: 1.3,
+        EI: 95.0,
+        mc: 2.5,
+        cr: 1.5,
+        ..Default::default()
+    };
+    let cases: [(&str, &dyn MechanicalModel, f64); 4] = [
+        ("examples/seed_ritz.flex", &ritz, 1e-12),
+        ("examples/seed_ritz_shapes.flex", &shapes, 1e-12),
+        ("examples/seed_elements.flex", &elements, 1e-12),
+        ("examples/seed_modes.flex", &modes, 1e-10),
+    ];
+    for (path, generated, tol) in cases {
+        let text = edit(path);
+        assert_ne!(text, file_text(path));
+        let model = load_text(path, &text);
+        let (e, name) = check_against_pipeline(path, &model, generated, tol);
+        println!("{path} at l = 1.3, EI = 95, mc = 2.5, cr = 1.5: {e:.1e} (in {name})");
+        // And the model at the file's values is a different one.
+        let default = load_text(path, &file_text(path));
+        let nm = flexdyn::pipeline::linear_model(&default).expect("linear model");
+        assert!(relative_error("K", &generated.stiffness(), &nm.k) > 1e-3);
+    }
+    // A parameter that is a damping ratio, and a gear: modes_gear with ζ₁ = 0.05, n = 2.
+    let p = modes_gear::Params {
+        zeta: 0.05,
+        n: 2.0,
+        ..Default::default()
+    };
+    let text = file_text("tests/ui/models/modes_gear.flex")
+        .replace("param zeta = 0.02", "param zeta = 0.05")
+        .replace("param n    = 3", "param n    = 2");
+    let model = load_text("modes_gear.flex", &text);
+    check_against_pipeline("modes_gear, ζ₁ = 0.05, n = 2", &model, &p, 1e-10);
+    assert_eq!(
+        modes_gear::modal_damping_ratios(&p).as_slice(),
+        [0.05, 0.03, 0.03, 0.03]
+    );
+}
+
+/// Non-polynomial shapes: the quadrature entries keep the file's value of `l` (documented as
+/// frozen), the symbolic ones follow it; gravity is the constant force of the linear model.
+#[test]
+fn quadrature_entries_are_frozen_and_gravity_is_constant() {
+    let p = ritz_cosine::Params::default();
+    let longer = ritz_cosine::Params { l: 1.5, ..p };
+    let (k0, k1) = (
+        ritz_cosine::stiffness_matrix(&p),
+        ritz_cosine::stiffness_matrix(&longer),
+    );
+    // ∫EI φ₁''φₖ'' (φ₁ the cosine) are quadrature sums at l = 1.2: unchanged; the integrals of
+    // two polynomial shapes are exact and symbolic, and follow l, as M_θθ = n²Ir + ρl³/3 + … does.
+    assert_eq!(k0.row(1), k1.row(1));
+    assert!(k1[(2, 2)] < k0[(2, 2)]);
+    let q0 = SVector::<f64, { ritz_cosine::DOF }>::zeros();
+    assert!(
+        ritz_cosine::mass_matrix(&longer, &q0)[(0, 0)] > ritz_cosine::mass_matrix(&p, &q0)[(0, 0)]
+    );
+    // Gravity: the derivation's ∂V_g/∂q at rest, whatever q.
+    let path = "tests/ui/models/ritz_cosine.flex";
+    let model = load_text(path, &file_text(path));
+    let c = flexdyn::dsl::continuous::linear_continuous(&model).expect("derives");
+    let want = eval(&model, &column(c.gravity_at_rest.clone()), &[], &[]);
+    let q = SVector::<f64, { ritz_cosine::DOF }>::new(0.3, -0.1, 0.2, 0.05);
+    let got = ritz_cosine::gravity(&p, &q);
+    assert_close(
+        "gravity",
+        &DMatrix::from_column_slice(ritz_cosine::DOF, 1, got.as_slice()),
+        &want,
+        1e-12,
+    );
+    assert!(got[0] > 0.0);
+    assert!(matches!(
+        ritz_cosine::state_space(&p),
+        Err(ModelError::NotAnEquilibrium { .. })
+    ));
+    // The assumed-modes fixture has gravity too: g(ρl²/2 + mc l) on the rigid mode.
+    let m = modes_gear::Params::default();
+    let g = modes_gear::gravity(&m, &SVector::zeros());
+    let want0 = 9.81 * (1.35 * 1.2 * 1.2 / 2.0 + 0.4 * 1.2);
+    assert!((g[0] - want0).abs() < 1e-12 * want0, "{g}");
+    assert!(g.iter().skip(1).all(|x| x.is_finite() && *x != 0.0), "{g}");
+    // Outputs of a linear model: y = Cq q + Cv q̇.
+    let qd = SVector::<f64, { ritz_cosine::DOF }>::new(1.0, 0.5, -0.25, 2.0);
+    let y = ritz_cosine::outputs(&p, &q, &qd);
+    let lin =
+        ritz_cosine::output_position_matrix(&p) * q + ritz_cosine::output_rate_matrix(&p) * qd;
+    assert!((y - lin).norm() <= 1e-12 * lin.norm(), "{y} vs {lin}");
+}
+
+/// `linear_model` is cached per thread by the bits of the fields: the same result as the
+/// uncached computation, recomputed when a field changes; the fixed-size state space is the
+/// trait's; failures are errors (and NaN in the infallible functions), not panics.
+#[test]
+fn linear_model_cache_state_space_and_failures() {
+    let p = seed_modes::Params::default();
+    let a = seed_modes::linear_model(&p).expect("assumed modes");
+    assert_eq!(
+        a,
+        seed_modes::linear_model_uncached(&p).expect("assumed modes")
+    );
+    assert_eq!(a, seed_modes::linear_model(&p).expect("cached"));
+    let stiffer = seed_modes::Params { EI: 100.0, ..p };
+    let b = seed_modes::linear_model(&stiffer).expect("assumed modes");
+    assert_ne!(a.K, b.K);
+    assert_eq!(
+        b,
+        seed_modes::linear_model_uncached(&stiffer).expect("assumed modes")
+    );
+    assert_eq!(a, seed_modes::linear_model(&p).expect("recomputed"));
+    // Another thread computes its own.
+    let other = std::thread::spawn(move || seed_modes::linear_model(&stiffer))
+        .join()
+        .expect("thread");
+    assert_eq!(other.expect("assumed modes"), b);
+
+    for (name, ss, dynamic) in [
+        (
+            "seed_modes",
+            seed_modes::state_space(&p).map(|s| s.to_dynamic()),
+            p.state_space(),
+        ),
+        (
+            "seed_elements",
+            seed_elements::state_space(&Default::default()).map(|s| s.to_dynamic()),
+            seed_elements::Params::default().state_space(),
+        ),
+    ] {
+        let (ss, dynamic) = (ss.expect(name), dynamic.expect(name));
+        assert_close(&format!("{name} A"), &ss.A, &dynamic.A, 1e-12);
+        assert_close(&format!("{name} B"), &ss.B, &dynamic.B, 1e-12);
+    }
+
+    // Not physical: an error from state_space and linear_model, NaN elsewhere.
+    let bad = seed_modes::Params { EI: -1.0, ..p };
+    assert!(matches!(
+        seed_modes::state_space(&bad),
+        Err(ModelError::Modal(_))
+    ));
+    assert!(seed_modes::linear_model(&bad).is_err());
+    assert!(bad.stiffness().iter().all(|x| x.is_nan()));
+    assert!(bad.poles().is_err());
+    let bad = seed_ritz::Params {
+        rho: -2700.0,
+        ..Default::default()
+    };
+    assert!(matches!(
+        seed_ritz::state_space(&bad),
+        Err(ModelError::Modal(_))
+    ));
+    assert!(seed_ritz::damping_matrix(&bad).iter().all(|x| x.is_nan()));
+}
+
+/// Sizes and names of the continuous modules; the seed's chapter-IV poles from generated
+/// assumed modes equal the command line's.
+#[test]
+fn continuous_names_sizes_and_poles() {
+    assert_eq!(seed_ritz::DOF, 4);
+    assert_eq!(seed_ritz::FLEXIBLE, 3);
+    assert_eq!(seed_elements::DOF, 17);
+    assert_eq!(seed_elements::COORDINATES[1..3], ["blade.w1", "blade.s1"]);
+    assert_eq!(
+        seed_modes::COORDINATES,
+        ["blade.rigid", "blade.mode1", "blade.mode2", "blade.mode3"]
+    );
+    assert_eq!(seed_modes::OUTPUTS, ["rotor", "tip", "load_angle"]);
+    let bp = seed_modes::beam_params(&Default::default());
+    assert_eq!(
+        (bp.ir, bp.l, bp.ei, bp.mc, bp.gear),
+        (0.37568, 1.61, 77.0, 6.1, 1.0)
+    );
+    assert!((bp.rho - 2700.0 * 0.1 * 0.005).abs() < 1e-12);
+    let g = modes_gear::beam_params(&Default::default());
+    assert!((g.ir - 9.0 * 0.01).abs() < 1e-15 && (g.cr - 9.0 * 0.05).abs() < 1e-15);
+    assert_eq!((g.jc, g.gear), (0.002, 3.0));
+
+    let path = "examples/seed_modes.flex";
+    let model = load_text(path, &file_text(path));
+    let nm = flexdyn::pipeline::linear_model(&model).expect("linear model");
+    let so = flexdyn::runtime::linear::SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
+        .expect("second-order model");
+    let want = flexdyn::runtime::model::eigenvalues(so.state_space().expect("state space").a)
+        .expect("poles");
+    let got = seed_modes::Params::default().poles().expect("poles");
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).norm() <= 1e-9 * (1.0 + w.norm()), "{g} vs {w}");
+    }
 }

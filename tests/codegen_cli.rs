@@ -14,17 +14,24 @@ fn run(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn prints_the_generated_code() {
-    let out = run(&["codegen", "examples/seed_arm.flex"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/seed_arm.flex");
-    let text = std::fs::read_to_string(path).expect("model");
-    let l = flexdyn::dsl::load_str("examples/seed_arm.flex", &text).expect("loads");
-    let want = flexdyn::dsl::codegen::generate_pretty(&l.model, &l.source).expect("generates");
-    assert_eq!(String::from_utf8_lossy(&out.stdout), want);
+    for file in [
+        "examples/seed_arm.flex",
+        "examples/seed_ritz.flex",
+        "examples/seed_elements.flex",
+        "examples/seed_modes.flex",
+    ] {
+        let out = run(&["codegen", file]);
+        assert!(
+            out.status.success(),
+            "{file}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        let text = std::fs::read_to_string(path).expect("model");
+        let l = flexdyn::dsl::load_str(file, &text).expect("loads");
+        let want = flexdyn::dsl::codegen::generate_pretty(&l.model, &l.source).expect("generates");
+        assert_eq!(String::from_utf8_lossy(&out.stdout), want, "{file}");
+    }
 }
 
 #[test]
@@ -51,9 +58,12 @@ fn model_errors_exit_2_with_located_diagnostics() {
     );
     assert!(err.contains("unknown name `rhoo`"), "{err}");
     assert!(out.stdout.is_empty());
-    let out = run(&["codegen", "examples/seed_modes.flex"]);
+    let out = run(&["codegen", "tests/ui/models/ritz_two_links.flex"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("examples/seed_modes.flex:13:1"), "{err}");
-    assert!(err.contains("lumped and rigid links only"), "{err}");
+    assert!(
+        err.contains("tests/ui/models/ritz_two_links.flex:16:1"),
+        "{err}"
+    );
+    assert!(err.contains("ritz needs a single-link chain"), "{err}");
 }

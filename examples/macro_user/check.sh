@@ -12,15 +12,17 @@ export CARGO_TARGET_DIR="$here/target"
 cargo build --quiet
 out="$(cargo run --quiet)"
 grep -q -- "-250.0298" <<<"$out" || { echo "FAIL: the seed's 250 rad/s pole is missing"; echo "$out"; exit 1; }
+grep -q -- "seed_ritz (4 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
 cargo clippy --quiet --all-features -- -D warnings
-echo "ok: builds, runs, prints the seed's poles; clippy -D warnings clean (pedantic, missing_docs)"
+echo "ok: builds, runs, prints the seed's poles and seed_ritz's first flexible pole; clippy -D warnings clean (pedantic, missing_docs)"
 
 # A scratch copy with its own model file, to edit.
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 mkdir -p "$tmp/src"
 cp ../seed_arm.flex "$tmp/arm.flex"
-sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' src/main.rs >"$tmp/src/main.rs"
+cp ../seed_ritz.flex "$tmp/ritz.flex"
+sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' -e 's|"\.\./seed_ritz\.flex"|"ritz.flex"|' src/main.rs >"$tmp/src/main.rs"
 sed -e "s|path = \"\.\./\.\.\"|path = \"$here/../..\"|" -e 's|^name = "macro_user"|name = "macro_user_scratch"|' \
     Cargo.toml >"$tmp/Cargo.toml"
 cd "$tmp"

@@ -10,6 +10,8 @@
 use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector, Schur};
 use thiserror::Error;
 
+use crate::modal::{BeamParams, ModalError, ModalOutput, assumed_modes, modal_damping};
+
 /// Why a model could not be evaluated, linearised or analysed.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
@@ -30,6 +32,10 @@ pub enum ModelError {
     NoConvergence,
     #[error("a matrix has non-finite entries")]
     NotFinite,
+    /// The modal tools failed: assumed modes at invalid parameters, or modal damping of a
+    /// mass matrix that is not positive definite.
+    #[error(transparent)]
+    Modal(#[from] ModalError),
 }
 
 /// Generalised forces at rest below this (N·m or N) count as an equilibrium; the same bound
@@ -259,6 +265,115 @@ pub fn fixed_state_space<const N: usize, const NX: usize, const NU: usize, const
     })
 }
 
+/// The linear equations M q̈ + D q̇ + K q + g = B u, y = Cq q + Cv q̇ with sizes known at
+/// compile time: what generated code of a continuous link (`modes`, `ritz`, `elements`)
+/// assembles. `g` is the generalised gravity force, constant in a linear model (zero without
+/// gravity; rest is an equilibrium only when it vanishes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixedLinearModel<const N: usize, const NU: usize, const NY: usize> {
+    pub M: SMatrix<f64, N, N>,
+    pub D: SMatrix<f64, N, N>,
+    pub K: SMatrix<f64, N, N>,
+    pub B: SMatrix<f64, N, NU>,
+    pub Cq: SMatrix<f64, NY, N>,
+    pub Cv: SMatrix<f64, NY, N>,
+    pub g: SVector<f64, N>,
+}
+
+impl<const N: usize, const NU: usize, const NY: usize> FixedLinearModel<N, NU, NY> {
+    /// The state space about rest ([`fixed_state_space`]); `NX` must be 2·`N`.
+    pub fn state_space<const NX: usize>(&self) -> Result<FixedStateSpace<NX, NU, NY>, ModelError> {
+        fixed_state_space(
+            &self.M, &self.D, &self.K, &self.B, &self.Cq, &self.Cv, &self.g,
+        )
+    }
+}
+
+fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+    DMatrix::from_column_slice(R, C, m.as_slice())
+}
+
+fn fixed<const R: usize, const C: usize>(
+    what: &'static str,
+    m: &DMatrix<f64>,
+) -> Result<SMatrix<f64, R, C>, ModelError> {
+    if m.shape() != (R, C) {
+        return Err(ModelError::Length {
+            what,
+            expected: R * C,
+            found: m.len(),
+        });
+    }
+    Ok(SMatrix::from_fn(|i, j| m[(i, j)]))
+}
+
+/// D + M Φ diag(2ζₖωₖ) Φᵀ M over the flexible modes of (K, M), with fixed sizes: see
+/// [`crate::modal::modal_damping`] (symmetric eigen-decompositions, O(N³); the ratios as
+/// there, the last one repeated).
+pub fn fixed_modal_damping<const N: usize>(
+    m: &SMatrix<f64, N, N>,
+    k: &SMatrix<f64, N, N>,
+    d: &SMatrix<f64, N, N>,
+    ratios: &[f64],
+) -> Result<SMatrix<f64, N, N>, ModelError> {
+    let out = modal_damping(&dynamic(m), &dynamic(k), &dynamic(d), ratios)?;
+    fixed("the damping matrix", &out)
+}
+
+/// The assumed-modes model `modes(N − 1)` of a single link at `p`, with fixed sizes:
+/// M, K, D, B and the output rows of [`crate::modal::assumed_modes`] (every input drives the
+/// one actuator: each column of B is n θₖ), modal damping `ratios` added as
+/// [`fixed_modal_damping`] does, and gravity `gravity` (m/s², along −y).
+///
+/// Gravity, formula: with V_g = g(∫ρ y + mc y(l)) and y = Σ ηₖ yₖ, the generalised force is
+/// g(ρl²/2 + mc l) on the rigid mode y₀ = x and g(ρ∫yₖ + mc yₖ(l)) = −g·EI·yₖ‴(0)/ωₖ² on
+/// flexible mode k (integrate EI yₖ⁗ = ρωₖ²yₖ over [0, l] and use the tip's shear
+/// condition EI yₖ‴(l) = −mc ωₖ² yₖ(l)).
+///
+/// Cost: the transcendental roots of N − 1 modes and the modal damping, about 10 µs for
+/// N = 4 and 30 µs for N = 11 (release build, one core).
+pub fn fixed_assumed_modes<const N: usize, const NU: usize, const NY: usize>(
+    p: &BeamParams,
+    gravity: f64,
+    outputs: &[(ModalOutput, bool); NY],
+    ratios: &[f64],
+) -> Result<FixedLinearModel<N, NU, NY>, ModelError> {
+    if N == 0 {
+        return Err(ModelError::Length {
+            what: "the assumed-modes coordinates (rigid mode and flexible modes)",
+            expected: 1,
+            found: 0,
+        });
+    }
+    let am = assumed_modes(p, N - 1)?;
+    let d = modal_damping(&am.mass, &am.stiffness, &am.damping, ratios)?;
+    let (cq, cv) = am.output_matrices(outputs);
+    let mut g = SVector::<f64, N>::zeros();
+    if gravity != 0.0 {
+        for (k, mode) in am.modes.iter().enumerate().take(N) {
+            g[k] = if k == 0 {
+                gravity * (p.rho * p.l * p.l / 2.0 + p.mc * p.l)
+            } else {
+                let third = mode.derivatives(0.0).map_err(ModalError::from)?[3];
+                -gravity * p.ei * third / (mode.omega * mode.omega)
+            };
+        }
+        if g.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::NotFinite);
+        }
+    }
+    let b: SMatrix<f64, N, 1> = fixed("the input matrix", &am.input)?;
+    Ok(FixedLinearModel {
+        M: fixed("the mass matrix", &am.mass)?,
+        D: fixed("the damping matrix", &d)?,
+        K: fixed("the stiffness matrix", &am.stiffness)?,
+        B: SMatrix::from_fn(|i, _| b[i]),
+        Cq: fixed("the output matrix", &cq)?,
+        Cv: fixed("the output matrix", &cv)?,
+        g,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -425,5 +540,81 @@ mod tests {
             &SVector::zeros(),
         );
         assert_eq!(r, Err(ModelError::SingularMass));
+    }
+
+    /// The seed's arm (reference-values.md) as a single beam.
+    fn seed_beam() -> BeamParams {
+        BeamParams {
+            ir: 0.37568,
+            cr: 2.56,
+            rho: 2700.0 * 0.1 * 0.005,
+            l: 1.61,
+            ei: 77.0,
+            mc: 6.1,
+            jc: 0.01,
+            gear: 1.0,
+        }
+    }
+
+    /// The gravity force on each mode against g(ρ∫yₖ + mc yₖ(l)) by composite Simpson over
+    /// the mode shapes; the matrices against `assumed_modes` and `modal_damping` exactly.
+    #[test]
+    fn fixed_assumed_modes_match_the_modal_tools_and_gravity_integrates_the_shapes() {
+        let p = seed_beam();
+        let outputs = [
+            (ModalOutput::TipPosition, false),
+            (ModalOutput::RotorAngle, true),
+        ];
+        let f = fixed_assumed_modes::<4, 2, 2>(&p, 9.81, &outputs, &[0.02]).unwrap();
+        let am = assumed_modes(&p, 3).unwrap();
+        let d = modal_damping(&am.mass, &am.stiffness, &am.damping, &[0.02]).unwrap();
+        assert_eq!(dynamic(&f.M), am.mass);
+        assert_eq!(dynamic(&f.K), am.stiffness);
+        assert_eq!(dynamic(&f.D), d);
+        let (cq, cv) = am.output_matrices(&outputs);
+        assert_eq!((dynamic(&f.Cq), dynamic(&f.Cv)), (cq, cv));
+        for j in 0..2 {
+            assert_eq!(f.B.column(j).as_slice(), am.input.as_slice());
+        }
+        let panels = 2000;
+        let h = p.l / panels as f64;
+        for (k, mode) in am.modes.iter().enumerate() {
+            let y = |x: f64| mode.displacement(x).unwrap();
+            let simpson: f64 = (0..panels)
+                .map(|i| {
+                    let a = i as f64 * h;
+                    h / 6.0 * (y(a) + 4.0 * y(a + h / 2.0) + y(a + h))
+                })
+                .sum();
+            let want = 9.81 * (p.rho * simpson + p.mc * y(p.l));
+            assert!(
+                (f.g[k] - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "mode {k}: {} vs {want}",
+                f.g[k]
+            );
+        }
+        // Without gravity, nothing; invalid parameters are errors, not NaN.
+        let none = fixed_assumed_modes::<4, 1, 0>(&p, 0.0, &[], &[]).unwrap();
+        assert!(none.g.iter().all(|x| *x == 0.0));
+        let bad = BeamParams { ei: -1.0, ..p };
+        assert!(matches!(
+            fixed_assumed_modes::<4, 1, 0>(&bad, 0.0, &[], &[]),
+            Err(ModelError::Modal(_))
+        ));
+        assert!(fixed_assumed_modes::<0, 1, 0>(&p, 0.0, &[], &[]).is_err());
+    }
+
+    #[test]
+    fn fixed_modal_damping_is_the_modal_tool() {
+        let m = SMatrix::<f64, 2, 2>::new(1.0, 0.0, 0.0, 2.0);
+        let k = SMatrix::<f64, 2, 2>::new(7.0, -4.0, -4.0, 4.0);
+        let d = fixed_modal_damping(&m, &k, &SMatrix::zeros(), &[0.05]).unwrap();
+        let want =
+            modal_damping(&dynamic(&m), &dynamic(&k), &DMatrix::zeros(2, 2), &[0.05]).unwrap();
+        assert_eq!(dynamic(&d), want);
+        assert!(matches!(
+            fixed_modal_damping(&SMatrix::<f64, 2, 2>::zeros(), &k, &m, &[0.05]),
+            Err(ModelError::Modal(ModalError::MassNotPositiveDefinite))
+        ));
     }
 }

@@ -20,14 +20,21 @@
 //! ```
 //! M(q) q̈ + h(q, q̇) + D q̇ + K q + gravity(q) = B u. Every function is straight-line code
 //! from one sym tape (`let tN = …;`, common subexpressions shared).
+//!
+//! That is the module of a chain of lumped and rigid links (from [`crate::derive`]). A single
+//! continuous link (`ritz`, `elements`, `modes`; `codegen/continuous.rs`) gets the same items — the
+//! model is linear there, M constant and h = 0 — plus `FLEXIBLE`, `modal_damping_ratios`,
+//! `LinearModel` and `linear_model(&Params)`, which assembles every matrix at once with the
+//! runtime's modal damping (and, for `modes(N)`, the runtime's assumed modes).
 
+mod continuous;
 mod emit;
 mod params;
 
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::derive::{Derived, derive};
+use crate::derive::derive;
 use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span};
 use crate::model::{Discretization, Model};
 use crate::sym::{Expr, Var};
@@ -75,9 +82,10 @@ pub fn pretty(tokens: &TokenStream) -> Result<String, syn::Error> {
 /// M alone has DOF² entries, returned on the stack.
 pub const MAX_DOF: usize = 64;
 
-/// Every link whose method the derivation cannot handle, as located errors (all of them),
-/// and models too large to generate.
-fn unsupported(model: &Model) -> Diagnostics {
+/// Models too large to generate, as a located error. (Which methods and chains can be
+/// generated is decided by the derivations: each refuses what it cannot handle with a
+/// located error of its own.)
+fn too_large(model: &Model) -> Diagnostics {
     let mut d = Diagnostics::default();
     let dof = model.dof();
     if dof > MAX_DOF {
@@ -94,27 +102,8 @@ fn unsupported(model: &Model) -> Diagnostics {
                 ),
                 "this link contributes the most",
             )
-            .with_help("use fewer joints for generated code, or analyse the model with the `flexdyn` command"),
+            .with_help("use fewer joints, elements or modes for generated code, or analyse the model with the `flexdyn` command"),
         );
-    }
-    for link in &model.links {
-        if !matches!(
-            link.method,
-            Discretization::Rigid | Discretization::Lumped { .. }
-        ) {
-            d.push(
-                Diagnostic::error(
-                    link.span,
-                    format!(
-                        "code generation supports lumped and rigid links only; link `{}` is discretised by {}",
-                        link.name,
-                        link.method.label()
-                    ),
-                    "not lumped or rigid",
-                )
-                .with_help("use `discretize = lumped(joints = N)` or `rigid` for generated code"),
-            );
-        }
     }
     d
 }
@@ -124,6 +113,18 @@ fn unsupported(model: &Model) -> Diagnostics {
 struct Args {
     q: bool,
     qd: bool,
+}
+
+impl Args {
+    /// `(p)`.
+    const P: Args = Args {
+        q: false,
+        qd: false,
+    };
+    /// `(p, q)`.
+    const PQ: Args = Args { q: true, qd: false };
+    /// `(p, q, qd)`.
+    const PQQD: Args = Args { q: true, qd: true };
 }
 
 struct Names<'a> {
@@ -168,41 +169,65 @@ struct Function {
     entries: Vec<Vec<Expr>>,
 }
 
-fn var_text(model: &Model, d: &Derived, v: Var) -> String {
+fn var_text(model: &Model, coords: &[String], v: Var) -> String {
+    let coord = |i: u32| coords.get(i as usize).map_or("?", String::as_str);
     match v {
         Var::Param(i) => model
             .params
             .get(i as usize)
             .map_or_else(|| format!("parameter {i}"), |p| format!("`{}`", p.name)),
-        Var::Coord(i) => format!("the coordinate q[{i}] ({})", d.coords[i as usize]),
-        Var::Rate(i) => format!("the rate qd[{i}] ({})", d.coords[i as usize]),
+        Var::Coord(i) => format!("the coordinate q[{i}] ({})", coord(i)),
+        Var::Rate(i) => format!("the rate qd[{i}] ({})", coord(i)),
         Var::Time => "time `t`".into(),
     }
+}
+
+/// Straight-line code for `exprs` in a function with arguments `args`; an expression that
+/// reads a variable the function has no argument for is an internal error naming it.
+fn emit_values(
+    name: &str,
+    exprs: &[Expr],
+    args: Args,
+    model: &Model,
+    coords: &[String],
+    param_names: &[Ident],
+) -> Result<emit::Emitted, Diagnostic> {
+    let names = Names {
+        model,
+        params: param_names,
+        args,
+    };
+    straight_line(exprs, &names).map_err(|v| {
+        Diagnostic::error(
+            Span::default(),
+            format!(
+                "internal error: `{name}` would read {}, which it has no argument for",
+                var_text(model, coords, v)
+            ),
+            "while generating code for this model",
+        )
+    })
+}
+
+/// The `q` and `qd` parameters of a generated function.
+fn arg_list(args: Args) -> TokenStream {
+    let q = args
+        .q
+        .then(|| quote!(q: &::flexdyn::nalgebra::SVector<f64, DOF>,));
+    let qd = args
+        .qd
+        .then(|| quote!(qd: &::flexdyn::nalgebra::SVector<f64, DOF>,));
+    quote!(#q #qd)
 }
 
 fn function(
     f: &Function,
     model: &Model,
-    d: &Derived,
+    coords: &[String],
     param_names: &[Ident],
 ) -> Result<(TokenStream, usize), Diagnostic> {
     let flat: Vec<Expr> = f.entries.iter().flatten().cloned().collect();
-    let names = Names {
-        model,
-        params: param_names,
-        args: f.args,
-    };
-    let code = straight_line(&flat, &names).map_err(|v| {
-        Diagnostic::error(
-            Span::default(),
-            format!(
-                "internal error: `{}` would read {}, which it has no argument for",
-                f.name,
-                var_text(model, d, v)
-            ),
-            "while generating code for this model",
-        )
-    })?;
+    let code = emit_values(f.name, &flat, f.args, model, coords, param_names)?;
     let cols_n = f.entries.first().map_or(0, Vec::len);
     let vector = f.cols.to_string() == "1";
     let mut sets = TokenStream::new();
@@ -237,23 +262,45 @@ fn function(
     };
     let name = format_ident!("{}", f.name);
     let doc = doc_lines(&f.doc);
-    let q = f
-        .args
-        .q
-        .then(|| quote!(q: &::flexdyn::nalgebra::SVector<f64, DOF>,));
-    let qd = f
-        .args
-        .qd
-        .then(|| quote!(qd: &::flexdyn::nalgebra::SVector<f64, DOF>,));
+    let args = arg_list(f.args);
     let tokens = quote! {
         #doc
         #[must_use]
-        pub fn #name(p: &Params, #q #qd) -> #ty {
+        pub fn #name(p: &Params, #args) -> #ty {
             #body
             #fill
         }
     };
     Ok((tokens, code.ops))
+}
+
+/// Emit every function of the list, collecting the errors of all of them.
+fn functions(
+    list: &[Function],
+    model: &Model,
+    coords: &[String],
+    param_names: &[Ident],
+    code: &mut TokenStream,
+    stats: &mut Vec<FunctionStats>,
+) -> Result<(), Diagnostics> {
+    let mut errors = Diagnostics::default();
+    for f in list {
+        match function(f, model, coords, param_names) {
+            Ok((tokens, ops)) => {
+                code.extend(tokens);
+                stats.push(FunctionStats {
+                    name: f.name.to_string(),
+                    ops,
+                });
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    if errors.has_errors() {
+        Err(errors)
+    } else {
+        Ok(())
+    }
 }
 
 /// `#[doc]` attributes, one per line, so that the code prints as `///` comments.
@@ -281,29 +328,168 @@ fn str_array(items: &[String]) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// What differs between the modules of the derivations; [`module`] wraps it in the items
+/// every generated module has.
+struct Parts {
+    /// The module's doc comment (plain text, one line per `///`).
+    doc: String,
+    coords: Vec<String>,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    /// Items between the constants and `Params` (extra constants).
+    consts: TokenStream,
+    /// The generated functions.
+    code: TokenStream,
+    /// The `state_space` function with its doc comment.
+    state_space: TokenStream,
+    /// Parameters whose file values some entries bake in (documented on their fields).
+    frozen: Vec<usize>,
+}
+
+/// The module: constants, `Params`, the functions, `state_space` and the trait impl.
+fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Parts) -> TokenStream {
+    let mut taken = std::collections::HashSet::new();
+    let module = params::ident(&model.name, &mut taken);
+    let n = index(parts.coords.len());
+    let (n_u, n_y) = (index(parts.inputs.len()), index(parts.outputs.len()));
+    let n_x = index(2 * parts.coords.len());
+    let params = params::params(model, source, param_names, &parts.frozen);
+    let (coords, inputs, outputs) = (
+        str_array(&parts.coords),
+        str_array(&parts.inputs),
+        str_array(&parts.outputs),
+    );
+    let name = &model.name;
+    let module_doc = doc_lines(&parts.doc);
+    let doc_coords = format!(
+        " Generalised coordinates, in the order of `q`: {}.",
+        parts.coords.join(", ")
+    );
+    let (consts, code, state_space) = (&parts.consts, &parts.code, &parts.state_space);
+    quote! {
+        #module_doc
+        #[allow(
+            non_snake_case,
+            non_upper_case_globals,
+            unused_variables,
+            unused_mut,
+            unused_parens,
+            clippy::all,
+            clippy::pedantic,
+            clippy::nursery
+        )]
+        pub mod #module {
+            /// The model's name in its file.
+            pub const NAME: &str = #name;
+            /// Degrees of freedom: the length of `q`.
+            pub const DOF: usize = #n;
+            /// Number of inputs (columns of `input_matrix`).
+            pub const NU: usize = #n_u;
+            /// Number of outputs (rows of the output matrices).
+            pub const NY: usize = #n_y;
+            /// States of the linearised model, x = [q, q̇].
+            pub const NX: usize = #n_x;
+            #[doc = #doc_coords]
+            pub const COORDINATES: [&str; DOF] = #coords;
+            /// Input names, in the order of the columns of `input_matrix`.
+            pub const INPUTS: [&str; NU] = #inputs;
+            /// Output names, in the order of the rows of the output matrices.
+            pub const OUTPUTS: [&str; NY] = #outputs;
+            #consts
+
+            #params
+
+            #code
+
+            /// The linearised model about rest as matrices of fixed size.
+            pub type StateSpace = ::flexdyn::runtime::model::FixedStateSpace<NX, NU, NY>;
+
+            #state_space
+
+            const _: () = {
+                use ::flexdyn::nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+                /// A slice as a coordinate vector; a missing entry reads as NaN, so a slice
+                /// of the wrong length shows in the result instead of panicking.
+                fn vector(x: &[f64]) -> SVector<f64, DOF> {
+                    SVector::from_fn(|i, _| x.get(i).copied().unwrap_or(f64::NAN))
+                }
+
+                fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+                    DMatrix::from_column_slice(R, C, m.as_slice())
+                }
+
+                fn column<const R: usize>(v: &SVector<f64, R>) -> DVector<f64> {
+                    DVector::from_column_slice(v.as_slice())
+                }
+
+                impl ::flexdyn::runtime::model::MechanicalModel for Params {
+                    fn name(&self) -> &str { NAME }
+                    fn dof(&self) -> usize { DOF }
+                    fn coordinates(&self) -> &[&str] { &COORDINATES }
+                    fn inputs(&self) -> &[&str] { &INPUTS }
+                    fn outputs(&self) -> &[&str] { &OUTPUTS }
+                    fn mass(&self, q: &[f64]) -> DMatrix<f64> {
+                        dynamic(&mass_matrix(self, &vector(q)))
+                    }
+                    fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
+                        column(&h(self, &vector(q), &vector(qd)))
+                    }
+                    fn gravity(&self, q: &[f64]) -> DVector<f64> {
+                        column(&gravity(self, &vector(q)))
+                    }
+                    fn stiffness(&self) -> DMatrix<f64> { dynamic(&stiffness_matrix(self)) }
+                    fn gravity_stiffness(&self) -> DMatrix<f64> {
+                        dynamic(&gravity_stiffness_matrix(self))
+                    }
+                    fn damping(&self) -> DMatrix<f64> { dynamic(&damping_matrix(self)) }
+                    fn input(&self) -> DMatrix<f64> { dynamic(&input_matrix(self)) }
+                    fn output_position(&self) -> DMatrix<f64> {
+                        dynamic(&output_position_matrix(self))
+                    }
+                    fn output_rate(&self) -> DMatrix<f64> { dynamic(&output_rate_matrix(self)) }
+                    fn output(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
+                        column(&outputs(self, &vector(q), &vector(qd)))
+                    }
+                }
+            };
+        }
+    }
+}
+
 /// [`generate`] with the operation count of each function.
 pub fn generate_with_stats(model: &Model, source: &SourceFile) -> Result<Generated, Diagnostics> {
-    let bad = unsupported(model);
+    let bad = too_large(model);
     if bad.has_errors() {
         return Err(bad);
     }
+    let param_names = params::param_idents(model);
+    // The same dispatch as the command line's (`flexdyn::pipeline::linear_model`): the first
+    // link that is neither lumped nor rigid decides.
+    let method = model
+        .links
+        .iter()
+        .map(|l| &l.method)
+        .find(|m| !matches!(m, Discretization::Rigid | Discretization::Lumped { .. }));
+    match method {
+        None => lumped(model, source, &param_names),
+        Some(Discretization::Modes(n)) => continuous::modes(model, source, &param_names, *n),
+        Some(_) => continuous::ritz_or_elements(model, source, &param_names),
+    }
+}
+
+/// The module of a chain of lumped and rigid links, from [`crate::derive`].
+fn lumped(
+    model: &Model,
+    source: &SourceFile,
+    param_names: &[Ident],
+) -> Result<Generated, Diagnostics> {
     let d = derive(model).map_err(|e| Diagnostics(vec![e]))?;
     let lin = d.linearize();
-    let param_names = params::param_idents(model);
-    let mut taken = std::collections::HashSet::new();
-    let module = params::ident(&model.name, &mut taken);
-
-    let (p, pq, pqqd) = (
-        Args {
-            q: false,
-            qd: false,
-        },
-        Args { q: true, qd: false },
-        Args { q: true, qd: true },
-    );
+    let (p, pq, pqqd) = (Args::P, Args::PQ, Args::PQQD);
     let dof = quote!(DOF);
     let (nu, ny, one) = (quote!(NU), quote!(NY), quote!(1));
-    let functions = [
+    let list = [
         Function {
             name: "mass_matrix",
             doc: " M(q): the full nonlinear mass matrix, M_ij = C_ij cos(q_i − q_j) + J_ij.".into(),
@@ -387,151 +573,52 @@ pub fn generate_with_stats(model: &Model, source: &SourceFile) -> Result<Generat
             entries: column(d.outputs.clone()),
         },
     ];
-    let mut errors = Diagnostics::default();
     let mut code = TokenStream::new();
     let mut stats = Vec::new();
-    for f in &functions {
-        match function(f, model, &d, &param_names) {
-            Ok((tokens, ops)) => {
-                code.extend(tokens);
-                stats.push(FunctionStats {
-                    name: f.name.to_string(),
-                    ops,
-                });
-            }
-            Err(e) => errors.push(e),
-        }
-    }
-    if errors.has_errors() {
-        return Err(errors);
-    }
-
-    let n = index(d.dof());
-    let (n_u, n_y) = (index(d.inputs.len()), index(d.output_names.len()));
-    let n_x = index(2 * d.dof());
-    let params = params::params(model, source, &param_names);
-    let (coords, inputs, outputs) = (
-        str_array(&d.coords),
-        str_array(&d.inputs),
-        str_array(&d.output_names),
-    );
-    let name = &model.name;
-    let module_doc = doc_lines(&format!(
-        "The equations of motion of `{name}` ({}), generated by flexdyn:\n\
+    functions(&list, model, &d.coords, param_names, &mut code, &mut stats)?;
+    let doc = format!(
+        "The equations of motion of `{}` ({}), generated by flexdyn:\n\
          M(q) q̈ + h(q, q̇) + D q̇ + K q + gravity(q) = B u, y = outputs(q, q̇).\n\
          Coordinates: {}.",
+        model.name,
         source.name,
         d.coords.join(", ")
-    ));
-    let doc_coords = format!(
-        " Generalised coordinates, in the order of `q`: {}.",
-        d.coords.join(", ")
     );
-    let tokens = quote! {
-        #module_doc
-        #[allow(
-            non_snake_case,
-            non_upper_case_globals,
-            unused_variables,
-            unused_mut,
-            unused_parens,
-            clippy::all,
-            clippy::pedantic,
-            clippy::nursery
-        )]
-        pub mod #module {
-            /// The model's name in its file.
-            pub const NAME: &str = #name;
-            /// Degrees of freedom: the length of `q`.
-            pub const DOF: usize = #n;
-            /// Number of inputs (columns of `input_matrix`).
-            pub const NU: usize = #n_u;
-            /// Number of outputs (rows of the output matrices).
-            pub const NY: usize = #n_y;
-            /// States of the linearised model, x = [q, q̇].
-            pub const NX: usize = #n_x;
-            #[doc = #doc_coords]
-            pub const COORDINATES: [&str; DOF] = #coords;
-            /// Input names, in the order of the columns of `input_matrix`.
-            pub const INPUTS: [&str; NU] = #inputs;
-            /// Output names, in the order of the rows of the output matrices.
-            pub const OUTPUTS: [&str; NY] = #outputs;
-
-            #params
-
-            #code
-
-            /// The linearised model about rest as matrices of fixed size.
-            pub type StateSpace = ::flexdyn::runtime::model::FixedStateSpace<NX, NU, NY>;
-
-            /// The linearisation about rest, x = [q, q̇]: A = [[0, I], [−M⁻¹K, −M⁻¹D]],
-            /// B = [0; M⁻¹B], C = [Cq, Cv], D = 0, with K including gravity's stiffness.
-            /// Fails when M(0) is not positive definite or gravity holds the rest position
-            /// out of equilibrium.
-            pub fn state_space(
-                p: &Params,
-            ) -> ::core::result::Result<StateSpace, ::flexdyn::runtime::model::ModelError> {
-                let q0 = ::flexdyn::nalgebra::SVector::<f64, DOF>::zeros();
-                ::flexdyn::runtime::model::fixed_state_space(
-                    &mass_matrix(p, &q0),
-                    &damping_matrix(p),
-                    &(stiffness_matrix(p) + gravity_stiffness_matrix(p)),
-                    &input_matrix(p),
-                    &output_position_matrix(p),
-                    &output_rate_matrix(p),
-                    &gravity(p, &q0),
-                )
-            }
-
-            const _: () = {
-                use ::flexdyn::nalgebra::{DMatrix, DVector, SMatrix, SVector};
-
-                /// A slice as a coordinate vector; a missing entry reads as NaN, so a slice
-                /// of the wrong length shows in the result instead of panicking.
-                fn vector(x: &[f64]) -> SVector<f64, DOF> {
-                    SVector::from_fn(|i, _| x.get(i).copied().unwrap_or(f64::NAN))
-                }
-
-                fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
-                    DMatrix::from_column_slice(R, C, m.as_slice())
-                }
-
-                fn column<const R: usize>(v: &SVector<f64, R>) -> DVector<f64> {
-                    DVector::from_column_slice(v.as_slice())
-                }
-
-                impl ::flexdyn::runtime::model::MechanicalModel for Params {
-                    fn name(&self) -> &str { NAME }
-                    fn dof(&self) -> usize { DOF }
-                    fn coordinates(&self) -> &[&str] { &COORDINATES }
-                    fn inputs(&self) -> &[&str] { &INPUTS }
-                    fn outputs(&self) -> &[&str] { &OUTPUTS }
-                    fn mass(&self, q: &[f64]) -> DMatrix<f64> {
-                        dynamic(&mass_matrix(self, &vector(q)))
-                    }
-                    fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
-                        column(&h(self, &vector(q), &vector(qd)))
-                    }
-                    fn gravity(&self, q: &[f64]) -> DVector<f64> {
-                        column(&gravity(self, &vector(q)))
-                    }
-                    fn stiffness(&self) -> DMatrix<f64> { dynamic(&stiffness_matrix(self)) }
-                    fn gravity_stiffness(&self) -> DMatrix<f64> {
-                        dynamic(&gravity_stiffness_matrix(self))
-                    }
-                    fn damping(&self) -> DMatrix<f64> { dynamic(&damping_matrix(self)) }
-                    fn input(&self) -> DMatrix<f64> { dynamic(&input_matrix(self)) }
-                    fn output_position(&self) -> DMatrix<f64> {
-                        dynamic(&output_position_matrix(self))
-                    }
-                    fn output_rate(&self) -> DMatrix<f64> { dynamic(&output_rate_matrix(self)) }
-                    fn output(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
-                        column(&outputs(self, &vector(q), &vector(qd)))
-                    }
-                }
-            };
+    let state_space = quote! {
+        /// The linearisation about rest, x = [q, q̇]: A = [[0, I], [−M⁻¹K, −M⁻¹D]],
+        /// B = [0; M⁻¹B], C = [Cq, Cv], D = 0, with K including gravity's stiffness.
+        /// Fails when M(0) is not positive definite or gravity holds the rest position
+        /// out of equilibrium.
+        pub fn state_space(
+            p: &Params,
+        ) -> ::core::result::Result<StateSpace, ::flexdyn::runtime::model::ModelError> {
+            let q0 = ::flexdyn::nalgebra::SVector::<f64, DOF>::zeros();
+            ::flexdyn::runtime::model::fixed_state_space(
+                &mass_matrix(p, &q0),
+                &damping_matrix(p),
+                &(stiffness_matrix(p) + gravity_stiffness_matrix(p)),
+                &input_matrix(p),
+                &output_position_matrix(p),
+                &output_rate_matrix(p),
+                &gravity(p, &q0),
+            )
         }
     };
+    let tokens = module(
+        model,
+        source,
+        param_names,
+        Parts {
+            doc,
+            coords: d.coords.clone(),
+            inputs: d.inputs.clone(),
+            outputs: d.output_names.clone(),
+            consts: TokenStream::new(),
+            code,
+            state_space,
+            frozen: Vec::new(),
+        },
+    );
     Ok(Generated { tokens, stats })
 }
 

@@ -83,8 +83,18 @@ fn value_text(p: &Param) -> String {
     }
 }
 
-/// `pub struct Params`, its `Default` and the derived-parameter methods.
-pub(crate) fn params(model: &Model, source: &SourceFile, names: &[Ident]) -> TokenStream {
+/// What the doc comment of a parameter baked into quadrature entries adds.
+const FROZEN_NOTE: &str = " Frozen in the shape-function integrals computed by quadrature: \
+    those entries keep the file's value when this changes (see the module docs).";
+
+/// `pub struct Params`, its `Default` and the derived-parameter methods. `frozen` lists the
+/// parameters whose file values some generated entries bake in.
+pub(crate) fn params(
+    model: &Model,
+    source: &SourceFile,
+    names: &[Ident],
+    frozen: &[usize],
+) -> TokenStream {
     let mut fields = TokenStream::new();
     let mut defaults = TokenStream::new();
     let mut methods = TokenStream::new();
@@ -93,14 +103,15 @@ pub(crate) fn params(model: &Model, source: &SourceFile, names: &[Ident]) -> Tok
         let (line, _) = source.line_col(p.span.start);
         let def = definition_text(source, p);
         let value = value_text(p);
+        let note = if frozen.contains(&i) { FROZEN_NOTE } else { "" };
         if is_independent(p) {
-            let doc = format!(" `{def}` ({}:{line}): {value}.", source.name);
+            let doc = format!(" `{def}` ({}:{line}): {value}.{note}", source.name);
             let value = float(p.value);
             fields.extend(quote!(#[doc = #doc] pub #name: f64,));
             defaults.extend(quote!(#name: #value,));
         } else {
             let doc = format!(
-                " `{def}` ({}:{line}): derived, computed from the fields; the file's values give {value}.",
+                " `{def}` ({}:{line}): derived, computed from the fields; the file's values give {value}.{note}",
                 source.name
             );
             let body = expr(&p.expr, model, names);

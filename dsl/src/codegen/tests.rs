@@ -10,6 +10,9 @@ use std::collections::HashSet;
 
 const SEED: &str = include_str!("../../../examples/seed_arm.flex");
 const MODES: &str = include_str!("../../../examples/seed_modes.flex");
+const RITZ: &str = include_str!("../../../examples/seed_ritz.flex");
+const SHAPES: &str = include_str!("../../../examples/seed_ritz_shapes.flex");
+const ELEMENTS: &str = include_str!("../../../examples/seed_elements.flex");
 
 fn load(name: &str, src: &str) -> crate::Loaded {
     crate::load_str(name, src).unwrap_or_else(|e| panic!("{}", e.render()))
@@ -19,32 +22,13 @@ fn load(name: &str, src: &str) -> crate::Loaded {
 fn seed_arm_generates_a_module_that_parses() {
     let l = load("seed_arm.flex", SEED);
     let tokens = generate(&l.model, &l.source).expect("generates");
-    let file: syn::File = syn::parse2(tokens).expect("the generated code parses");
+    let file: syn::File = syn::parse2(tokens.clone()).expect("the generated code parses");
     let [syn::Item::Mod(m)] = file.items.as_slice() else {
         panic!("one module expected");
     };
     assert_eq!(m.ident, "seed_arm");
-    let items = &m.content.as_ref().expect("inline module").1;
-    let fns: Vec<String> = items
-        .iter()
-        .filter_map(|i| match i {
-            syn::Item::Fn(f) => Some(f.sig.ident.to_string()),
-            _ => None,
-        })
-        .collect();
-    for f in [
-        "mass_matrix",
-        "h",
-        "gravity",
-        "stiffness_matrix",
-        "gravity_stiffness_matrix",
-        "damping_matrix",
-        "input_matrix",
-        "output_position_matrix",
-        "output_rate_matrix",
-        "outputs",
-        "state_space",
-    ] {
+    let fns = function_names(tokens);
+    for f in LUMPED_API {
         assert!(fns.iter().any(|g| g == f), "{f} missing from {fns:?}");
     }
     let code = generate_pretty(&l.model, &l.source).expect("prints");
@@ -55,38 +39,147 @@ fn seed_arm_generates_a_module_that_parses() {
     }
 }
 
+/// The functions of a generated module.
+fn function_names(tokens: TokenStream) -> Vec<String> {
+    let file: syn::File = syn::parse2(tokens).expect("the generated code parses");
+    let [syn::Item::Mod(m)] = file.items.as_slice() else {
+        panic!("one module expected");
+    };
+    m.content
+        .as_ref()
+        .expect("inline module")
+        .1
+        .iter()
+        .filter_map(|i| match i {
+            syn::Item::Fn(f) => Some(f.sig.ident.to_string()),
+            _ => None,
+        })
+        .collect()
+}
+
+const LUMPED_API: [&str; 11] = [
+    "mass_matrix",
+    "h",
+    "gravity",
+    "stiffness_matrix",
+    "gravity_stiffness_matrix",
+    "damping_matrix",
+    "input_matrix",
+    "output_position_matrix",
+    "output_rate_matrix",
+    "outputs",
+    "state_space",
+];
+
+/// Ritz, user shapes, elements and modes generate the lumped API plus the linear-model
+/// functions; nothing in them can panic.
 #[test]
-fn every_unsupported_link_is_a_located_error() {
-    let l = load("seed_modes.flex", MODES);
-    let d = generate(&l.model, &l.source).expect_err("modes are not generated");
-    assert_eq!(d.len(), 1);
-    let short = l.source.short(&d.0[0]);
-    assert!(
-        short.starts_with("seed_modes.flex:13:1: error: code generation supports lumped and rigid links only; link `blade` is discretised by modes:3"),
-        "{short}"
+fn continuous_links_generate_modules_that_parse() {
+    let cases = [
+        ("seed_ritz.flex", RITZ, "structural_damping_matrix"),
+        ("seed_ritz_shapes.flex", SHAPES, "structural_damping_matrix"),
+        ("seed_elements.flex", ELEMENTS, "structural_damping_matrix"),
+        ("seed_modes.flex", MODES, "beam_params"),
+    ];
+    for (name, src, own) in cases {
+        let l = load(name, src);
+        let fns = function_names(generate(&l.model, &l.source).expect("generates"));
+        for f in LUMPED_API.iter().chain(&[
+            "modal_damping_ratios",
+            "linear_model",
+            "linear_model_uncached",
+            own,
+        ]) {
+            assert!(
+                fns.iter().any(|g| g == f),
+                "{name}: {f} missing from {fns:?}"
+            );
+        }
+        let code = generate_pretty(&l.model, &l.source).expect("prints");
+        for bad in ["unwrap()", "expect(", "panic!", "unsafe", "borrow_mut"] {
+            assert!(!code.contains(bad), "{name}: generated code contains {bad}");
+        }
+    }
+    // Without modal damping there is nothing to decompose: D is straight-line code.
+    let plain = RITZ.replace("    modal_damping = [0.01]\n", "");
+    let l = load("plain.flex", &plain);
+    let code = generate_pretty(&l.model, &l.source).expect("prints");
+    assert!(!code.contains("fixed_modal_damping"), "{code}");
+    assert!(!code.contains("structural_damping_matrix"));
+}
+
+/// Non-polynomial shapes: the module docs and the frozen fields say which parameters the
+/// quadrature entries bake in.
+#[test]
+fn quadrature_documents_the_frozen_parameters() {
+    let src = SHAPES.replace(
+        "ritz(shapes = [x^2, x^3, x^4])",
+        "ritz(shapes = [1 - cos(pi*x/(2*l)), x^2])",
     );
-    // Two links, two methods, two errors.
+    let l = load("cos.flex", &src);
+    let code = generate_pretty(&l.model, &l.source).expect("prints");
+    assert!(code.contains("Gauss–Legendre sums"), "{code}");
+    assert!(code.contains("at the file's values of `l`"), "{code}");
+    let frozen: Vec<&str> = code
+        .lines()
+        .filter(|x| x.contains("Frozen in the"))
+        .collect();
+    assert_eq!(frozen.len(), 1, "{frozen:?}");
+    assert!(frozen[0].contains("`l = 1.61 [m]`"), "{frozen:?}");
+    // Polynomial shapes freeze nothing.
+    let l = load("seed_ritz_shapes.flex", SHAPES);
+    let code = generate_pretty(&l.model, &l.source).expect("prints");
+    assert!(!code.contains("Frozen") && !code.contains("Gauss"));
+}
+
+/// What code generation still refuses is a located error from the continuous derivation
+/// (a continuous link in a multi-link chain, reducer elasticity, lumped-only outputs).
+#[test]
+fn unsupported_chains_are_located_errors() {
     let two = include_str!("../../../examples/two_link.flex")
         .replacen("lumped(joints = 2, layout = uniform)", "elements(2)", 1)
-        .replacen(
-            "lumped(joints = 2, layout = uniform)",
-            "ritz(degree = 4)",
-            1,
-        )
         .replace("output bend = upper.joint(1).deflection\n", "")
         .replace("joint_damping = 0.01 [N*m*s/rad]", "");
     let l = load("two.flex", &two);
     let d = generate(&l.model, &l.source).expect_err("refused");
     let msgs: Vec<String> = d.0.iter().map(|x| l.source.short(x)).collect();
-    assert_eq!(msgs.len(), 2, "{msgs:?}");
+    assert_eq!(msgs.len(), 1, "{msgs:?}");
     assert!(
-        msgs[0].contains("`upper` is discretised by elements:2"),
+        msgs[0].starts_with("two.flex:27:1: error: elements needs a single-link chain"),
         "{msgs:?}"
     );
+    let geared = include_str!("../../../examples/harmonic_drive.flex")
+        .replace("lumped(joints = 3)", "ritz(degree = 4)")
+        .replace("    joint_damping = 0.005 * n^2 * cr\n", "")
+        .replace(
+            "output Ts     = motor.output_torque         # reducer torque, seed eq. 6.5\n",
+            "",
+        );
+    let l = load("geared.flex", &geared);
+    let d = generate(&l.model, &l.source).expect_err("refused");
+    let short = l.source.short(&d.0[0]);
     assert!(
-        msgs[1].contains("`fore` is discretised by ritz:4"),
-        "{msgs:?}"
+        short.contains("internal elasticity (`stiffness`)"),
+        "{short}"
     );
+    let joint = include_str!("../../../examples/seed_arm.flex")
+        .replace("lumped(joints = 3)", "modes(2)")
+        .replace(
+            "    joint_damping = 0.005 * cr      # the seed prints \"c = 0.005c\": c = 0.005·c_r\n",
+            "",
+        )
+        .replace(
+            "output load_angle = blade.tip.slope",
+            "output load_angle = blade.tip.slope\noutput bend = blade.joint(1).deflection",
+        );
+    match crate::load_str("joint.flex", &joint) {
+        Ok(l) => {
+            let d = generate(&l.model, &l.source).expect_err("refused");
+            assert!(!d.0.is_empty());
+        }
+        // The checker may already refuse a joint output on a modes link.
+        Err(e) => assert!(!e.diagnostics.0.is_empty()),
+    }
 }
 
 #[test]

@@ -1,0 +1,3 @@
+flexdyn::model!("models/ritz_two_links.flex");
+
+fn main() {}

@@ -1,3 +1,0 @@
-flexdyn::model!("models/modes.flex");
-
-fn main() {}
