@@ -166,6 +166,10 @@ pub fn linear_model(model: &Model) -> Result<NumericModel, Failure> {
         .iter()
         .map(|l| &l.method)
         .find(|m| !matches!(m, Discretization::Rigid | Discretization::Lumped { .. }));
+    if method.is_some() && model.gravity_value() != 0.0 {
+        // A horizontal link under gravity is not at rest (the same rule as for lumped chains).
+        return Err(not_an_equilibrium());
+    }
     match method {
         None => lumped_model(model),
         Some(Discretization::Modes(n)) => {
@@ -229,17 +233,21 @@ pub fn linear_model(model: &Model) -> Result<NumericModel, Failure> {
     }
 }
 
+fn not_an_equilibrium() -> Failure {
+    Failure::Numeric(
+        "with gravity, q = 0 is not an equilibrium (the arm is horizontal and gravity pulls it \
+         down); linear analysis about rest needs an equilibrium"
+            .into(),
+    )
+}
+
 fn lumped_model(model: &Model) -> Result<NumericModel, Failure> {
     let d = derive::derive(model)?;
     if !d.gravity_potential.is_zero() {
         let p = model.param_values();
         let g0 = eval_matrix(&[d.gravity_at_rest()], &p, 1, d.dof())?;
         if g0.iter().any(|x| x.abs() > 1e-12) {
-            return Err(Failure::Numeric(
-                "with gravity, q = 0 is not an equilibrium (the arm is horizontal and gravity pulls \
-                 it down); linear analysis about rest needs an equilibrium"
-                    .into(),
-            ));
+            return Err(not_an_equilibrium());
         }
     }
     let lin = d.linearize();

@@ -409,6 +409,15 @@ fn generated_linear_models_equal_the_pipeline_for_every_example() {
             assert!(flexdyn::pipeline::linear_model(&model).is_err());
             continue;
         }
+        // The continuous fixtures carry gravity too: the pipeline refuses to linearise about a
+        // horizontal rest under gravity, and the linear matrices do not depend on gravity, so
+        // compare against the same model without it.
+        let model = if model.gravity_value() != 0.0 {
+            assert!(flexdyn::pipeline::linear_model(&model).is_err(), "{path}");
+            load_text(path, &file_text(path).replace("gravity = 9.81 [m/s^2]", ""))
+        } else {
+            model
+        };
         let (e, name) = check_against_pipeline(path, &model, generated, tol);
         println!("{path}: largest relative difference {e:.1e} (in {name})");
         seen.insert(path.to_string());
@@ -494,7 +503,9 @@ fn continuous_models_follow_changed_parameters() {
     };
     let text = file_text("tests/ui/models/modes_gear.flex")
         .replace("param zeta = 0.02", "param zeta = 0.05")
-        .replace("param n    = 3", "param n    = 2");
+        .replace("param n    = 3", "param n    = 2")
+        // The pipeline does not linearise about a horizontal rest under gravity.
+        .replace("gravity = 9.81 [m/s^2]", "");
     let model = load_text("modes_gear.flex", &text);
     check_against_pipeline("modes_gear, ζ₁ = 0.05, n = 2", &model, &p, 1e-10);
     assert_eq!(
