@@ -316,3 +316,43 @@ fn exact_method_reproduces_the_seed_frequencies_and_refuses_other_shapes() {
     );
     assert!(err.contains("two_link.flex:"), "{err}");
 }
+
+/// Stiff uniform chains: the lowest mode and the lowest colocated zero converge to the exact
+/// solution (17.5094 rad/s, 2.89303 rad/s) instead of collapsing onto the rigid mode, which
+/// the dense reduction alone does at 100 joints (its error n·ε·λ_max exceeds z1²).
+#[test]
+fn stiff_uniform_chains_keep_their_low_mode_and_zero() {
+    let mut prev = (0.0, f64::INFINITY);
+    for n in [40, 100] {
+        let m = load(&SEED.replace("joints = 3", &format!("joints = {n}, layout = uniform")));
+        let r = analyze(&m.name, "lumped", &linear_model(&m).expect("linear"))
+            .expect("analysis")
+            .0;
+        assert_eq!(
+            r.undamped_frequencies.iter().filter(|w| **w == 0.0).count(),
+            1,
+            "one rigid mode"
+        );
+        let w1 = r.undamped_frequencies[1];
+        let z1 = r.transfer[0]
+            .zeros
+            .iter()
+            .filter(|z| z[1] > 0.0)
+            .map(|z| z[1])
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (w1 - 17.509426).abs() < 0.002 * 17.509426,
+            "N = {n}: ω1 = {w1}"
+        );
+        assert!(
+            (z1 - 2.893026).abs() < 0.01 * 2.893026,
+            "N = {n}: z1 = {z1}"
+        );
+        // Converging from one side: ω1 rises to exact, z1 falls to it.
+        assert!(
+            w1 > prev.0 && z1 < prev.1,
+            "N = {n}: {w1} {z1} after {prev:?}"
+        );
+        prev = (w1, z1);
+    }
+}

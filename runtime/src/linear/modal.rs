@@ -72,15 +72,20 @@ pub(crate) fn generalized_eigen(
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let lmax = eig.eigenvalues.amax();
     let tolerance = RIGID_MODE_REL_TOL * n as f64 * lmax;
+    // How many rigid-body modes there are is a property of K alone (its null space), and
+    // K's own spectrum separates it by many decades; the reduced pencil cannot: its absolute
+    // error n·ε·λ_max swamps a genuine low mode of a stiff chain (a 200-joint chain's
+    // 17.5 rad/s mode, a 100-joint chain's 2.9 rad/s colocated zero).
+    let rigid_count = stiffness_null_dimension(k, max_iter)?;
     let mut eigenvalues = DVector::zeros(n);
     let mut v = DMatrix::zeros(n, n);
     let mut rigid_modes = 0;
     for (dst, &src) in order.iter().enumerate() {
         let mut lam = eig.eigenvalues[src];
-        if lam.abs() <= tolerance {
+        if dst < rigid_count {
             lam = 0.0;
             rigid_modes += 1;
-        } else if lam < 0.0 {
+        } else if lam < -tolerance {
             return Err(LinearError::NotSemidefinite {
                 name,
                 eigenvalue: lam,
@@ -97,6 +102,7 @@ pub(crate) fn generalized_eigen(
             col.neg_mut();
         }
     }
+    refine_low_modes(m, k, &mut eigenvalues, &mut shapes, rigid_modes, tolerance)?;
     refine_eigenvalues(m, k, &mut eigenvalues, &shapes);
     let frequencies = eigenvalues.map(f64::sqrt);
     super::model::check_result_finite("mode shapes", &shapes)?;
@@ -107,6 +113,105 @@ pub(crate) fn generalized_eigen(
         rigid_modes,
         tolerance,
     })
+}
+
+/// dim null(K): eigenvalues of K itself at most `RIGID_MODE_REL_TOL · n · max|μ|`.
+fn stiffness_null_dimension(k: &DMatrix<f64>, max_iter: usize) -> Result<usize> {
+    let n = k.nrows();
+    let eig = SymmetricEigen::try_new(k.clone(), f64::EPSILON, max_iter).ok_or(
+        LinearError::DecompositionFailed {
+            what: "symmetric eigen of K",
+            dim: n,
+            max_iter,
+        },
+    )?;
+    let mmax = eig.eigenvalues.amax();
+    let tol = RIGID_MODE_REL_TOL * n as f64 * mmax;
+    Ok(eig.eigenvalues.iter().filter(|mu| mu.abs() <= tol).count())
+}
+
+/// Subspace iteration for the flexible modes the dense reduction cannot resolve (λ within
+/// 1e6 of its absolute error n·ε·λ_max): Y = (K + σM)⁻¹ M X, M-orthogonal to the rigid
+/// modes, then Rayleigh–Ritz on (YᵀKY, YᵀMY); 12 sweeps. σ > 0 keeps K + σM definite;
+/// σ = the error scale, far below the modes sought, so they converge as (λ_i+σ)/(λ_p+σ).
+/// Tolerance: the Ritz values are limited by the cancellation in xᵀKx, ≈ ε·n² relative.
+fn refine_low_modes(
+    m: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    eigenvalues: &mut DVector<f64>,
+    shapes: &mut DMatrix<f64>,
+    rigid: usize,
+    tolerance: f64,
+) -> Result<()> {
+    let n = eigenvalues.len();
+    let suspect = (rigid..n)
+        .take_while(|&i| eigenvalues[i] < 1e6 * tolerance)
+        .count();
+    if suspect == 0 || tolerance <= 0.0 {
+        return Ok(());
+    }
+    // A few extra vectors beyond the suspects speed convergence of the last of them.
+    let p = (suspect + 2).min(n - rigid);
+    let sigma = tolerance.max(f64::MIN_POSITIVE);
+    let shifted = k + m * sigma;
+    let chol = shifted.cholesky().ok_or(LinearError::Singular {
+        what: "K + σM in the low-mode refinement",
+    })?;
+    let phi_r = shapes.columns(0, rigid).into_owned();
+    let mut x = shapes.columns(rigid, p).into_owned();
+    let mut ritz = DVector::zeros(p);
+    for _ in 0..12 {
+        let mut y = chol.solve(&(m * &x));
+        if rigid > 0 {
+            let c = phi_r.transpose() * m * &y;
+            y -= &phi_r * c;
+        }
+        let a = y.transpose() * k * &y;
+        let b = y.transpose() * m * &y;
+        let lb = b.cholesky().ok_or(LinearError::Singular {
+            what: "Ritz basis in the low-mode refinement",
+        })?;
+        let l = lb.l();
+        let t = l.solve_lower_triangular(&a).ok_or(LinearError::Singular {
+            what: "Ritz basis in the low-mode refinement",
+        })?;
+        let mut at = l
+            .solve_lower_triangular(&t.transpose())
+            .ok_or(LinearError::Singular {
+                what: "Ritz basis in the low-mode refinement",
+            })?;
+        at = (&at + at.transpose()) * 0.5;
+        let e = SymmetricEigen::try_new(at, f64::EPSILON, schur_max_iter(p)).ok_or(
+            LinearError::DecompositionFailed {
+                what: "Rayleigh–Ritz eigenproblem",
+                dim: p,
+                max_iter: schur_max_iter(p),
+            },
+        )?;
+        let mut idx: Vec<usize> = (0..p).collect();
+        idx.sort_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]));
+        let w = l
+            .tr_solve_lower_triangular(&e.eigenvectors)
+            .ok_or(LinearError::Singular {
+                what: "Ritz basis in the low-mode refinement",
+            })?;
+        let z = &y * w;
+        for (dst, &src) in idx.iter().enumerate() {
+            x.set_column(dst, &z.column(src));
+            ritz[dst] = e.eigenvalues[src].max(0.0);
+        }
+    }
+    for j in 0..suspect {
+        let mut col = x.column(j).into_owned();
+        let imax = col.iamax();
+        if col[imax] < 0.0 {
+            col.neg_mut();
+        }
+        shapes.set_column(rigid + j, &col);
+        eigenvalues[rigid + j] = ritz[j];
+    }
+    super::model::check_result_finite("low mode shapes", shapes)?;
+    Ok(())
 }
 
 /// Refinement of the flexible eigenvalues, one inverse-iteration step plus a Rayleigh
