@@ -13,9 +13,40 @@ pub struct FlexParser;
 /// an error rather than risking the stack.
 pub const MAX_NESTING: usize = 32;
 
-/// Deepest recursion of the syntax-tree builder (about a dozen grammar levels per bracket);
-/// bounded so that it fits a 2 MB thread stack (a test thread's) in release builds too.
-const MAX_BUILD_DEPTH: usize = 512;
+/// Deepest recursion of the syntax-tree builder (two or three levels per bracket or
+/// operator); bounded so that it fits a 2 MB thread stack in debug builds too.
+const MAX_BUILD_DEPTH: usize = 256;
+
+/// Longest chain of operators in one expression (`a + b + …`, `- - x`): a chain becomes a
+/// nested tree, and every later stage walks trees recursively.
+pub const MAX_CHAIN: usize = 256;
+
+/// Deepest syntax tree accepted, brackets and chains together.
+pub const MAX_TREE_DEPTH: usize = 256;
+
+/// Depth of a syntax tree, without recursion (the tree may be the deep one being refused).
+fn tree_depth(e: &Expr) -> usize {
+    let mut stack = vec![(e, 1usize)];
+    let mut max = 0;
+    while let Some((e, d)) = stack.pop() {
+        max = max.max(d);
+        match &e.kind {
+            ExprKind::Num(_) | ExprKind::Name(_) => {}
+            ExprKind::Unary(_, a) | ExprKind::WithUnit(a, _) => stack.push((a, d + 1)),
+            ExprKind::Binary(_, a, b) => {
+                stack.push((a, d + 1));
+                stack.push((b, d + 1));
+            }
+            ExprKind::Call(_, args) => stack.extend(args.iter().map(|a| (a, d + 1))),
+            ExprKind::If(c, a, b) => {
+                stack.push((c, d + 1));
+                stack.push((a, d + 1));
+                stack.push((b, d + 1));
+            }
+        }
+    }
+    max
+}
 
 /// Parse a whole file. Each top-level statement is parsed on its own, so one syntax error
 /// does not hide the others; the AST holds every statement that did parse.
@@ -503,6 +534,29 @@ impl Builder<'_> {
     }
 
     fn expr(&mut self, p: P) -> Option<Expr> {
+        // Precedence levels with a single child only wrap it: step through them in a loop, so
+        // that recursion (and its stack) grows with real nesting, not with grammar levels.
+        let mut p = p;
+        while matches!(
+            p.as_rule(),
+            Rule::expr
+                | Rule::paren
+                | Rule::or_expr
+                | Rule::and_expr
+                | Rule::not_expr
+                | Rule::cmp_expr
+                | Rule::sum
+                | Rule::product
+                | Rule::unary
+                | Rule::power
+                | Rule::postfix
+        ) {
+            let mut inner = p.clone().into_inner();
+            match (inner.next(), inner.next()) {
+                (Some(only), None) => p = only,
+                _ => break,
+            }
+        }
         self.depth += 1;
         let r = if self.depth > MAX_BUILD_DEPTH {
             if self.depth == MAX_BUILD_DEPTH + 1 {
@@ -514,7 +568,20 @@ impl Builder<'_> {
             }
             None
         } else {
-            self.expr_inner(p)
+            let span = self.span(&p);
+            let e = self.expr_inner(p);
+            match e {
+                // Checked once, at the top of each expression.
+                Some(e) if self.depth == 1 && tree_depth(&e) > MAX_TREE_DEPTH => {
+                    self.diags.push(Diagnostic::error(
+                        span,
+                        format!("expression nested more than {MAX_TREE_DEPTH} levels deep"),
+                        "split it into parameters",
+                    ));
+                    None
+                }
+                e => e,
+            }
         };
         self.depth -= 1;
         r
@@ -538,7 +605,17 @@ impl Builder<'_> {
             Rule::or_expr | Rule::and_expr | Rule::sum | Rule::product | Rule::cmp_expr => {
                 let mut it = p.into_inner();
                 let mut acc = self.expr(it.next()?)?;
+                let mut chain = 0;
                 while let Some(op) = it.next() {
+                    chain += 1;
+                    if chain > MAX_CHAIN {
+                        self.diags.push(Diagnostic::error(
+                            span,
+                            format!("more than {MAX_CHAIN} operators in a row"),
+                            "split this expression into parameters",
+                        ));
+                        return None;
+                    }
                     let op = match op.as_rule() {
                         Rule::or_op => BinOp::Or,
                         Rule::and_op => BinOp::And,
@@ -574,6 +651,14 @@ impl Builder<'_> {
                         Rule::neg => ops.push((UnOp::Neg, self.span(&c))),
                         _ => operand = Some(c),
                     }
+                }
+                if ops.len() > MAX_CHAIN {
+                    self.diags.push(Diagnostic::error(
+                        span,
+                        format!("more than {MAX_CHAIN} prefix operators in a row"),
+                        "remove the repeated `-` or `not`",
+                    ));
+                    return None;
                 }
                 let mut e = self.expr(operand?)?;
                 for (op, s) in ops.into_iter().rev() {

@@ -204,3 +204,20 @@ fn deep_nesting_is_an_error_not_a_crash() {
     let (_, d) = parse(&pow);
     assert!(d.has_errors());
 }
+
+#[test]
+fn long_flat_chains_are_an_error_not_a_crash() {
+    for body in [
+        format!("6.1{}", "+1".repeat(20_000)),
+        format!("{}1", "-".repeat(20_000)),
+        format!("{}(1 < 2)", "not ".repeat(100_000)),
+        format!("{}1", "2*(".repeat(30)) + &")".repeat(30) + &"*2".repeat(250),
+    ] {
+        let src = format!("model m\nparam a = {body}\n");
+        let (_, d) = parse(&src);
+        assert!(d.has_errors(), "accepted {} bytes", src.len());
+    }
+    // Long but reasonable expressions still parse.
+    let ok = format!("model m\nparam a = 1{}\n", " + 1".repeat(200));
+    assert!(!parse(&ok).1.has_errors());
+}
