@@ -63,6 +63,11 @@ pub struct TransferJson {
     pub denominator: Option<Vec<f64>>,
 }
 
+/// Largest model whose zeros are each cross-checked against the Rosenbrock matrix.
+pub const ZERO_CHECK_MAX_DOF: usize = 240;
+/// σ_min/σ_max of the second-order Rosenbrock matrix above which a computed zero is not one.
+pub const ZERO_CHECK_TOL: f64 = 1e-10;
+
 pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
         .map(|i| m.row(i).iter().copied().collect())
@@ -86,25 +91,65 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
     let ss = sys.state_space()?;
     let an = Analysis::new(sys)?;
     let mut transfer = Vec::new();
+    let mut notes = Vec::new();
     for (j, input) in nm.inputs.iter().enumerate() {
         for (i, output) in nm.outputs.iter().enumerate() {
-            let zeros = an.zeros(j, i)?;
-            let (zs, gain) = match &zeros {
-                SisoZeros::NoTransfer => (Vec::new(), 0.0),
-                SisoZeros::Zeros(z) => (z.zeros.iter().map(pair).collect(), z.gain),
+            // One pair's failure (an overflow, a failed decomposition) is reported for that
+            // pair; the others still stand.
+            let zeros = match an.zeros(j, i) {
+                Ok(z) => z,
+                Err(e) => {
+                    notes.push(format!("{input} → {output}: no zeros: {e}"));
+                    continue;
+                }
             };
-            // Polynomials overflow f64 for very high degrees; then they are left out.
+            let (mut zs, gain, expected) = match &zeros {
+                SisoZeros::NoTransfer => (Vec::new(), 0.0, 0),
+                SisoZeros::Zeros(z) => (
+                    z.zeros.clone(),
+                    z.gain,
+                    2 * nm.coords.len() - z.relative_degree,
+                ),
+            };
+            // Every zero must make the second-order Rosenbrock matrix singular (σ_min/σ_max
+            // ≤ 1e-14 for a true zero, ≥ 1e-9 a percent away); drop and report any that do
+            // not. Cost O(n³) per zero, so only up to ZERO_CHECK_MAX_DOF coordinates.
+            let mut trusted = true;
+            if nm.coords.len() <= ZERO_CHECK_MAX_DOF {
+                let before = zs.len();
+                zs.retain(|z| {
+                    flexdyn_runtime::linear::rosenbrock2_relative_sigma_min(an.system(), j, i, *z)
+                        .is_ok_and(|r| r <= ZERO_CHECK_TOL)
+                });
+                if zs.len() < before {
+                    trusted = false;
+                    notes.push(format!(
+                        "{input} → {output}: {} of {before} computed zeros failed the Rosenbrock \
+                         cross-check (σ_min/σ_max > {ZERO_CHECK_TOL:e}) and are left out",
+                        before - zs.len()
+                    ));
+                }
+            }
+            if zs.len() < expected && trusted {
+                trusted = false;
+                notes.push(format!(
+                    "{input} → {output}: {} zeros found where {expected} are expected",
+                    zs.len()
+                ));
+            }
+            // Polynomials overflow f64 for very high degrees; then they are left out, and
+            // so they are when a zero is missing.
             let (numerator, denominator) = match an.siso(j, i) {
-                Ok(s) => (
+                Ok(s) if trusted => (
                     Some(s.transfer_function.numerator.coefficients().to_vec()),
                     Some(s.transfer_function.denominator.coefficients().to_vec()),
                 ),
-                Err(_) => (None, None),
+                _ => (None, None),
             };
             transfer.push(TransferJson {
                 input: input.clone(),
                 output: output.clone(),
-                zeros: zs,
+                zeros: zs.iter().map(pair).collect(),
                 gain,
                 numerator,
                 denominator,
@@ -140,7 +185,7 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
         modes,
         undamped_frequencies: an.modal().frequencies.iter().copied().collect(),
         transfer,
-        notes: Vec::new(),
+        notes,
     };
     Ok((report, an))
 }
@@ -302,30 +347,7 @@ pub fn text(r: &Report) -> String {
     s
 }
 
-/// Create `dir` if needed and write `name` in it atomically; the error is a plain message.
-pub fn write_file(dir: &Path, name: &str, text: &str) -> Result<std::path::PathBuf, Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
-    let path = dir.join(name);
-    write_atomic(&path, text)
-        .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-    Ok(path)
-}
-
-/// Write `text` to `path` through a temporary file and a rename, so that no half-written
-/// file is ever left behind.
-pub fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
-}
+pub use crate::output::{write_atomic, write_file};
 
 /// Bode plots (magnitude and phase against log frequency), one SVG per input/output pair,
 /// poles and zeros marked at their natural frequencies. Returns the files written.
@@ -335,36 +357,19 @@ pub fn bode_plots(
     an: &Analysis,
 ) -> Result<Vec<std::path::PathBuf>, Failure> {
     let mut written = Vec::new();
-    let mut k = 0;
-    for (j, _) in r
-        .state_space
-        .iter()
-        .flat_map(|s| s.inputs.iter())
-        .enumerate()
-    {
-        for (i, _) in r
-            .state_space
-            .iter()
-            .flat_map(|s| s.outputs.iter())
-            .enumerate()
+    let Some(ss) = &r.state_space else {
+        return Ok(written);
+    };
+    for t in &r.transfer {
+        let (Some(j), Some(i)) = (
+            ss.inputs.iter().position(|n| *n == t.input),
+            ss.outputs.iter().position(|n| *n == t.output),
+        ) else {
+            continue;
+        };
         {
-            let t = &r.transfer[k];
-            k += 1;
-            let marks: Vec<f64> = r
-                .poles
-                .iter()
-                .chain(&t.zeros)
-                .map(|[a, b]| a.hypot(*b))
-                .filter(|w| *w > 1e-9)
-                .collect();
-            let (lo, hi) = marks.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
-                (lo.min(*w), hi.max(*w))
-            });
-            let (lo, hi) = if lo.is_finite() && hi > 0.0 {
-                (lo / 10.0, hi * 10.0)
-            } else {
-                (0.1, 1000.0)
-            };
+            let marks: Vec<[f64; 2]> = r.poles.iter().chain(&t.zeros).copied().collect();
+            let (lo, hi) = span(&marks);
             let bode = flexdyn_runtime::linear::bode(an.system(), j, i, lo, hi, 600)?;
             let svg = crate::plot::bode_svg(
                 &format!("{}: {} → {}", r.model, t.input, t.output),
@@ -409,6 +414,14 @@ fn magnitude_phase(g: &[C64]) -> (Vec<f64>, Vec<f64>) {
 
 /// Log-spaced frequencies spanning a decade beyond the marked poles and zeros.
 pub fn grid(marks: &[[f64; 2]], points: usize) -> Vec<f64> {
+    let (lo, hi) = span(marks);
+    (0..points)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (points - 1) as f64))
+        .collect()
+}
+
+/// A frequency range spanning a decade beyond the natural frequencies of the marks.
+pub fn span(marks: &[[f64; 2]]) -> (f64, f64) {
     let (lo, hi) = marks
         .iter()
         .map(|[a, b]| a.hypot(*b))
@@ -416,14 +429,11 @@ pub fn grid(marks: &[[f64; 2]], points: usize) -> Vec<f64> {
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
             (lo.min(w), hi.max(w))
         });
-    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+    if lo.is_finite() && hi > 0.0 {
         (lo / 10.0, hi * 10.0)
     } else {
         (0.1, 1000.0)
-    };
-    (0..points)
-        .map(|k| lo * (hi / lo).powf(k as f64 / (points - 1) as f64))
-        .collect()
+    }
 }
 
 /// Bode plots of the exact solution, evaluated from its closed form (no truncation).

@@ -22,17 +22,18 @@ pub fn codegen(path: &Path, stats: bool) -> ExitCode {
             .map(|s| s.name.len())
             .max()
             .unwrap_or(0);
-        println!("{:width$}  ops", "function");
+        let mut table = format!("{:width$}  ops\n", "function");
         for s in &generated.stats {
-            println!("{:width$}  {:>3}", s.name, s.ops);
+            table.push_str(&format!("{:width$}  {:>3}\n", s.name, s.ops));
         }
         let total: usize = generated.stats.iter().map(|s| s.ops).sum();
-        println!("{:width$}  {total:>3}", "total");
+        table.push_str(&format!("{:width$}  {total:>3}\n", "total"));
+        flexdyn::output::stdout(&table);
         return ExitCode::SUCCESS;
     }
     match flexdyn::dsl::codegen::pretty(&generated.tokens) {
         Ok(code) => {
-            print!("{code}");
+            flexdyn::output::stdout(&code);
             ExitCode::SUCCESS
         }
         Err(e) => {

@@ -86,7 +86,7 @@ fn colocated_output(model: &Model) -> Option<usize> {
 
 /// Run the whole comparison. Methods that cannot handle the model are reported in `notes`.
 pub fn compare(model: &Model) -> Result<Comparison, Failure> {
-    let beam = exact_beam(model)?;
+    let beam = exact_beam(model)?.beam;
     let num = |e: flexdyn_runtime::exact::ExactError| Failure::Numeric(e.to_string());
     let exact_frequencies = beam.pole_frequencies(COMPARED).map_err(num)?;
     let exact_zeros = beam.colocated_zero_frequencies(COMPARED).map_err(num)?;

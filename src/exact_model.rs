@@ -7,9 +7,17 @@ use flexdyn_dsl::Diagnostic;
 use flexdyn_dsl::model::{ChainItem, Discretization, Model, Signal};
 use flexdyn_runtime::exact::{C64, ExactBeam};
 
+/// The exact solution of a model: the beam on its rotor (rotor inertia and friction as seen
+/// by the link, n²·Ir) and the gear ratio n, by which a motor torque reaches the link.
+#[derive(Clone, Debug)]
+pub struct Exact {
+    pub beam: ExactBeam,
+    pub gear: f64,
+}
+
 /// The model's single flexible link on its rotor, as the exact solution's parameters; any
 /// other shape of model is a located error.
-pub fn exact_beam(model: &Model) -> Result<ExactBeam, Failure> {
+pub fn exact_beam(model: &Model) -> Result<Exact, Failure> {
     let refuse = |why: &str| {
         let span = model.links.first().map_or(Default::default(), |l| l.span);
         Failure::from(
@@ -54,12 +62,13 @@ pub fn exact_beam(model: &Model) -> Result<ExactBeam, Failure> {
     });
     let beam =
         ExactBeam::new(ir, rho, len, ei.value, mc).map_err(|e| Failure::Numeric(e.to_string()))?;
-    if jc > 0.0 {
+    let beam = if jc > 0.0 {
         beam.with_payload_inertia(jc)
-            .map_err(|e| Failure::Numeric(e.to_string()))
+            .map_err(|e| Failure::Numeric(e.to_string()))?
     } else {
-        Ok(beam)
-    }
+        beam
+    };
+    Ok(Exact { beam, gear: n })
 }
 
 fn num<T>(r: Result<T, flexdyn_runtime::exact::ExactError>) -> Result<T, Failure> {
@@ -70,7 +79,7 @@ fn num<T>(r: Result<T, flexdyn_runtime::exact::ExactError>) -> Result<T, Failure
 /// first `k` flexible pole pairs ±iω; colocated zeros ±iz (rotor angle); tip-position zeros
 /// ±σ (real pairs). The exact solution is undamped: friction and damping are not in it.
 pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
-    let beam = exact_beam(model)?;
+    let Exact { beam, gear } = exact_beam(model)?;
     let w = num(beam.pole_frequencies(k))?;
     let mut poles = vec![[0.0, 0.0], [0.0, 0.0]];
     for wi in &w {
@@ -87,7 +96,7 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                     let z = num(beam.colocated_zero_frequencies(k))?;
                     (
                         z.iter().flat_map(|z| [[0.0, *z], [0.0, -*z]]).collect(),
-                        1.0 / it,
+                        gear / it,
                     )
                 }
                 (Signal::TipPosition(_), false) => {
@@ -95,7 +104,7 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                     let l = model.links[0].length.value;
                     (
                         z.iter().flat_map(|z| [[-*z, 0.0], [*z, 0.0]]).collect(),
-                        l / it,
+                        gear * l / it,
                     )
                 }
                 _ => {
@@ -142,9 +151,11 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
 
 /// The exact frequency response of an output at s = iω, from the closed form of the
 /// boundary-value problem (no truncation).
-pub fn exact_response(beam: &ExactBeam, signal: &Signal, omega: f64) -> Result<C64, Failure> {
+pub fn exact_response(exact: &Exact, signal: &Signal, omega: f64) -> Result<C64, Failure> {
     let s = C64::new(0.0, omega);
-    num(match signal {
+    let beam = &exact.beam;
+    // Per unit motor torque: the link receives n of it.
+    let per_link_torque = num(match signal {
         Signal::ActuatorAngle(_) => beam.rotor_angle_response(s),
         Signal::TipPosition(_) => beam.tip_position_response(s),
         Signal::TipSlope(_) => beam.tip_slope_response(s),
@@ -153,5 +164,6 @@ pub fn exact_response(beam: &ExactBeam, signal: &Signal, omega: f64) -> Result<C
                 "the exact solution has no response for this output".into(),
             ));
         }
-    })
+    })?;
+    Ok(per_link_torque * exact.gear)
 }

@@ -9,6 +9,7 @@ pub use nalgebra;
 pub mod analyze;
 pub mod compare;
 pub mod exact_model;
+pub mod output;
 pub mod pipeline;
 pub mod plot;
 pub mod sim_plot;

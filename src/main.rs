@@ -43,9 +43,9 @@ enum Command {
         /// Write Bode plots (SVG) into this directory.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// With `--method exact`: how many flexible poles and zeros to compute.
-        #[arg(long, default_value_t = 5)]
-        modes: usize,
+        /// With `--method exact`: how many flexible poles and zeros to compute (default 5).
+        #[arg(long)]
+        modes: Option<usize>,
     },
     /// Run an experiment in time: outputs sampled every `sample` from 0 to its duration
     /// (CSV: t, outputs, inputs; SVG plots; JSON on stdout).
@@ -201,7 +201,7 @@ fn load(path: &Path) -> Option<flexdyn::dsl::Loaded> {
 fn check(path: &Path) -> ExitCode {
     match load(path) {
         Some(l) => {
-            print!("{}", flexdyn::summary::summary(&l.model, &l.source.name));
+            flexdyn::output::stdout(&flexdyn::summary::summary(&l.model, &l.source.name));
             ExitCode::SUCCESS
         }
         None => ExitCode::from(2),
@@ -219,6 +219,10 @@ fn fail(source: &flexdyn::dsl::SourceFile, f: flexdyn::pipeline::Failure) -> Exi
             eprintln!("error: {msg}");
             ExitCode::from(1)
         }
+        flexdyn::pipeline::Failure::Io(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
     }
 }
 
@@ -227,12 +231,17 @@ fn analyze(
     method: Option<&str>,
     json: bool,
     plot: Option<&Path>,
-    modes: usize,
+    modes: Option<usize>,
 ) -> ExitCode {
     use flexdyn::pipeline;
     let Some(l) = load(path) else {
         return ExitCode::from(2);
     };
+    if modes.is_some() && method != Some("exact") {
+        eprintln!("error: --modes applies to --method exact only");
+        return ExitCode::from(2);
+    }
+    let modes = modes.unwrap_or(5);
     if !(1..=flexdyn::dsl::check::limits::MAX_MODES).contains(&modes) {
         eprintln!(
             "error: --modes {modes}: between 1 and {} modes",
@@ -240,6 +249,7 @@ fn analyze(
         );
         return ExitCode::from(2);
     }
+
     let model = match method {
         None => l.model,
         Some("exact") => {
@@ -294,9 +304,9 @@ fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), flexdyn::pi
     if json {
         let s = serde_json::to_string_pretty(report)
             .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
-        println!("{s}");
+        flexdyn::output::stdout(&format!("{s}\n"));
     } else {
-        print!("{}", flexdyn::analyze::text(report));
+        flexdyn::output::stdout(&flexdyn::analyze::text(report));
     }
     Ok(())
 }
@@ -315,9 +325,9 @@ fn compare(path: &Path, json: bool, plot: Option<&Path>) -> ExitCode {
         if json {
             let s = serde_json::to_string_pretty(&c)
                 .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
-            println!("{s}");
+            flexdyn::output::stdout(&format!("{s}\n"));
         } else {
-            print!("{}", flexdyn::compare::text(&c));
+            flexdyn::output::stdout(&flexdyn::compare::text(&c));
         }
         Ok(())
     };

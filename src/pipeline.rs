@@ -14,13 +14,15 @@ use std::fmt;
 pub enum Failure {
     Model(Diagnostics),
     Numeric(String),
+    /// An output file or folder that cannot be written: the user's argument (exit 2).
+    Io(String),
 }
 
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Model(d) => write!(f, "{} model error(s)", d.len()),
-            Failure::Numeric(s) => f.write_str(s),
+            Failure::Numeric(s) | Failure::Io(s) => f.write_str(s),
         }
     }
 }
@@ -80,6 +82,11 @@ pub fn parse_method(s: &str) -> Result<Discretization, String> {
         "ritz" => Discretization::RitzDegree(bound(3, limits::MAX_RITZ_DEGREE, "the degree")?),
         "elements" => {
             Discretization::Elements(bound(1, limits::MAX_ELEMENTS, "the number of elements")?)
+        }
+        "exact" => {
+            return Err(format!(
+                "`{s}`: the exact solution takes no order; write `--method exact --modes K`"
+            ));
         }
         _ => {
             return Err(format!(

@@ -498,31 +498,7 @@ fn initial_state(
 // ---------------------------------------------------------------------------------------
 // Renderings.
 
-/// Write a file through a temporary in the same directory and a rename: never half-written,
-/// and nothing left behind on failure.
-pub fn write_streamed(
-    path: &Path,
-    fill: &dyn Fn(&mut dyn Write) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let file = std::fs::File::create(&tmp)?;
-        let mut w = std::io::BufWriter::new(file);
-        fill(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
+pub use crate::output::write_streamed;
 
 /// CSV: `t`, every output, every input (spec: Data files).
 pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
@@ -606,8 +582,6 @@ pub fn json(run: &Run) -> Result<String, Failure> {
 
 /// One SVG per output (the output against time, the inputs beneath), into `dir`.
 pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Numeric(format!("cannot create {}: {e}", dir.display())))?;
     let mut written = Vec::new();
     for (i, name) in run.outputs.iter().enumerate() {
         let svg = crate::sim_plot::time_svg(
@@ -630,10 +604,11 @@ pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Failure> {
                 }
             })
             .collect();
-        let path = dir.join(format!("{}_{}_{safe}.svg", run.model, run.experiment));
-        crate::analyze::write_atomic(&path, &svg)
-            .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
-        written.push(path);
+        written.push(crate::output::write_file(
+            dir,
+            &format!("{}_{}_{safe}.svg", run.model, run.experiment),
+            &svg,
+        )?);
     }
     Ok(written)
 }
@@ -697,7 +672,7 @@ pub fn command(model: &Model, args: &Args) -> Result<(), CommandError> {
     }
     if let Some(path) = &args.csv {
         write_streamed(path, &|w| write_csv(w, &run))
-            .map_err(|e| Failure::Numeric(format!("cannot write {}: {e}", path.display())))?;
+            .map_err(|e| Failure::Io(format!("cannot write {}: {e}", path.display())))?;
         eprintln!("wrote {}", path.display());
     }
     if let Some(dir) = &args.plot {
@@ -706,9 +681,9 @@ pub fn command(model: &Model, args: &Args) -> Result<(), CommandError> {
         }
     }
     if args.json {
-        println!("{}", json(&run)?);
+        crate::output::stdout(&format!("{}\n", json(&run)?));
     } else if args.csv.is_none() && args.plot.is_none() {
-        print!("{}", summary(&run));
+        crate::output::stdout(&summary(&run));
     }
     Ok(())
 }

@@ -356,3 +356,28 @@ fn stiff_uniform_chains_keep_their_low_mode_and_zero() {
         prev = (w1, z1);
     }
 }
+
+/// A gear n with n²-smaller rotor values is the same link seen through the reducer: the
+/// exact poles and zeros are unchanged, and the motor-torque gain is n times larger.
+#[test]
+fn exact_solution_through_a_gear() {
+    let geared = SEED.replace(
+        "actuator motor { inertia = Ir; viscous = cr }",
+        "actuator motor { inertia = Ir / 6400; viscous = cr / 6400; gear = 80 }",
+    );
+    let plain = flexdyn::exact_model::exact_report(&load(SEED), 3).expect("exact");
+    let g = flexdyn::exact_model::exact_report(&load(&geared), 3).expect("exact");
+    assert_eq!(plain.poles.len(), g.poles.len());
+    for (a, b) in plain.poles.iter().zip(&g.poles) {
+        assert!((a[1] - b[1]).abs() < 1e-9 * (1.0 + a[1].abs()));
+    }
+    assert!((g.transfer[0].gain / plain.transfer[0].gain - 80.0).abs() < 1e-9);
+    // And the lumped model agrees on the gain's ratio (B scales with n).
+    let lp = analyze("p", "l", &linear_model(&load(SEED)).expect("linear"))
+        .expect("a")
+        .0;
+    let lg = analyze("g", "l", &linear_model(&load(&geared)).expect("linear"))
+        .expect("a")
+        .0;
+    assert!((lg.transfer[0].gain / lp.transfer[0].gain - 80.0).abs() < 1e-9);
+}
