@@ -224,7 +224,13 @@ fn complex_list(v: &[[f64; 2]]) -> Vec<String> {
     let mut i = 0;
     while i < v.len() {
         let [re, im] = v[i];
-        if im != 0.0 && i + 1 < v.len() && v[i + 1] == [re, -im] {
+        // A real part below rounding of the magnitude prints as 0 (the JSON keeps it).
+        let re = if re.abs() <= 1e-13 * im.abs() {
+            0.0
+        } else {
+            re
+        };
+        if im != 0.0 && i + 1 < v.len() && v[i + 1][1] == -im {
             out.push(format!("{} ± {}i", g7(re), g7(im.abs())));
             i += 2;
         } else {

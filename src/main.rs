@@ -269,7 +269,17 @@ fn analyze(
             };
         }
         Some(m) => match pipeline::parse_method(m) {
-            Ok(d) => l.model.with_method(&d),
+            Ok(d) => {
+                if let flexdyn::dsl::model::Discretization::Lumped { joints, .. } = d
+                    && joints > flexdyn::dsl::check::limits::MIDPOINTS_WARN
+                {
+                    eprintln!(
+                        "warning: --method {m}: the midpoints layout with {joints} joints has outer \
+                         parts of l/2^{joints}; write `layout = uniform` in the file for many joints"
+                    );
+                }
+                l.model.with_method(&d)
+            }
             Err(e) => {
                 eprintln!("error: --method {e}");
                 return ExitCode::from(2);

@@ -2250,6 +2250,20 @@ impl Checker {
                         let Some((signal, rate)) = self.signal(path, links, actuators) else {
                             continue;
                         };
+                        if let Some(prev) = initial
+                            .iter()
+                            .find(|i: &&Initial| i.signal == signal && i.rate == rate)
+                        {
+                            self.diags.push(
+                                Diagnostic::error(
+                                    path.span,
+                                    format!("initial value of `{path}` given twice"),
+                                    "second value",
+                                )
+                                .with_related(prev.span, "first given here"),
+                            );
+                            continue;
+                        }
                         let dim = match signal {
                             Signal::TipPosition(_) => Dim::LENGTH,
                             Signal::OutputTorque(_) => {

@@ -292,6 +292,19 @@ fn experiments_need_one_expression_per_input() {
     assert!(e[0].contains("not a comparison"), "{e:?}");
     let two = load(include_str!("../../../examples/two_link.flex")).expect("two-link");
     assert_eq!(two.model.experiments[0].inputs.len(), 2);
+    let twice = with(
+        "    sample = 0.001 [s]",
+        "    sample = 0.001 [s]\n    initial motor.angle = 0.1\n    initial motor.angle = 0.2",
+    );
+    assert_eq!(
+        errors(&twice),
+        vec!["initial value of `motor.angle` given twice"]
+    );
+    let once = with(
+        "    sample = 0.001 [s]",
+        "    sample = 0.001 [s]\n    initial motor.angle = 0.1\n    initial motor.angle.rate = 0.2",
+    );
+    assert!(errors(&once).is_empty());
 }
 
 #[test]
