@@ -117,6 +117,19 @@ impl Checker {
         self.diags.push(Diagnostic::error(span, msg, label));
     }
 
+    /// Something given twice: the error at the second, the first pointed at.
+    fn twice(
+        &mut self,
+        span: Span,
+        msg: impl Into<String>,
+        label: &str,
+        first: Span,
+        first_label: &str,
+    ) {
+        self.diags
+            .push(Diagnostic::error(span, msg, label).with_related(first, first_label));
+    }
+
     fn run(&mut self, file: &ast::File) -> Option<Model> {
         let stmts = &file.statements;
         // model: the first statement, exactly once.
@@ -184,13 +197,12 @@ impl Checker {
                 continue;
             }
             if let Some(prev) = names.get(&id.name) {
-                self.diags.push(
-                    Diagnostic::error(
-                        id.span,
-                        format!("`{}` is defined twice", id.name),
-                        "second definition",
-                    )
-                    .with_related(*prev, "first defined here"),
+                self.twice(
+                    id.span,
+                    format!("`{}` is defined twice", id.name),
+                    "second definition",
+                    *prev,
+                    "first defined here",
                 );
                 continue;
             }
@@ -303,13 +315,12 @@ impl Checker {
                 }
                 if let Some(&j) = self.param_index.get(&id.name) {
                     let prev = defs[j].0.span;
-                    self.diags.push(
-                        Diagnostic::error(
-                            id.span,
-                            format!("parameter `{}` is defined twice", id.name),
-                            "second definition",
-                        )
-                        .with_related(prev, "first defined here"),
+                    self.twice(
+                        id.span,
+                        format!("parameter `{}` is defined twice", id.name),
+                        "second definition",
+                        prev,
+                        "first defined here",
                     );
                     continue;
                 }
@@ -1132,13 +1143,12 @@ fn fields_by_name<'f>(
             continue;
         }
         if let Some(prev) = map.get(f.name.name.as_str()) {
-            c.diags.push(
-                Diagnostic::error(
-                    f.name.span,
-                    format!("field `{}` given twice", f.name.name),
-                    "second value",
-                )
-                .with_related(prev.name.span, "first given here"),
+            c.twice(
+                f.name.span,
+                format!("field `{}` given twice", f.name.name),
+                "second value",
+                prev.name.span,
+                "first given here",
             );
             continue;
         }
@@ -1874,13 +1884,12 @@ impl Checker {
                 },
             };
             if let Some(prev_span) = used.get(&id.name) {
-                self.diags.push(
-                    Diagnostic::error(
-                        id.span,
-                        format!("`{}` appears twice in the chain", id.name),
-                        "second use",
-                    )
-                    .with_related(*prev_span, "first used here"),
+                self.twice(
+                    id.span,
+                    format!("`{}` appears twice in the chain", id.name),
+                    "second use",
+                    *prev_span,
+                    "first used here",
                 );
                 ok = false;
             }
@@ -1926,13 +1935,12 @@ impl Checker {
                     Kind::Actuator => "actuator",
                     Kind::Payload => "payload",
                 };
-                self.diags.push(
-                    Diagnostic::error(
-                        *span,
-                        format!("{what} `{name}` is not in the chain"),
-                        "defined but never used",
-                    )
-                    .with_related(cspan, "the chain"),
+                self.twice(
+                    *span,
+                    format!("{what} `{name}` is not in the chain"),
+                    "defined but never used",
+                    cspan,
+                    "the chain",
                 );
                 ok = false;
             }
@@ -2083,13 +2091,12 @@ impl Checker {
                 _ => continue,
             };
             if let Some(prev) = names.get(&id.name) {
-                self.diags.push(
-                    Diagnostic::error(
-                        id.span,
-                        format!("signal name `{}` is used twice", id.name),
-                        "second definition",
-                    )
-                    .with_related(*prev, "first defined here"),
+                self.twice(
+                    id.span,
+                    format!("signal name `{}` is used twice", id.name),
+                    "second definition",
+                    *prev,
+                    "first defined here",
                 );
                 ok = false;
                 continue;
@@ -2115,13 +2122,12 @@ impl Checker {
                 match (ai, segs.as_slice()) {
                     (Some(ai), [_, "torque"]) if path.segs[1].arg.is_none() => {
                         if let Some(prev) = inputs.iter().find(|i: &&Input| i.actuator == ai) {
-                            self.diags.push(
-                                Diagnostic::error(
-                                    path.span,
-                                    format!("actuator `{}` is driven by two inputs", segs[0]),
-                                    "second input",
-                                )
-                                .with_related(prev.span, "first input"),
+                            self.twice(
+                                path.span,
+                                format!("actuator `{}` is driven by two inputs", segs[0]),
+                                "second input",
+                                prev.span,
+                                "first input",
                             );
                             ok = false;
                         } else {
@@ -2190,13 +2196,12 @@ impl Checker {
                 continue;
             };
             if let Some(prev) = names.get(&id.name) {
-                self.diags.push(
-                    Diagnostic::error(
-                        id.span,
-                        format!("experiment `{}` is defined twice", id.name),
-                        "second definition",
-                    )
-                    .with_related(*prev, "first defined here"),
+                self.twice(
+                    id.span,
+                    format!("experiment `{}` is defined twice", id.name),
+                    "second definition",
+                    *prev,
+                    "first defined here",
                 );
                 ok = false;
                 continue;
@@ -2234,13 +2239,12 @@ impl Checker {
                             continue;
                         }
                         if let Some(prev) = fields.get(n) {
-                            self.diags.push(
-                                Diagnostic::error(
-                                    f.name.span,
-                                    format!("`{n}` given twice in experiment `{}`", id.name),
-                                    "second value",
-                                )
-                                .with_related(prev.name.span, "first given here"),
+                            self.twice(
+                                f.name.span,
+                                format!("`{n}` given twice in experiment `{}`", id.name),
+                                "second value",
+                                prev.name.span,
+                                "first given here",
                             );
                             continue;
                         }
@@ -2254,13 +2258,12 @@ impl Checker {
                             .iter()
                             .find(|i: &&Initial| i.signal == signal && i.rate == rate)
                         {
-                            self.diags.push(
-                                Diagnostic::error(
-                                    path.span,
-                                    format!("initial value of `{path}` given twice"),
-                                    "second value",
-                                )
-                                .with_related(prev.span, "first given here"),
+                            self.twice(
+                                path.span,
+                                format!("initial value of `{path}` given twice"),
+                                "second value",
+                                prev.span,
+                                "first given here",
                             );
                             continue;
                         }
