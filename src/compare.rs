@@ -35,6 +35,9 @@ pub struct Row {
     pub zero_errors: Vec<Option<f64>>,
     /// Derivation + analysis, seconds.
     pub seconds: f64,
+    /// The undamped linear model analysed, kept for the plots (not in the JSON).
+    #[serde(skip)]
+    pub linear: NumericModel,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -158,6 +161,7 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             frequencies,
             zeros,
             seconds,
+            linear: nm,
         });
     }
     Ok(Comparison {
@@ -365,11 +369,8 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
     for fam in ["lumped", "modes", "ritz", "elements"] {
         let mut curves = vec![("exact".to_string(), exact.clone())];
         for r in c.rows.iter().filter(|r| r.family == fam) {
-            let Some((_, method)) = schedule().into_iter().find(|(_, d)| d.label() == r.method)
-            else {
-                continue;
-            };
-            let nm = undamped(&linear_model(&model.clone().with_method(&method))?);
+            // The model compare() already derived and analysed: not derived again here.
+            let nm = r.linear.clone();
             let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)?;
             // At a model's own undamped resonance the response is infinite: leave the point out.
             let g: Vec<C64> = omega

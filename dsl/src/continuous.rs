@@ -339,7 +339,7 @@ pub(crate) struct Sym {
     pub g: Expr,
 }
 
-fn symbols(model: &Model, sl: SingleLink) -> Result<Sym, Diagnostic> {
+pub(crate) fn symbols(model: &Model, sl: SingleLink) -> Result<Sym, Diagnostic> {
     let lo = |q: &Quantity| lower(model, &q.expr, &Bindings::default());
     let opt = |q: Option<&Quantity>| q.map(lo).transpose().map(Option::unwrap_or_default);
     let link = &model.links[sl.link];

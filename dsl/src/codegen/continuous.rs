@@ -49,7 +49,7 @@ use super::{
 use crate::continuous::{BeamSignal, SingleLink, beam_values, linear_continuous, single_link};
 use crate::diag::{Diagnostic, Diagnostics, SourceFile};
 use crate::lower::{Bindings, lower};
-use crate::model::{MassSpec, Model, Quantity};
+use crate::model::{Model, Quantity};
 use crate::sym::Expr;
 
 fn one(e: Diagnostic) -> Diagnostics {
@@ -444,37 +444,11 @@ pub(super) fn ritz_or_elements(
     Ok(Generated { tokens, stats })
 }
 
-/// n²·Ir, n²·cr, ρ, l, EI, mc, Jc, n and g as expressions of the parameters, as
-/// [`crate::continuous`] forms them.
+/// n²·Ir, n²·cr, ρ, l, EI, mc, Jc, n and g as expressions of the parameters, exactly as
+/// [`crate::continuous`] forms them (its own `symbols`, so the two cannot drift apart).
 fn beam_symbols(model: &Model, sl: SingleLink) -> Result<[Expr; 9], Diagnostic> {
-    let lo = |q: &Quantity| lower(model, &q.expr, &Bindings::default());
-    let opt = |q: Option<&Quantity>| q.map(lo).transpose().map(Option::unwrap_or_default);
-    let link = &model.links[sl.link];
-    let act = &model.actuators[sl.actuator];
-    let payload = sl.payload.map(|p| &model.payloads[p]);
-    let l = lo(&link.length)?;
-    let rho = match &link.mass {
-        MassSpec::PerLength(q) => lo(q)?,
-        MassSpec::Total(q) => lo(q)? / &l,
-    };
-    let gear = act
-        .gear
-        .as_ref()
-        .map(lo)
-        .transpose()?
-        .unwrap_or_else(Expr::one);
-    let n2 = gear.powi(2);
-    Ok([
-        lo(&act.inertia)? * &n2,
-        opt(act.viscous.as_ref())? * &n2,
-        rho,
-        l,
-        opt(link.ei.as_ref())?,
-        opt(payload.map(|p| &p.mass))?,
-        opt(payload.and_then(|p| p.inertia.as_ref()))?,
-        gear,
-        opt(model.gravity.as_ref())?,
-    ])
+    let s = crate::continuous::symbols(model, sl)?;
+    Ok([s.ir, s.cr, s.rho, s.l, s.ei, s.mc, s.jc, s.gear, s.g])
 }
 
 /// `modes(N)`.
