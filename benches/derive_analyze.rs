@@ -1,4 +1,12 @@
-//! Benchmarks of derive + analyse (issue 3): the seed's 6-joint chain and uniform chains.
+//! Benchmarks of derive + analyse: the seed's 6-joint chain and uniform chains.
+//!
+//! * `derive+analyse`: the library's numbers — derivation, evaluation at the file's values,
+//!   poles, modes and every pair's zeros (`pipeline::linear_model`, `runtime::linear`);
+//! * `report`: the same plus the report of `flexdyn analyze` (`analyze::analyze_model`:
+//!   state space, polynomials, JSON rows);
+//! * `derive only`: the symbolic derivation and linearisation.
+//!
+//! The whole `flexdyn analyze` process is timed outside criterion (README, "Speed").
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -14,15 +22,35 @@ fn model(joints: &str) -> flexdyn::dsl::Model {
 }
 
 fn run(m: &flexdyn::dsl::Model) -> usize {
+    use flexdyn::runtime::linear::{Analysis, SecondOrder};
     let nm = flexdyn::pipeline::linear_model(m).expect("linear model");
-    let (r, _) = flexdyn::analyze::analyze(&m.name, "bench", &nm).expect("analysis");
-    r.poles.len()
+    let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv).expect("second order");
+    let an = Analysis::new(sys).expect("analysis");
+    let mut count = an.poles().len();
+    for j in 0..nm.inputs.len() {
+        for i in 0..nm.outputs.len() {
+            if let Ok(flexdyn::runtime::linear::SisoZeros::Zeros(z)) = an.zeros(j, i) {
+                count += z.zeros.len();
+            }
+        }
+    }
+    count
+}
+
+fn report(m: &flexdyn::dsl::Model) -> usize {
+    flexdyn::analyze::analyze_model(m)
+        .expect("report")
+        .poles
+        .len()
 }
 
 fn bench(c: &mut Criterion) {
     let seed6 = model("joints = 6");
     c.bench_function("derive+analyse seed lumped:6", |b| {
         b.iter(|| run(black_box(&seed6)))
+    });
+    c.bench_function("report seed lumped:6", |b| {
+        b.iter(|| report(black_box(&seed6)))
     });
     let mut g = c.benchmark_group("uniform");
     g.sample_size(10);

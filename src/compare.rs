@@ -2,7 +2,7 @@
 //! exact solution — errors of the free frequencies and of the colocated zeros, degrees of
 //! freedom, time taken — with a convergence plot and Bode overlays.
 
-use crate::analyze::{analyze, grid, write_file};
+use crate::analyze::{analyze, grid};
 use crate::exact_model::{exact_beam, exact_response};
 use crate::pipeline::{Failure, NumericModel, linear_model};
 use flexdyn_dsl::model::{Discretization, Layout, Model, Signal, StiffnessRule};
@@ -10,8 +10,6 @@ use flexdyn_runtime::exact::C64;
 use flexdyn_runtime::linear::SecondOrder;
 use nalgebra::DMatrix;
 use serde::Serialize;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The seed's chapter V poles for one quintic element (rad/s), as printed — from a wrong
@@ -22,16 +20,22 @@ pub const SEED_CHAPTER_V: [f64; 3] = [25.18, 67.83, 157.18];
 pub const COMPARED: usize = 3;
 
 #[derive(Clone, Debug, Serialize)]
+/// One method at one order.
 pub struct Row {
+    /// The method label (`ritz:6`).
     pub method: String,
+    /// Its family: `lumped`, `modes`, `ritz` or `elements`.
     pub family: String,
+    /// Degrees of freedom.
     pub dof: usize,
     /// First free (pole) frequencies, rad/s, undamped.
     pub frequencies: Vec<f64>,
     /// Relative errors against exact, (method − exact)/exact; missing where the model has
     /// fewer modes.
     pub frequency_errors: Vec<Option<f64>>,
+    /// First colocated zeros (natural frequencies), rad/s, undamped.
     pub zeros: Vec<f64>,
+    /// Relative errors of the zeros against exact.
     pub zero_errors: Vec<Option<f64>>,
     /// Derivation + analysis, seconds.
     pub seconds: f64,
@@ -41,10 +45,15 @@ pub struct Row {
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// Every method at rising orders against the exact solution.
 pub struct Comparison {
+    /// The model's name.
     pub model: String,
+    /// Exact free frequencies, rad/s.
     pub exact_frequencies: Vec<f64>,
+    /// Exact colocated zeros, rad/s.
     pub exact_zeros: Vec<f64>,
+    /// One row per method and order.
     pub rows: Vec<Row>,
     /// What was left out (methods not available for this model) and why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -76,7 +85,8 @@ fn undamped(nm: &NumericModel) -> NumericModel {
     }
 }
 
-fn rel(a: f64, b: f64) -> f64 {
+/// Relative difference (a − b)/b.
+pub fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b
 }
 
@@ -173,7 +183,8 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
     })
 }
 
-fn pct(e: &Option<f64>) -> String {
+/// A relative error as a signed percentage, `—` where there is none.
+pub fn pct(e: &Option<f64>) -> String {
     match e {
         None => format!("{:>9}", "—"),
         Some(e) if e.abs() < 1e-12 => format!("{:>9}", "<1e-12"),
@@ -181,8 +192,8 @@ fn pct(e: &Option<f64>) -> String {
     }
 }
 
-/// What the numbers say, in words (the seed's conclusions, checked).
-fn findings(c: &Comparison) -> Vec<String> {
+/// What the numbers say, in words (the seed's conclusions, checked): the claims in numbers, computed from its rows.
+pub fn findings(c: &Comparison) -> Vec<String> {
     let mut out = Vec::new();
     let good = |r: &Row, k: usize| {
         r.frequency_errors
@@ -241,112 +252,24 @@ fn findings(c: &Comparison) -> Vec<String> {
     out
 }
 
-pub fn text(c: &Comparison) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "model {}: every method against the exact solution (undamped)",
-        c.model
-    );
-    let f: Vec<String> = c
-        .exact_frequencies
-        .iter()
-        .map(|w| format!("{w:.6}"))
-        .collect();
-    let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
-    let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
-    let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
-    let _ = writeln!(
-        s,
-        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
-        "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
-    );
-    for r in &c.rows {
-        let fe: Vec<String> = r.frequency_errors.iter().map(pct).collect();
-        let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
-        let _ = writeln!(
-            s,
-            "{:<12} {:>4}  {}   {}  {:>7.2}ms",
-            r.method,
-            r.dof,
-            fe.join(" "),
-            ze.join(" "),
-            r.seconds * 1e3
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\n(relative errors (method − exact)/exact; — where the model has fewer modes)"
-    );
-    for n in &c.notes {
-        let _ = writeln!(s, "note: {n}");
-    }
-    let _ = writeln!(s);
-    for f in findings(c) {
-        let _ = writeln!(s, "- {f}");
-    }
-    // The seed's own chapter V figures, as it prints them, beside ours.
-    let seed = SEED_CHAPTER_V;
-    let errs: Vec<String> = seed
-        .iter()
-        .zip(&c.exact_frequencies)
-        .map(|(w, e)| format!("{:+.1}%", 100.0 * rel(*w, *e)))
-        .collect();
-    let _ = writeln!(
-        s,
-        "- the seed's chapter V (one quintic element, as printed: {} rad/s) errs by {}: its \
-         coordinate q2 carries both the rigid rotation and the shape, so the rotation is counted \
-         twice; the ritz rows above are the correct Rayleigh–Ritz model",
-        seed.map(|w| format!("{w}")).join(", "),
-        errs.join(", ")
-    );
-    s
+/// The colocated frequency responses `compare --plot` overlays: the exact one from the
+/// closed form, and every family's orders from the models [`compare`] already derived.
+#[derive(Clone, Debug)]
+pub struct Overlays {
+    /// Frequencies, rad/s (off the exact poles, where the response is infinite).
+    pub omega: Vec<f64>,
+    /// The exact response at each frequency.
+    pub exact: Vec<C64>,
+    /// Per family (`lumped`, `modes`, …): the exact curve first, then one curve per order,
+    /// labelled with its method.
+    pub families: Vec<(String, Vec<(String, Vec<C64>)>)>,
 }
 
-/// Convergence plot (error of ω1 against degrees of freedom, log–log, one line per method)
-/// and colocated Bode overlays of each method's highest order on the exact curve.
-pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, Failure> {
-    let mut written = Vec::new();
-    let mut series = Vec::new();
-    for fam in ["lumped", "modes", "ritz", "elements"] {
-        for k in 0..COMPARED {
-            let pts: Vec<(f64, f64)> = c
-                .rows
-                .iter()
-                .filter(|r| r.family == fam)
-                .filter_map(|r| {
-                    let e = r.frequency_errors.get(k).copied().flatten()?;
-                    (e.abs() > 0.0).then_some((r.dof as f64, e.abs()))
-                })
-                .collect();
-            if pts.len() > 1 {
-                series.push((format!("{fam} ω{}", k + 1), pts));
-            }
-        }
-    }
-    // The seed's chapter V figures (one quintic element: 4 dof), labelled as the seed's.
-    series.push((
-        "seed ch. V as printed (rotation counted twice)".to_string(),
-        SEED_CHAPTER_V
-            .iter()
-            .zip(&c.exact_frequencies)
-            .map(|(w, e)| (4.0, rel(*w, *e).abs()))
-            .collect(),
-    ));
-    let svg = crate::plot::convergence_svg(
-        &format!(
-            "{}: relative frequency error against degrees of freedom",
-            c.model
-        ),
-        &series,
-    )
-    .map_err(Failure::Numeric)?;
-    written.push(write_file(dir, "convergence.svg", &svg)?);
-
-    // Bode overlays, colocated: exact from the closed form, each family's last order.
+/// The overlays of a comparison; `None` when the model has no colocated output.
+pub fn overlays(model: &Model, c: &Comparison) -> Result<Option<Overlays>, Failure> {
     let beam = exact_beam(model)?;
     let Some(col) = colocated_output(model) else {
-        return Ok(written);
+        return Ok(None);
     };
     let marks: Vec<[f64; 2]> = c
         .exact_frequencies
@@ -364,8 +287,8 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         .map(|w| exact_response(&beam, &signal, *w))
         .collect::<Result<_, _>>()?;
     // One overlay per family with every order (the seed's figures 3.14–3.33, 4.2–4.3,
-    // 5.6–5.8), and one with each family's highest order.
-    let mut best = vec![("exact".to_string(), exact.clone())];
+    // 5.6–5.8).
+    let mut families = Vec::new();
     for fam in ["lumped", "modes", "ritz", "elements"] {
         let mut curves = vec![("exact".to_string(), exact.clone())];
         for r in c.rows.iter().filter(|r| r.family == fam) {
@@ -382,32 +305,13 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
                 .collect();
             curves.push((r.method.clone(), g));
         }
-        if curves.len() == 1 {
-            continue;
+        if curves.len() > 1 {
+            families.push((fam.to_string(), curves));
         }
-        if let Some(last) = curves.last() {
-            best.push(last.clone());
-        }
-        let svg = crate::plot::overlay_svg(
-            &format!(
-                "{}: colocated Bode, {fam} against the exact solution",
-                c.model
-            ),
-            &omega,
-            &curves,
-        )
-        .map_err(Failure::Numeric)?;
-        written.push(write_file(dir, &format!("bode_overlay_{fam}.svg"), &svg)?);
     }
-    let svg = crate::plot::overlay_svg(
-        &format!(
-            "{}: colocated Bode, each method's highest order against the exact solution",
-            c.model
-        ),
-        &omega,
-        &best,
-    )
-    .map_err(Failure::Numeric)?;
-    written.push(write_file(dir, "bode_overlay_colocated.svg", &svg)?);
-    Ok(written)
+    Ok(Some(Overlays {
+        omega,
+        exact,
+        families,
+    }))
 }

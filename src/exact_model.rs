@@ -11,7 +11,9 @@ use flexdyn_runtime::exact::{C64, ExactBeam};
 /// by the link, n²·Ir) and the gear ratio n, by which a motor torque reaches the link.
 #[derive(Clone, Debug)]
 pub struct Exact {
+    /// The beam on its rotor, as the link sees it.
     pub beam: ExactBeam,
+    /// Gear ratio n.
     pub gear: f64,
 }
 
@@ -166,4 +168,35 @@ pub fn exact_response(exact: &Exact, signal: &Signal, omega: f64) -> Result<C64,
         }
     })?;
     Ok(per_link_torque * exact.gear)
+}
+
+/// Bode curves of the exact solution, evaluated from its closed form (no truncation), on
+/// 601 points spanning a decade beyond the report's poles and zeros.
+pub fn exact_bode_curves(model: &Model, r: &Report) -> Result<Vec<crate::analyze::Bode>, Failure> {
+    let beam = exact_beam(model)?;
+    let mut out = Vec::new();
+    for t in &r.transfer {
+        let Some(o) = model.outputs.iter().find(|o| o.name == t.output) else {
+            continue;
+        };
+        let marks: Vec<[f64; 2]> = r.poles.iter().chain(&t.zeros).copied().collect();
+        // Stay off the poles themselves, where the response is infinite.
+        let omega: Vec<f64> = crate::analyze::grid(&marks, 601)
+            .into_iter()
+            .filter(|w| r.poles.iter().all(|p| (p[1].abs() - w).abs() > 1e-9 * w))
+            .collect();
+        let g: Vec<C64> = omega
+            .iter()
+            .map(|w| exact_response(&beam, &o.signal, *w))
+            .collect::<Result<_, _>>()?;
+        let (magnitude_db, phase_deg) = crate::analyze::magnitude_phase(&g);
+        out.push(crate::analyze::Bode {
+            input: t.input.clone(),
+            output: t.output.clone(),
+            omega,
+            magnitude_db,
+            phase_deg,
+        });
+    }
+    Ok(out)
 }

@@ -1,10 +1,13 @@
 //! The `flexdyn` command: wires the stages together and renders their results.
 
 use clap::{Parser, Subcommand};
+use flexdyn::{Error, Method};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-mod codegen_cmd;
+mod cli;
+
+use cli::output;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -120,15 +123,43 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Check { file } => check(&file),
+    match dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            match &e {
+                Error::Invalid(l) => output::stderr(&l.render()),
+                Error::Model(d) => {
+                    // Diagnostics without their source: still every one, unlocated.
+                    for d in &d.0 {
+                        output::note(&format!("error: {}", d.message));
+                    }
+                }
+                Error::Usage(m) | Error::Numeric(m) | Error::Io(m) => {
+                    output::note(&format!("error: {m}"))
+                }
+            }
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn dispatch(command: Command) -> Result<(), Error> {
+    match command {
+        Command::Check { file } => {
+            let l = load(&file)?;
+            output::stdout(&cli::summary::summary(&l.model, &l.source.name))
+        }
         Command::Analyze {
             file,
             method,
             json,
             plot,
             modes,
-        } => analyze(&file, method.as_deref(), json, plot.as_deref(), modes),
+        } => {
+            let l = load(&file)?;
+            analyze(&l, method.as_deref(), json, plot.as_deref(), modes)
+                .map_err(|e| e.located(&l.source))
+        }
         Command::Simulate {
             file,
             experiment,
@@ -139,10 +170,8 @@ fn main() -> ExitCode {
             linear,
             nonlinear,
         } => {
-            let Some(l) = load(&file) else {
-                return ExitCode::from(2);
-            };
-            let args = flexdyn::simulate::Args {
+            let l = load(&file)?;
+            let args = cli::simulate::Args {
                 experiment,
                 method,
                 csv,
@@ -151,198 +180,115 @@ fn main() -> ExitCode {
                 linear,
                 nonlinear,
             };
-            match flexdyn::simulate::command(&l.model, &args) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(flexdyn::simulate::CommandError::Usage(msg)) => {
-                    eprintln!("error: {msg}");
-                    ExitCode::from(2)
-                }
-                Err(flexdyn::simulate::CommandError::Pipeline(f)) => fail(&l.source, f),
-            }
+            cli::simulate::command(&l.model, &args).map_err(|e| e.located(&l.source))
         }
-        Command::Compare { file, json, plot } => compare(&file, json, plot.as_deref()),
+        Command::Compare { file, json, plot } => {
+            let l = load(&file)?;
+            compare(&l.model, json, plot.as_deref()).map_err(|e| e.located(&l.source))
+        }
         Command::Sweep { .. } => not_built("sweep"),
         Command::Fit { .. } => not_built("fit"),
-        Command::Codegen { file, stats } => codegen_cmd::codegen(&file, stats),
-    }
-}
-
-fn not_built(verb: &str) -> ExitCode {
-    eprintln!(
-        "flexdyn {verb}: not built yet in this version of flexdyn (only `check` is); nothing was computed."
-    );
-    ExitCode::from(2)
-}
-
-/// Read and check a model, printing every diagnostic; `None` after a fatal one.
-fn load(path: &Path) -> Option<flexdyn::dsl::Loaded> {
-    let name = path.display().to_string();
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("error: cannot read {name}: {e}");
-            return None;
-        }
-    };
-    match flexdyn::dsl::load_bytes(&name, &bytes) {
-        Ok(l) => {
-            if !l.warnings.is_empty() {
-                eprint!("{}", l.source.render_all(&l.warnings));
-            }
-            Some(l)
-        }
-        Err(e) => {
-            eprint!("{}", e.render());
-            None
+        Command::Codegen { file, stats } => {
+            let l = load(&file)?;
+            cli::codegen::codegen(&l, stats).map_err(|e| e.located(&l.source))
         }
     }
 }
 
-fn check(path: &Path) -> ExitCode {
-    match load(path) {
-        Some(l) => {
-            flexdyn::output::stdout(&flexdyn::summary::summary(&l.model, &l.source.name));
-            ExitCode::SUCCESS
-        }
-        None => ExitCode::from(2),
-    }
+fn not_built(verb: &str) -> Result<(), Error> {
+    Err(Error::Usage(format!(
+        "flexdyn {verb}: not built yet in this version of flexdyn; nothing was computed."
+    )))
 }
 
-/// Exit code and message for a pipeline failure.
-fn fail(source: &flexdyn::dsl::SourceFile, f: flexdyn::pipeline::Failure) -> ExitCode {
-    match f {
-        flexdyn::pipeline::Failure::Model(d) => {
-            eprint!("{}", source.render_all(&d));
-            ExitCode::from(2)
-        }
-        flexdyn::pipeline::Failure::Numeric(msg) => {
-            eprintln!("error: {msg}");
-            ExitCode::from(1)
-        }
-        flexdyn::pipeline::Failure::Io(msg) => {
-            eprintln!("error: {msg}");
-            ExitCode::from(2)
-        }
+/// Read and check a model, printing its warnings.
+fn load(path: &Path) -> Result<flexdyn::Loaded, Error> {
+    let l = flexdyn::load(path)?;
+    if !l.warnings.is_empty() {
+        output::stderr(&l.source.render_all(&l.warnings));
     }
+    Ok(l)
 }
 
 fn analyze(
-    path: &Path,
+    l: &flexdyn::Loaded,
     method: Option<&str>,
     json: bool,
     plot: Option<&Path>,
     modes: Option<usize>,
-) -> ExitCode {
-    use flexdyn::pipeline;
-    let Some(l) = load(path) else {
-        return ExitCode::from(2);
-    };
-    if modes.is_some() && method != Some("exact") {
-        eprintln!("error: --modes applies to --method exact only");
-        return ExitCode::from(2);
+) -> Result<(), Error> {
+    let method: Option<Method> = method.map(str::parse).transpose()?;
+    let exact = method.is_some_and(Method::is_exact);
+    if modes.is_some() && !exact {
+        return Err(Error::Usage(
+            "--modes applies to --method exact only".into(),
+        ));
     }
     let modes = modes.unwrap_or(5);
-    if !(1..=flexdyn::dsl::check::limits::MAX_MODES).contains(&modes) {
-        eprintln!(
-            "error: --modes {modes}: between 1 and {} modes",
-            flexdyn::dsl::check::limits::MAX_MODES
-        );
-        return ExitCode::from(2);
+    let max = flexdyn::dsl::check::limits::MAX_MODES;
+    if !(1..=max).contains(&modes) {
+        return Err(Error::Usage(format!(
+            "--modes {modes}: between 1 and {max} modes"
+        )));
     }
-
-    let model = match method {
-        None => l.model,
-        Some("exact") => {
-            let model = l.model;
-            let run = || -> Result<(), pipeline::Failure> {
-                let report = flexdyn::exact_model::exact_report(&model, modes)?;
-                if let Some(dir) = plot {
-                    for p in flexdyn::analyze::exact_bode_plots(dir, &model, &report)? {
-                        eprintln!("wrote {}", p.display());
-                    }
-                }
-                emit(&report, json)
-            };
-            return match run() {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(f) => fail(&l.source, f),
-            };
+    if exact {
+        let report = flexdyn::exact_model::exact_report(&l.model, modes)?;
+        if let Some(dir) = plot {
+            let curves = flexdyn::exact_model::exact_bode_curves(&l.model, &report)?;
+            for p in cli::analyze::bode_plots(dir, &report, &curves, true)? {
+                output::note(&format!("wrote {}", p.display()));
+            }
         }
-        Some(m) => match pipeline::parse_method(m) {
-            Ok(d) => {
-                if let flexdyn::dsl::model::Discretization::Lumped { joints, .. } = d
-                    && joints > flexdyn::dsl::check::limits::MIDPOINTS_WARN
-                {
-                    eprintln!(
-                        "warning: --method {m}: the midpoints layout with {joints} joints has outer \
-                         parts of l/2^{joints}; write `layout = uniform` in the file for many joints"
-                    );
-                }
-                l.model.with_method(&d)
+        return emit(&report, json);
+    }
+    let model = match method {
+        None => l.model.clone(),
+        Some(m) => {
+            let applied = m.apply(&l.model)?;
+            for n in &applied.notes {
+                output::note(n);
             }
-            Err(e) => {
-                eprintln!("error: --method {e}");
-                return ExitCode::from(2);
-            }
-        },
+            applied.model
+        }
     };
     if model.inputs.is_empty() || model.outputs.is_empty() {
-        eprintln!(
-            "error: {}: analysis needs at least one `input` and one `output`",
+        return Err(Error::Usage(format!(
+            "{}: analysis needs at least one `input` and one `output`",
             l.source.name
-        );
-        return ExitCode::from(2);
+        )));
     }
-    let label = pipeline::method_label(&model);
-    let run = || -> Result<(), pipeline::Failure> {
-        let nm = pipeline::linear_model(&model)?;
-        let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
-        if let Some(dir) = plot {
-            for p in flexdyn::analyze::bode_plots(dir, &report, &an)? {
-                eprintln!("wrote {}", p.display());
-            }
+    let label = flexdyn::pipeline::method_label(&model);
+    let nm = flexdyn::pipeline::linear_model(&model)?;
+    let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
+    if let Some(dir) = plot {
+        let curves = flexdyn::analyze::bode_curves(&report, &an)?;
+        for p in cli::analyze::bode_plots(dir, &report, &curves, false)? {
+            output::note(&format!("wrote {}", p.display()));
         }
-        emit(&report, json)
-    };
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => fail(&l.source, f),
     }
+    emit(&report, json)
 }
 
-fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), flexdyn::pipeline::Failure> {
+fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), Error> {
     if json {
-        let s = serde_json::to_string_pretty(report)
-            .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
-        flexdyn::output::stdout(&format!("{s}\n"));
+        let s = serde_json::to_string_pretty(report).map_err(|e| Error::Numeric(e.to_string()))?;
+        output::stdout(&format!("{s}\n"))
     } else {
-        flexdyn::output::stdout(&flexdyn::analyze::text(report));
+        output::stdout(&cli::analyze::text(report))
     }
-    Ok(())
 }
 
-fn compare(path: &Path, json: bool, plot: Option<&Path>) -> ExitCode {
-    let Some(l) = load(path) else {
-        return ExitCode::from(2);
-    };
-    let run = || -> Result<(), flexdyn::pipeline::Failure> {
-        let c = flexdyn::compare::compare(&l.model)?;
-        if let Some(dir) = plot {
-            for p in flexdyn::compare::plots(dir, &l.model, &c)? {
-                eprintln!("wrote {}", p.display());
-            }
+fn compare(model: &flexdyn::Model, json: bool, plot: Option<&Path>) -> Result<(), Error> {
+    let c = flexdyn::compare::compare(model)?;
+    if let Some(dir) = plot {
+        for p in cli::compare::plots(dir, model, &c)? {
+            output::note(&format!("wrote {}", p.display()));
         }
-        if json {
-            let s = serde_json::to_string_pretty(&c)
-                .map_err(|e| flexdyn::pipeline::Failure::Numeric(e.to_string()))?;
-            flexdyn::output::stdout(&format!("{s}\n"));
-        } else {
-            flexdyn::output::stdout(&flexdyn::compare::text(&c));
-        }
-        Ok(())
-    };
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => fail(&l.source, f),
+    }
+    if json {
+        let s = serde_json::to_string_pretty(&c).map_err(|e| Error::Numeric(e.to_string()))?;
+        output::stdout(&format!("{s}\n"))
+    } else {
+        output::stdout(&cli::compare::text(&c))
     }
 }

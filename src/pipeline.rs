@@ -4,96 +4,32 @@
 use flexdyn_dsl::derive::{self, Linear};
 use flexdyn_dsl::model::{Discretization, Model};
 use flexdyn_dsl::sym::{Env, Expr};
-use flexdyn_dsl::{Diagnostic, Diagnostics};
 use nalgebra::DMatrix;
-use std::fmt;
 
-/// A failure of the pipeline: either the model is invalid for what was asked (exit 2, with
-/// a located diagnostic) or the numerics failed (exit 1, said plainly).
-#[derive(Debug)]
-pub enum Failure {
-    Model(Diagnostics),
-    Numeric(String),
-    /// An output file or folder that cannot be written: the user's argument (exit 2).
-    Io(String),
-}
-
-impl fmt::Display for Failure {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Failure::Model(d) => write!(f, "{} model error(s)", d.len()),
-            Failure::Numeric(s) | Failure::Io(s) => f.write_str(s),
-        }
-    }
-}
-
-impl From<Diagnostic> for Failure {
-    fn from(d: Diagnostic) -> Self {
-        Failure::Model(Diagnostics(vec![d]))
-    }
-}
-
-impl From<flexdyn_runtime::linear::LinearError> for Failure {
-    fn from(e: flexdyn_runtime::linear::LinearError) -> Self {
-        Failure::Numeric(e.to_string())
-    }
-}
+/// The library's error type under its older name (kept for the pipeline's callers).
+pub use crate::error::Error as Failure;
 
 /// The linearised model at the parameter values: M q̈ + D q̇ + K q = B u, y = Cq q + Cv q̇.
 #[derive(Clone, Debug)]
 pub struct NumericModel {
+    /// Coordinate names, in the order of q.
     pub coords: Vec<String>,
+    /// Input names (columns of B).
     pub inputs: Vec<String>,
+    /// Output names (rows of Cq, Cv).
     pub outputs: Vec<String>,
+    /// Mass matrix M.
     pub m: DMatrix<f64>,
+    /// Damping matrix D (modal damping included).
     pub d: DMatrix<f64>,
+    /// Stiffness matrix K.
     pub k: DMatrix<f64>,
+    /// Input matrix B.
     pub b: DMatrix<f64>,
+    /// Output matrix of positions Cq.
     pub cq: DMatrix<f64>,
+    /// Output matrix of rates Cv.
     pub cv: DMatrix<f64>,
-}
-
-/// Parse a `--method` value: `lumped:N`, `modes:N`, `ritz:D`, `elements:N` (`exact` is
-/// handled by the caller). The same bounds as in the file apply.
-pub fn parse_method(s: &str) -> Result<Discretization, String> {
-    use flexdyn_dsl::check::limits;
-    let (name, n) = s
-        .split_once(':')
-        .ok_or_else(|| format!("`{s}`: expected lumped:N, modes:N, ritz:D, elements:N or exact"))?;
-    let n: usize = n
-        .parse()
-        .map_err(|_| format!("`{s}`: `{n}` is not a whole number"))?;
-    let bound = |min: usize, max: usize, what: &str| {
-        if (min..=max).contains(&n) {
-            Ok(n)
-        } else {
-            Err(format!("`{s}`: {what} must be between {min} and {max}"))
-        }
-    };
-    Ok(match name {
-        "lumped" => Discretization::Lumped {
-            joints: bound(1, limits::MAX_JOINTS, "the number of joints")?,
-            layout: flexdyn_dsl::model::Layout::Midpoints,
-            positions: Vec::new(),
-            stiffness: flexdyn_dsl::model::StiffnessRule::Seed,
-            rotary_inertia: false,
-        },
-        "modes" => Discretization::Modes(bound(1, limits::MAX_MODES, "the number of modes")?),
-        "ritz" => Discretization::RitzDegree(bound(3, limits::MAX_RITZ_DEGREE, "the degree")?),
-        "elements" => {
-            Discretization::Elements(bound(1, limits::MAX_ELEMENTS, "the number of elements")?)
-        }
-        "exact" => {
-            return Err(format!(
-                "`{s}`: the exact solution takes no order; write `--method exact --modes K`"
-            ));
-        }
-        _ => {
-            return Err(format!(
-                "`{s}`: unknown method `{name}`; expected lumped, modes, ritz, elements or exact"
-            ));
-        }
-    })
 }
 
 /// The method label of a model: that of its first flexible link (`rigid` if none).
@@ -105,6 +41,7 @@ pub fn method_label(model: &Model) -> String {
         .map_or_else(|| "rigid".to_string(), |l| l.method.label())
 }
 
+/// Evaluate a matrix of symbolic entries at parameter values; a non-finite entry is a numerical failure that names it.
 pub fn eval_matrix(
     e: &[Vec<Expr>],
     params: &[f64],

@@ -1,5 +1,5 @@
-//! Simulation wiring stage: resolved model + experiment → evaluated inputs, linear or
-//! nonlinear mechanics → the runtime's simulator → CSV, JSON and SVG renderings.
+//! Simulation stage of the library: resolved model + experiment → evaluated inputs, linear
+//! or nonlinear mechanics → the runtime's simulator → a [`Run`] of sampled outputs.
 //!
 //! Mode. `linear` integrates the linearisation about rest exactly (runtime
 //! [`flexdyn_runtime::sim::linear`]); `nonlinear` integrates the full equations
@@ -16,18 +16,18 @@
 //! strain energy ½qᵀKq (least ½q̇ᵀKq̇ for rates: a rigid spin, if it can) is taken, the
 //! static deflection shape.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
-
 use flexdyn_dsl::ast::Span;
 use flexdyn_dsl::derive::{self, Derived};
 use flexdyn_dsl::eval::TimeFn;
-use flexdyn_dsl::model::{ChainItem, Experiment, Input, Model, Output, Signal};
+use flexdyn_dsl::model::{Experiment, Input, Model, Output, Signal};
 use flexdyn_dsl::sym::{Env, Expr, Tape, compile};
 use flexdyn_dsl::{Diagnostic, Diagnostics};
 use flexdyn_runtime::linear::SecondOrder;
+use flexdyn_runtime::model::{MechanicalModel, linearize};
+use flexdyn_runtime::sim::adapter::{LinearMechanics, ModelMechanics};
+use flexdyn_runtime::sim::experiment::{Experiment as GeneratedExperiment, Laws};
 use flexdyn_runtime::sim::{
-    self, Grid, Record, SimError,
+    self, Grid, Record,
     linear::{LinearOptions, LinearSim},
     nonlinear::{Dry, Mechanics, NonlinearOptions},
 };
@@ -38,11 +38,14 @@ use crate::pipeline::{self, Failure};
 /// Which equations to integrate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
+    /// The linearisation about rest, propagated exactly.
     Linear,
+    /// The full equations, with dry friction.
     Nonlinear,
 }
 
 impl Mode {
+    /// `linear` or `nonlinear`.
     pub fn label(self) -> &'static str {
         match self {
             Mode::Linear => "linear",
@@ -65,37 +68,25 @@ pub struct Settings {
 /// A finished run.
 #[derive(Clone, Debug)]
 pub struct Run {
+    /// The model's name.
     pub model: String,
+    /// The experiment run.
     pub experiment: String,
+    /// Which equations were integrated.
     pub mode: Mode,
+    /// The method label of the model.
     pub method: String,
+    /// Output names, in the order of the record's `y`.
     pub outputs: Vec<String>,
+    /// Input names, in the order of the record's `u`.
     pub inputs: Vec<String>,
     /// For each output: the output-side dry-friction level n·a_s when the output is the
     /// reducer torque of an actuator with `coulomb` (drawn on its plot).
     pub friction_levels: Vec<Option<f64>>,
     /// Remarks for the user (dropped friction in a linear run, …).
     pub notes: Vec<String>,
+    /// The samples.
     pub record: Record,
-}
-
-/// A failure of the command: bad arguments (exit 2) or a pipeline failure.
-#[derive(Debug)]
-pub enum CommandError {
-    Usage(String),
-    Pipeline(Failure),
-}
-
-impl From<Failure> for CommandError {
-    fn from(f: Failure) -> Self {
-        CommandError::Pipeline(f)
-    }
-}
-
-impl From<SimError> for Failure {
-    fn from(e: SimError) -> Self {
-        Failure::Numeric(format!("simulation failed: {e}"))
-    }
 }
 
 /// The experiment's input expressions, compiled.
@@ -103,6 +94,7 @@ impl From<SimError> for Failure {
 pub struct ExperimentInputs(Vec<TimeFn>);
 
 impl ExperimentInputs {
+    /// Compile an experiment's input laws at the model's parameter values.
     pub fn new(model: &Model, e: &Experiment) -> Result<Self, Failure> {
         let fns = e
             .inputs
@@ -137,21 +129,12 @@ impl sim::Inputs for ExperimentInputs {
     }
 }
 
-fn actuators_in_chain(model: &Model) -> usize {
-    model
-        .chain
-        .iter()
-        .filter(|c| matches!(c, ChainItem::Actuator(_)))
-        .count()
-}
-
 /// The default mode of a model (module docs).
 pub fn default_mode(model: &Model) -> Mode {
-    let friction = model.actuators.iter().any(|a| a.coulomb.is_some());
-    if friction || model.gravity_value() != 0.0 || actuators_in_chain(model) > 1 {
-        Mode::Nonlinear
-    } else {
+    if model.linear_by_default() {
         Mode::Linear
+    } else {
+        Mode::Nonlinear
     }
 }
 
@@ -161,11 +144,11 @@ pub fn run(
     settings: &Settings,
     progress: sim::Progress<'_>,
     observe: Option<sim::Observer<'_>>,
-) -> Result<Run, CommandError> {
+) -> Result<Run, Failure> {
     let exp = match &settings.experiment {
         Some(name) => model.experiment(name).ok_or_else(|| {
             let known: Vec<&str> = model.experiments.iter().map(|e| e.name.as_str()).collect();
-            CommandError::Usage(format!(
+            Failure::Usage(format!(
                 "--experiment {name}: no such experiment (the model has: {})",
                 if known.is_empty() {
                     "none".to_string()
@@ -175,7 +158,7 @@ pub fn run(
             ))
         })?,
         None => model.experiments.first().ok_or_else(|| {
-            CommandError::Usage(format!(
+            Failure::Usage(format!(
                 "model `{}` has no experiment to simulate",
                 model.name
             ))
@@ -498,15 +481,19 @@ fn initial_state(
 // ---------------------------------------------------------------------------------------
 // Renderings.
 
-pub use crate::output::write_streamed;
-
-/// CSV: `t`, every output, every input (spec: Data files).
-pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
-    let mut header = vec!["t".to_string()];
-    header.extend(run.outputs.iter().cloned());
-    header.extend(run.inputs.iter().cloned());
+/// The samples of a run as CSV, the data file of `flexdyn simulate --csv`: a header `t`,
+/// then the outputs, then the inputs, by name; one line per sample, each number in Rust's
+/// shortest round-trip form.
+pub fn write_csv(
+    w: &mut dyn std::io::Write,
+    outputs: &[impl AsRef<str>],
+    inputs: &[impl AsRef<str>],
+    r: &Record,
+) -> std::io::Result<()> {
+    let mut header = vec!["t"];
+    header.extend(outputs.iter().map(AsRef::as_ref));
+    header.extend(inputs.iter().map(AsRef::as_ref));
     writeln!(w, "{}", header.join(","))?;
-    let r = &run.record;
     for k in 0..r.t.len() {
         write!(w, "{}", r.t[k])?;
         for y in &r.y {
@@ -520,200 +507,82 @@ pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Named series in file order, serialised as a JSON object.
-struct Series<'a>(&'a [String], &'a [Vec<f64>]);
-
-impl serde::Serialize for Series<'_> {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeMap;
-        let mut map = s.serialize_map(Some(self.0.len()))?;
-        for (name, v) in self.0.iter().zip(self.1) {
-            map.serialize_entry(name, v)?;
+/// Run a model given through the runtime's [`MechanicalModel`] trait — what
+/// `flexdyn::model!` generates — with any inputs: the time laws of a generated experiment
+/// ([`Laws`]), or a feedback law written in Rust ([`flexdyn_runtime::sim::Feedback`]).
+///
+/// * `Mode::Linear`: the linearisation about rest ([`linearize`]), propagated exactly when
+///   the inputs are laws of time (as `flexdyn simulate` does); a feedback law is integrated
+///   with the linear model by the stiff integrator, to `tolerances` (default rtol 1e-8,
+///   atol 1e-10).
+/// * `Mode::Nonlinear`: the full equations with the model's dry friction, by the same
+///   integrator as a model read from a file.
+#[allow(clippy::too_many_arguments)]
+pub fn run_mechanical<M: MechanicalModel + ?Sized>(
+    model: &M,
+    inputs: &dyn sim::Inputs,
+    grid: Grid,
+    mode: Mode,
+    tolerances: Option<sim::ode::Tolerances>,
+    q0: Option<(&[f64], &[f64])>,
+    progress: sim::Progress<'_>,
+    observe: Option<sim::Observer<'_>>,
+) -> Result<Record, Failure> {
+    let n = model.dof();
+    let rest = vec![0.0; n];
+    let (q0, qd0) = q0.unwrap_or((&rest, &rest));
+    let mut options = NonlinearOptions::default();
+    if let Some(t) = tolerances {
+        options.tol = t;
+    }
+    match mode {
+        Mode::Linear => {
+            let sys = linearize(model)?;
+            if inputs.reads_outputs() {
+                let mech = LinearMechanics::new(&sys);
+                Ok(sim::nonlinear::run(
+                    &mech,
+                    &[],
+                    inputs,
+                    q0,
+                    qd0,
+                    grid,
+                    options,
+                    progress,
+                    observe,
+                )?)
+            } else {
+                let lin = LinearSim::new(&sys, LinearOptions::default())?;
+                Ok(lin.run(inputs, q0, qd0, grid, progress, observe)?)
+            }
         }
-        map.end()
-    }
-}
-
-/// `--json`: `{ "model", "experiment", "mode", "method", "t": [...], "outputs": {name: [...]},
-/// "inputs": {name: [...]}, "stats": {...} }`, series in the file's order, SI units.
-pub fn json(run: &Run) -> Result<String, Failure> {
-    #[derive(serde::Serialize)]
-    struct Out<'a> {
-        model: &'a str,
-        experiment: &'a str,
-        mode: &'a str,
-        method: &'a str,
-        t: &'a [f64],
-        outputs: Series<'a>,
-        inputs: Series<'a>,
-        stats: Stats<'a>,
-    }
-    #[derive(serde::Serialize)]
-    struct Stats<'a> {
-        steps: usize,
-        rejected_steps: usize,
-        exponentials: usize,
-        input_switches: usize,
-        friction_events: usize,
-        evaluations: usize,
-        notes: &'a [String],
-    }
-    let r = &run.record;
-    let out = Out {
-        model: &run.model,
-        experiment: &run.experiment,
-        mode: run.mode.label(),
-        method: &run.method,
-        t: &r.t,
-        outputs: Series(&run.outputs, &r.y),
-        inputs: Series(&run.inputs, &r.u),
-        stats: Stats {
-            steps: r.stats.steps,
-            rejected_steps: r.stats.rejected,
-            exponentials: r.stats.exponentials,
-            input_switches: r.stats.switches,
-            friction_events: r.stats.events,
-            evaluations: r.stats.evaluations,
-            notes: &run.notes,
-        },
-    };
-    serde_json::to_string(&out).map_err(|e| Failure::Numeric(e.to_string()))
-}
-
-/// One SVG per output (the output against time, the inputs beneath), into `dir`.
-pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Failure> {
-    let mut written = Vec::new();
-    for (i, name) in run.outputs.iter().enumerate() {
-        let svg = crate::sim_plot::time_svg(
-            &format!("{} · {}: {}", run.model, run.experiment, name),
-            &run.record.t,
-            name,
-            &run.record.y[i],
-            run.friction_levels[i],
-            &run.inputs,
-            &run.record.u,
-        )
-        .map_err(Failure::Numeric)?;
-        let safe: String = name
-            .chars()
-            .map(|c| {
-                if c.is_alphanumeric() || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        written.push(crate::output::write_file(
-            dir,
-            &format!("{}_{}_{safe}.svg", run.model, run.experiment),
-            &svg,
-        )?);
-    }
-    Ok(written)
-}
-
-/// Arguments of `flexdyn simulate`.
-#[derive(Clone, Debug, Default)]
-pub struct Args {
-    pub experiment: Option<String>,
-    pub method: Option<String>,
-    pub csv: Option<PathBuf>,
-    pub plot: Option<PathBuf>,
-    pub json: bool,
-    pub linear: bool,
-    pub nonlinear: bool,
-}
-
-/// `flexdyn simulate`: run, then write what was asked (all files only after a successful
-/// run). Without `--csv`, `--json` or `--plot`, a short summary is printed.
-pub fn command(model: &Model, args: &Args) -> Result<(), CommandError> {
-    let model = match args.method.as_deref() {
-        None => model.clone(),
-        Some("exact") => {
-            return Err(CommandError::Usage(
-                "--method exact is for analysis only; simulate needs a discretisation (lumped:N, …)"
-                    .into(),
-            ));
+        Mode::Nonlinear => {
+            let mech = ModelMechanics::new(model);
+            let dry = model.dry_friction();
+            Ok(sim::nonlinear::run(
+                &mech, &dry, inputs, q0, qd0, grid, options, progress, observe,
+            )?)
         }
-        Some(m) => match pipeline::parse_method(m) {
-            Ok(d) => model.clone().with_method(&d),
-            Err(e) => return Err(CommandError::Usage(format!("--method {e}"))),
-        },
-    };
-    let mode = match (args.linear, args.nonlinear) {
-        (true, true) => {
-            return Err(CommandError::Usage(
-                "--linear and --nonlinear exclude each other".into(),
-            ));
-        }
-        (true, false) => Some(Mode::Linear),
-        (false, true) => Some(Mode::Nonlinear),
-        _ => None,
-    };
-    let settings = Settings {
-        experiment: args.experiment.clone(),
+    }
+}
+
+/// Run a generated experiment (`NAME::experiments::…` of a `flexdyn::model!` module) of a
+/// generated model from rest, on the experiment's own sample grid. The mode is the
+/// caller's: the one `flexdyn simulate` takes by default for the file is the module's
+/// `LINEAR_BY_DEFAULT`.
+pub fn run_generated<M: MechanicalModel + ?Sized, E: GeneratedExperiment + ?Sized>(
+    model: &M,
+    experiment: &E,
+    mode: Mode,
+) -> Result<Record, Failure> {
+    run_mechanical(
+        model,
+        &Laws(experiment),
+        experiment.grid(),
         mode,
-        tolerances: None,
-    };
-    let bar = crate::sim_plot::progress_bar();
-    let mut tick = |f: f64| {
-        if let Some(b) = &bar {
-            b.set_position((f * 1000.0) as u64);
-        }
-    };
-    let result = run(&model, &settings, &mut tick, None);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let run = result?;
-    for note in &run.notes {
-        eprintln!("note: {note}");
-    }
-    if let Some(path) = &args.csv {
-        write_streamed(path, &|w| write_csv(w, &run))
-            .map_err(|e| Failure::Io(format!("cannot write {}: {e}", path.display())))?;
-        eprintln!("wrote {}", path.display());
-    }
-    if let Some(dir) = &args.plot {
-        for p in plots(dir, &run)? {
-            eprintln!("wrote {}", p.display());
-        }
-    }
-    if args.json {
-        crate::output::stdout(&format!("{}\n", json(&run)?));
-    } else if args.csv.is_none() && args.plot.is_none() {
-        crate::output::stdout(&summary(&run));
-    }
-    Ok(())
-}
-
-/// A few lines about a run: samples, extremes of every output.
-pub fn summary(run: &Run) -> String {
-    let r = &run.record;
-    let mut s = format!(
-        "{} · experiment {} · {} model ({}) · {} samples to t = {} s\n",
-        run.model,
-        run.experiment,
-        run.mode.label(),
-        run.method,
-        r.t.len(),
-        r.t.last().copied().unwrap_or(0.0)
-    );
-    for (name, y) in run.outputs.iter().zip(&r.y) {
-        let (lo, hi) = y
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                (a.min(*x), b.max(*x))
-            });
-        s += &format!(
-            "  {name:<16} min {lo:>14.6e}  max {hi:>14.6e}  final {:>14.6e}\n",
-            y.last().copied().unwrap_or(0.0)
-        );
-    }
-    s += &format!(
-        "  steps {}, input switches {}, exponentials {}, friction events {}\n",
-        r.stats.steps, r.stats.switches, r.stats.exponentials, r.stats.events
-    );
-    s
+        None,
+        None,
+        &mut |_| {},
+        None,
+    )
 }

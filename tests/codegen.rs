@@ -221,9 +221,13 @@ fn seed_arm_poles_match_the_seed() {
         });
         assert!(near, "pole {re} {im}i not among {poles:?}");
     }
-    // The fixed-size state space is the trait's, exactly.
+    // The fixed-size state space (M⁻¹ by Cholesky inverse) is the trait's (the runtime's
+    // linear analysis, by Cholesky solves), to rounding.
     let ss = seed_arm::state_space(&p).expect("state space");
-    assert_eq!(ss.to_dynamic(), p.state_space().expect("state space"));
+    let (fixed, dynamic) = (ss.to_dynamic(), p.state_space().expect("state space"));
+    assert_close("seed_arm A", &fixed.a, &dynamic.a, 1e-12);
+    assert_close("seed_arm B", &fixed.b, &dynamic.b, 1e-12);
+    assert_close("seed_arm C", &fixed.c, &dynamic.c, 0.0);
     // Lower rows of B for 3 joints (reference-values.md): 2.6311, −1.5798, 1.2313, −1.6031.
     for (i, b) in [2.6311, -1.5798, 1.2313, -1.6031].iter().enumerate() {
         assert!(
@@ -603,8 +607,8 @@ fn linear_model_cache_state_space_and_failures() {
         ),
     ] {
         let (ss, dynamic) = (ss.expect(name), dynamic.expect(name));
-        assert_close(&format!("{name} A"), &ss.A, &dynamic.A, 1e-12);
-        assert_close(&format!("{name} B"), &ss.B, &dynamic.B, 1e-12);
+        assert_close(&format!("{name} A"), &ss.a, &dynamic.a, 1e-12);
+        assert_close(&format!("{name} B"), &ss.b, &dynamic.b, 1e-12);
     }
 
     // Not physical: an error from state_space and linear_model, NaN elsewhere.
@@ -655,8 +659,12 @@ fn continuous_names_sizes_and_poles() {
     let nm = flexdyn::pipeline::linear_model(&model).expect("linear model");
     let so = flexdyn::runtime::linear::SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
         .expect("second-order model");
-    let want = flexdyn::runtime::model::eigenvalues(so.state_space().expect("state space").a)
-        .expect("poles");
+    // An independent path: plain eigenvalues of A (the generated model's poles come from the
+    // structured analysis of its own matrices).
+    let mut want =
+        flexdyn::runtime::linear::eig::eigenvalues(&so.state_space().expect("state space").a, "A")
+            .expect("poles");
+    flexdyn::runtime::linear::sort_canonical(&mut want);
     let got = seed_modes::Params::default().poles().expect("poles");
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(&want) {

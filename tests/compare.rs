@@ -62,7 +62,14 @@ fn assumed_modes_are_exact_and_lumped_converges_slowly() {
         l6.frequency_errors[2].is_some_and(|e| e > 0.05),
         "lumped:6 mode 3 is still poor"
     );
-    let text = flexdyn::compare::text(&c);
+    // The command's rendering of the same comparison.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(["compare", "examples/seed_arm.flex"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("flexdyn compare runs");
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).expect("utf-8");
     assert!(text.contains("N+1 joints for N good modes"));
     assert!(text.contains("the seed's chapter V"));
     assert!(text.contains("+43.8%"), "{text}");

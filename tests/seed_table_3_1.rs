@@ -3,14 +3,16 @@
 //! the digits printed.
 
 use flexdyn::analyze::{Report, analyze};
-use flexdyn::pipeline::{linear_model, parse_method};
+use flexdyn::pipeline::linear_model;
 
 fn report(method: &str) -> Report {
     let src = include_str!("../examples/seed_arm.flex");
-    let m = flexdyn::dsl::load_str("seed_arm.flex", src)
-        .expect("seed arm")
-        .model
-        .with_method(&parse_method(method).expect("method"));
+    let file = flexdyn::load_str("seed_arm.flex", src).expect("seed arm");
+    let m = method
+        .parse::<flexdyn::Method>()
+        .and_then(|me| me.apply(&file))
+        .expect("method")
+        .model;
     let nm = linear_model(&m).expect("linear model");
     analyze(&m.name, method, &nm).expect("analysis").0
 }

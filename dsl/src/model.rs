@@ -265,4 +265,18 @@ impl Model {
     pub fn experiment(&self, name: &str) -> Option<&Experiment> {
         self.experiments.iter().find(|e| e.name == name)
     }
+
+    /// Whether `flexdyn simulate` runs the model linearised by default: no actuator has
+    /// `coulomb`, there is no gravity, and the chain has a single actuator (its only
+    /// nonlinearity is then the kinematics of small elastic angles, which the seed
+    /// linearises too). Generated code states the same as `LINEAR_BY_DEFAULT`.
+    pub fn linear_by_default(&self) -> bool {
+        let friction = self.actuators.iter().any(|a| a.coulomb.is_some());
+        let actuators = self
+            .chain
+            .iter()
+            .filter(|c| matches!(c, ChainItem::Actuator(_)))
+            .count();
+        !friction && self.gravity_value() == 0.0 && actuators <= 1
+    }
 }

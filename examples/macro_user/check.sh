@@ -13,6 +13,33 @@ cargo build --quiet
 out="$(cargo run --quiet)"
 grep -q -- "-250.0298" <<<"$out" || { echo "FAIL: the seed's 250 rad/s pole is missing"; echo "$out"; exit 1; }
 grep -q -- "seed_ritz (4 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
+# The loop from generated code: the runtime simulates the model!-generated arm and prints
+# what `flexdyn simulate --csv` writes for the file, to 1e-9 of each column's peak; the PD
+# law as a Rust closure (integrated at rtol 1e-10) matches the same law in a .flex
+# experiment (propagated exactly as a closed-loop linear system) to 1e-6 of each peak.
+tmpcsv="$(mktemp -d)"
+flexdyn=(cargo run --quiet --manifest-path "$here/../../Cargo.toml" --bin flexdyn --)
+cargo run --quiet -- simulate >"$tmpcsv/generated.csv"
+"${flexdyn[@]}" simulate ../seed_arm.flex --csv "$tmpcsv/cli.csv" 2>/dev/null
+cargo run --quiet -- pd >"$tmpcsv/pd_rust.csv"
+"${flexdyn[@]}" simulate ../seed_arm_pd.flex --experiment hold --csv "$tmpcsv/pd_cli.csv" 2>/dev/null
+python3 - "$tmpcsv" <<'PY'
+import csv, sys
+d = sys.argv[1]
+def same(a, b, tol):
+    A = list(csv.reader(open(f"{d}/{a}"))); B = list(csv.reader(open(f"{d}/{b}")))
+    assert A[0] == B[0], f"{a} vs {b}: columns {A[0]} vs {B[0]}"
+    assert len(A) == len(B), f"{a} vs {b}: {len(A)} vs {len(B)} rows"
+    for j, name in enumerate(A[0]):
+        x = [float(r[j]) for r in A[1:]]; y = [float(r[j]) for r in B[1:]]
+        peak = max(max(abs(v) for v in y), 1e-300)
+        worst = max(abs(p - q) for p, q in zip(x, y)) / peak
+        assert worst <= tol, f"{a} vs {b}: column {name} differs by {worst:.2e} of its peak"
+    print(f"ok: {a} equals {b} to {tol:g} of each column's peak ({len(A) - 1} samples)")
+same("generated.csv", "cli.csv", 1e-9)
+same("pd_rust.csv", "pd_cli.csv", 1e-6)
+PY
+rm -rf "$tmpcsv"
 cargo clippy --quiet --all-features -- -D warnings
 echo "ok: builds, runs, prints the seed's poles and seed_ritz's first flexible pole; clippy -D warnings clean (pedantic, missing_docs)"
 

@@ -7,10 +7,13 @@
 
 #![allow(non_snake_case)] // A, B, C, D, M, K are the mathematics' names.
 
-use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector, Schur};
+use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector};
 use thiserror::Error;
 
+pub use crate::linear::StateSpace;
+use crate::linear::{Analysis, LinearError, SecondOrder};
 use crate::modal::{BeamParams, ModalError, ModalOutput, assumed_modes, modal_damping};
+use crate::sim::nonlinear::Dry;
 
 /// Why a model could not be evaluated, linearised or analysed.
 #[derive(Clone, Debug, Error, PartialEq)]
@@ -36,20 +39,14 @@ pub enum ModelError {
     /// mass matrix that is not positive definite.
     #[error(transparent)]
     Modal(#[from] ModalError),
+    /// The linear analysis of the linearisation failed.
+    #[error(transparent)]
+    Linear(#[from] LinearError),
 }
 
 /// Generalised forces at rest below this (N·m or N) count as an equilibrium; the same bound
 /// the command line uses.
 const EQUILIBRIUM: f64 = 1e-12;
-
-/// A linear state-space model x' = A x + B u, y = C x + D u, with x = [q, q̇].
-#[derive(Clone, Debug, PartialEq)]
-pub struct StateSpace {
-    pub A: DMatrix<f64>,
-    pub B: DMatrix<f64>,
-    pub C: DMatrix<f64>,
-    pub D: DMatrix<f64>,
-}
 
 /// [`StateSpace`] with sizes known at compile time (what generated code returns).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,10 +64,10 @@ impl<const NX: usize, const NU: usize, const NY: usize> FixedStateSpace<NX, NU, 
             DMatrix::from_column_slice(R, C, m.as_slice())
         }
         StateSpace {
-            A: dy(&self.A),
-            B: dy(&self.B),
-            C: dy(&self.C),
-            D: dy(&self.D),
+            a: dy(&self.A),
+            b: dy(&self.B),
+            c: dy(&self.C),
+            d: dy(&self.D),
         }
     }
 }
@@ -140,39 +137,45 @@ pub trait MechanicalModel {
         ))
     }
 
-    /// The linearisation about rest (see [`fixed_state_space`] for the formulas).
-    fn state_space(&self) -> Result<StateSpace, ModelError> {
-        let n = self.dof();
-        let q0 = vec![0.0; n];
-        check_equilibrium(self.gravity(&q0).iter())?;
-        let minv = inverse(self.mass(&q0))?;
-        let k = self.stiffness() + self.gravity_stiffness();
-        let (nu, ny) = (self.inputs().len(), self.outputs().len());
-        let mut a = DMatrix::zeros(2 * n, 2 * n);
-        a.view_mut((0, n), (n, n)).fill_with_identity();
-        a.view_mut((n, 0), (n, n)).copy_from(&-(&minv * k));
-        a.view_mut((n, n), (n, n))
-            .copy_from(&-(&minv * self.damping()));
-        let mut b = DMatrix::zeros(2 * n, nu);
-        b.view_mut((n, 0), (n, nu))
-            .copy_from(&(&minv * self.input()));
-        let mut c = DMatrix::zeros(ny, 2 * n);
-        c.view_mut((0, 0), (ny, n))
-            .copy_from(&self.output_position());
-        c.view_mut((0, n), (ny, n)).copy_from(&self.output_rate());
-        Ok(StateSpace {
-            A: a,
-            B: b,
-            C: c,
-            D: DMatrix::zeros(ny, nu),
-        })
+    /// The dry-friction elements of the model (one per actuator with `coulomb`): what the
+    /// nonlinear integrator switches on. None by default.
+    fn dry_friction(&self) -> Vec<Dry> {
+        Vec::new()
     }
 
-    /// Eigenvalues of A, sorted by imaginary part then real part (a rigid-body mode shows
-    /// as a pole at 0).
-    fn poles(&self) -> Result<Vec<Complex<f64>>, ModelError> {
-        eigenvalues(self.state_space()?.A)
+    /// The linearisation about rest ([`linearize`]) as a state space:
+    /// A = [[0, I], [−M⁻¹K, −M⁻¹D]], B = [0; M⁻¹B], C = [Cq, Cv], D = 0.
+    fn state_space(&self) -> Result<StateSpace, ModelError> {
+        Ok(linearize(self)?.state_space()?)
     }
+
+    /// The poles of the linearisation about rest, by the runtime's linear analysis (the
+    /// same as for a model read at run time), canonically sorted.
+    fn poles(&self) -> Result<Vec<Complex<f64>>, ModelError> {
+        Ok(Analysis::new(linearize(self)?)?.poles().to_vec())
+    }
+}
+
+/// The linearisation of a model about rest, M(0) q̈ + D q̇ + (K + K_g) q = B u,
+/// y = Cq q + Cv q̇, as the second-order system every linear analysis and the exact
+/// linear propagation take (no M⁻¹ is formed). Rest must be an equilibrium: the gravity
+/// force there must vanish.
+pub fn linearize<T: MechanicalModel + ?Sized>(model: &T) -> Result<SecondOrder, ModelError> {
+    let n = model.dof();
+    let q0 = vec![0.0; n];
+    check_equilibrium(model.gravity(&q0).iter())?;
+    let m = model.mass(&q0);
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(ModelError::NotFinite);
+    }
+    Ok(SecondOrder::new(
+        m,
+        model.damping(),
+        model.stiffness() + model.gravity_stiffness(),
+        model.input(),
+        model.output_position(),
+        model.output_rate(),
+    )?)
 }
 
 fn length(what: &'static str, x: &[f64], expected: usize) -> Result<(), ModelError> {
@@ -194,29 +197,6 @@ fn check_equilibrium<'a>(g: impl Iterator<Item = &'a f64>) -> Result<(), ModelEr
         Some(_) => Err(ModelError::NotFinite),
         None => Ok(()),
     }
-}
-
-fn inverse(m: DMatrix<f64>) -> Result<DMatrix<f64>, ModelError> {
-    if m.iter().any(|x| !x.is_finite()) {
-        return Err(ModelError::NotFinite);
-    }
-    m.cholesky()
-        .map(|c| c.inverse())
-        .ok_or(ModelError::SingularMass)
-}
-
-/// Eigenvalues of a square matrix through a Schur decomposition with a bounded iteration
-/// (nalgebra's `complex_eigenvalues` iterates without limit).
-pub fn eigenvalues(a: DMatrix<f64>) -> Result<Vec<Complex<f64>>, ModelError> {
-    if a.iter().any(|x| !x.is_finite()) {
-        return Err(ModelError::NotFinite);
-    }
-    let n = a.nrows();
-    let schur =
-        Schur::try_new(a, f64::EPSILON, 1000 * n.max(1)).ok_or(ModelError::NoConvergence)?;
-    let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
-    ev.sort_by(|x, y| x.im.total_cmp(&y.im).then(x.re.total_cmp(&y.re)));
-    Ok(ev)
 }
 
 /// The linearisation about rest of M q̈ + D q̇ + K q = B u, y = Cq q + Cv q̇:
@@ -439,7 +419,8 @@ mod tests {
 
     #[test]
     fn poles_of_two_masses() {
-        let p = TwoMass.poles().unwrap();
+        let mut p = TwoMass.poles().unwrap();
+        p.sort_by(|x, y| x.im.total_cmp(&y.im));
         let disc = (18.0f64 * 18.0 - 4.0 * 2.0 * 12.0).sqrt();
         let mut w: Vec<f64> = [(18.0 - disc) / 4.0, (18.0 + disc) / 4.0]
             .iter()
@@ -494,15 +475,22 @@ mod tests {
             &SVector::zeros(),
         )
         .unwrap();
-        assert_eq!(fixed.to_dynamic(), ss);
+        let dynamic = fixed.to_dynamic();
+        for (x, y) in [
+            (&dynamic.a, &ss.a),
+            (&dynamic.b, &ss.b),
+            (&dynamic.c, &ss.c),
+        ] {
+            close(x.as_slice(), y.as_slice());
+        }
         // Lower-left block −M⁻¹K = [[−7, 4], [2, −2]], upper-right identity.
         close(
-            ss.A.as_slice(),
+            ss.a.as_slice(),
             &[
                 0.0, 0.0, -7.0, 2.0, 0.0, 0.0, 4.0, -2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
             ],
         );
-        close(ss.B.as_slice(), &[0.0, 0.0, 1.0, 0.0]);
+        close(ss.b.as_slice(), &[0.0, 0.0, 1.0, 0.0]);
     }
 
     #[test]

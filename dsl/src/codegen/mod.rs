@@ -29,6 +29,7 @@
 
 mod continuous;
 mod emit;
+mod experiment;
 mod params;
 
 use proc_macro2::{Ident, TokenStream};
@@ -366,6 +367,8 @@ fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Part
         parts.coords.join(", ")
     );
     let (consts, code, state_space) = (&parts.consts, &parts.code, &parts.state_space);
+    let experiments = experiment::experiments(model, param_names);
+    let linear_by_default = model.linear_by_default();
     quote! {
         #module_doc
         #[allow(
@@ -395,6 +398,9 @@ fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Part
             pub const INPUTS: [&str; NU] = #inputs;
             /// Output names, in the order of the rows of the output matrices.
             pub const OUTPUTS: [&str; NY] = #outputs;
+            /// Whether `flexdyn simulate` runs this model linearised by default (one
+            /// actuator, no dry friction, no gravity), as `run_generated` should.
+            pub const LINEAR_BY_DEFAULT: bool = #linear_by_default;
             #consts
 
             #params
@@ -405,6 +411,8 @@ fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Part
             pub type StateSpace = ::flexdyn::runtime::model::FixedStateSpace<NX, NU, NY>;
 
             #state_space
+
+            #experiments
 
             const _: () = {
                 use ::flexdyn::nalgebra::{DMatrix, DVector, SMatrix, SVector};

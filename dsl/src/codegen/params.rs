@@ -187,32 +187,49 @@ fn at_least(t: (TokenStream, u8), prec: u8) -> TokenStream {
 /// Comparisons and `and`/`or`/`not` become `bool`, as the checker typed them; a checked model
 /// never mixes the two, so the result type-checks.
 fn expr(e: &Expr, model: &Model, names: &[Ident]) -> TokenStream {
-    term(e, model, names).0
+    let this = quote!(self);
+    expr_with(e, &|id| param_path(&this, model, names, &id.name))
 }
 
-fn term(e: &Expr, model: &Model, names: &[Ident]) -> (TokenStream, u8) {
-    let rec = |x: &Expr, prec: u8| at_least(term(x, model, names), prec);
+/// A parameter (or `pi`) as Rust, read through `this` (`self`, `p`).
+pub(crate) fn param_path(
+    this: &TokenStream,
+    model: &Model,
+    names: &[Ident],
+    name: &str,
+) -> TokenStream {
+    match model.param_index(name) {
+        Some(i) => {
+            let n = &names[i];
+            if is_independent(&model.params[i]) {
+                quote!(#this.#n)
+            } else {
+                quote!(#this.#n())
+            }
+        }
+        // `pi` (and, in a checked parameter, nothing else).
+        None => quote!(::core::f64::consts::PI),
+    }
+}
+
+/// An expression of the file as Rust, every name spelled by `name` (an atom: a path, a
+/// call or an indexed slice).
+pub(crate) fn expr_with(e: &Expr, name: &dyn Fn(&crate::ast::Ident) -> TokenStream) -> TokenStream {
+    term(e, name).0
+}
+
+fn term(e: &Expr, name: &dyn Fn(&crate::ast::Ident) -> TokenStream) -> (TokenStream, u8) {
+    let rec = |x: &Expr, prec: u8| at_least(term(x, name), prec);
     let literal = |v: f64| (float(v), if v < 0.0 { UNARY } else { ATOM });
     match &e.kind {
         ExprKind::Num(s) => literal(s.parse::<f64>().unwrap_or(f64::NAN)),
-        ExprKind::Name(id) => match model.param_index(&id.name) {
-            Some(i) => {
-                let n = &names[i];
-                if is_independent(&model.params[i]) {
-                    (quote!(self.#n), ATOM)
-                } else {
-                    (quote!(self.#n()), ATOM)
-                }
-            }
-            // `pi` (and, in a checked parameter, nothing else).
-            None => (quote!(::core::f64::consts::PI), ATOM),
-        },
+        ExprKind::Name(id) => (name(id), ATOM),
         ExprKind::WithUnit(a, u) => {
             let f = unit_factor(u);
             match &a.kind {
                 // A number with a unit is one SI value, as in the checker.
                 ExprKind::Num(s) => literal(s.parse::<f64>().unwrap_or(f64::NAN) * f),
-                _ if f == 1.0 => term(a, model, names),
+                _ if f == 1.0 => term(a, name),
                 _ => {
                     let (a, f) = (rec(a, MUL), float(f));
                     (quote!(#a * #f), MUL)

@@ -1,21 +1,97 @@
 //! A user's crate: the seed's arm generated at compile time by `flexdyn::model!`, analysed
-//! with the runtime the command line uses. Prints M(0), K and the poles; then the same arm
-//! by Rayleigh–Ritz (`ritz(degree = 5)` with modal damping), its lowest flexible pole.
+//! and simulated with the runtime the command line uses.
+//!
+//! * no argument: M(0), K and the poles; then the same arm by Rayleigh–Ritz
+//!   (`ritz(degree = 5)` with modal damping), its lowest flexible pole;
+//! * `simulate`: the file's `bang_bang` experiment, run from the generated model, as CSV on
+//!   stdout (the columns and formatting of `flexdyn simulate --csv`);
+//! * `pd`: the seed's arm under a PD hub controller written as a Rust closure, as CSV (the
+//!   same law as the `hold` experiment of `examples/seed_arm_pd.flex`).
 #![warn(missing_docs, missing_debug_implementations)]
 #![warn(clippy::pedantic)]
 
 use flexdyn::nalgebra::SVector;
 use flexdyn::runtime::model::MechanicalModel;
+use flexdyn::runtime::sim::Feedback;
+use flexdyn::simulate::Mode;
 
 // The path is relative to this crate's Cargo.toml.
 flexdyn::model!("../seed_arm.flex");
 
 flexdyn::model!("../seed_ritz.flex");
 
+flexdyn::model!("../seed_arm_pd.flex");
+
 #[cfg(feature = "uniform10")]
 flexdyn::model!("../uniform10.flex");
 
 fn main() {
+    match std::env::args().nth(1).as_deref() {
+        None => report(),
+        Some("simulate") => simulate(),
+        Some("pd") => pd(),
+        Some(other) => {
+            eprintln!("usage: macro_user [simulate | pd] (not `{other}`)");
+            std::process::exit(2);
+        }
+    }
+}
+
+/// The mode `flexdyn simulate` takes by default for the file.
+fn default_mode(linear: bool) -> Mode {
+    if linear { Mode::Linear } else { Mode::Nonlinear }
+}
+
+/// Print a run as `flexdyn simulate --csv` writes it.
+fn print_csv(outputs: &[&str], inputs: &[&str], rec: &flexdyn::runtime::sim::Record) {
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = flexdyn::simulate::write_csv(&mut out, outputs, inputs, rec) {
+        eprintln!("cannot write the CSV: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn simulate() {
+    let p = seed_arm::Params::default();
+    let experiment = seed_arm::experiments::BangBang(p);
+    let mode = default_mode(seed_arm::LINEAR_BY_DEFAULT);
+    match flexdyn::simulate::run_generated(&p, &experiment, mode) {
+        Ok(rec) => print_csv(&seed_arm::OUTPUTS, &seed_arm::INPUTS, &rec),
+        Err(e) => {
+            eprintln!("simulation failed: {e}");
+            std::process::exit(1);
+        }
+    }
+}
+
+/// torque = kp (0.3 − rotor) − kd · speed, as a closure of the outputs.
+fn pd() {
+    let p = seed_arm_pd::Params::default();
+    let (rotor, speed) = (0, 1);
+    let law = Feedback::new(seed_arm_pd::NU, |_t: f64, y: &[f64], u: &mut [f64]| {
+        u[0] = p.kp * (0.3 - y[rotor]) - p.kd * y[speed];
+    });
+    let grid = flexdyn::runtime::sim::Grid {
+        dt: 0.002,
+        count: 1501,
+    };
+    // Tighter than the default, so the closure's run is a reference for the exact one.
+    let tol = flexdyn::runtime::sim::ode::Tolerances {
+        rtol: 1e-10,
+        atol: 1e-12,
+    };
+    let mode = default_mode(seed_arm_pd::LINEAR_BY_DEFAULT);
+    match flexdyn::simulate::run_mechanical(&p, &law, grid, mode, Some(tol), None, &mut |_| {}, None)
+    {
+        Ok(rec) => print_csv(&seed_arm_pd::OUTPUTS, &seed_arm_pd::INPUTS, &rec),
+        Err(e) => {
+            eprintln!("simulation failed: {e}");
+            std::process::exit(1);
+        }
+    }
+}
+
+fn report() {
     let p = seed_arm::Params::default();
     let q = SVector::<f64, { seed_arm::DOF }>::zeros();
     println!("model {} ({} DOF): {:?}", seed_arm::NAME, seed_arm::DOF, seed_arm::COORDINATES);
@@ -37,7 +113,7 @@ fn main() {
     let r = seed_ritz::Params::default();
     match seed_ritz::state_space(&r) {
         Ok(ss) => {
-            let first = lowest_flexible_pole(&ss.to_dynamic().A);
+            let first = lowest_flexible_pole(&ss.to_dynamic().a);
             println!("seed_ritz ({} DOF): lowest flexible pole {first}", seed_ritz::DOF);
         }
         Err(e) => {
@@ -54,7 +130,7 @@ fn main() {
 
 /// The pole with the smallest positive imaginary part (the first flexible mode).
 fn lowest_flexible_pole(a: &flexdyn::nalgebra::DMatrix<f64>) -> String {
-    match flexdyn::runtime::model::eigenvalues(a.clone()) {
+    match flexdyn::runtime::linear::eig::eigenvalues(a, "A") {
         Ok(poles) => poles
             .iter()
             .filter(|s| s.im > 1e-9)

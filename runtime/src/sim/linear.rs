@@ -95,6 +95,8 @@ pub struct LinearSim {
     /// η = Mm⁻¹ Φᵀ M q (and likewise for rates).
     to_modal: DMatrix<f64>,
     s: DVector<f64>,
+    /// The gains F of a closed loop u = u₀(t) + F y, already in `a` (`None`: open loop).
+    feedback: Option<DMatrix<f64>>,
     options: LinearOptions,
 }
 
@@ -164,8 +166,34 @@ impl LinearSim {
             phi,
             to_modal,
             s,
+            feedback: None,
             options,
         })
+    }
+
+    /// Close the loop with the affine law `u = u₀(t) + F y` (F: inputs × outputs): the run
+    /// then propagates `z' = (A + B F C) z + B u₀(t)` exactly, with [`LinearSim::run`]'s
+    /// inputs as u₀ and the recorded inputs u₀ + F y. The closed loop is no longer a
+    /// contraction in general (it may be unstable: the run then fails when the state is no
+    /// longer finite).
+    pub fn with_feedback(mut self, f: &DMatrix<f64>) -> Result<LinearSim> {
+        let p = self.c.nrows();
+        if f.shape() != (self.m, p) {
+            return Err(SimError::Shape {
+                what: "feedback gains (inputs × outputs)",
+                expected: self.m * p,
+                found: f.len(),
+            });
+        }
+        if f.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NonFiniteInput {
+                input: 0,
+                time: 0.0,
+            });
+        }
+        self.a += &self.b * f * &self.c;
+        self.feedback = Some(f.clone());
+        Ok(self)
     }
 
     /// Degrees of freedom n (the state has 2n entries).
@@ -228,6 +256,9 @@ impl LinearSim {
         mut observe: Option<Observer<'_>>,
     ) -> Result<Record> {
         let (n, m) = (self.n, self.m);
+        if inputs.reads_outputs() {
+            return Err(SimError::NotAffine);
+        }
         if inputs.count() != m {
             return Err(SimError::Shape {
                 what: "inputs",
@@ -289,6 +320,11 @@ impl LinearSim {
                 rec.y[i].push(y[i]);
             }
             inputs.eval(t, u);
+            if let Some(f) = &self.feedback {
+                for j in 0..m {
+                    u[j] += (0..p).map(|i| f[(j, i)] * y[i]).sum::<f64>();
+                }
+            }
             for j in 0..m {
                 rec.u[j].push(u[j]);
             }

@@ -12,6 +12,8 @@
 //! The inputs reach this stage as an [`Inputs`] implementation (the facade evaluates the
 //! experiment's expressions); the runtime never parses text.
 
+pub mod adapter;
+pub mod experiment;
 pub mod expm;
 pub mod linear;
 pub mod nonlinear;
@@ -56,6 +58,13 @@ pub enum SimError {
         expected: usize,
         found: usize,
     },
+    /// The linear propagator was given a feedback law that is not affine in the outputs
+    /// (close affine loops with `LinearSim::with_feedback`; others need the nonlinear
+    /// integrator).
+    #[error(
+        "the exact linear propagation needs an affine feedback law u = u0(t) + F y; this law is integrated by the nonlinear integrator instead"
+    )]
+    NotAffine,
     /// A singular matrix where an invertible one is needed.
     #[error("{what} is singular at t = {time} s")]
     Singular { what: &'static str, time: f64 },
@@ -76,6 +85,63 @@ pub trait Inputs {
     /// Whether every input is constant on the open interval between the switches around
     /// `t` (`t` itself is not a switch).
     fn constant_near(&self, t: f64) -> bool;
+    /// Whether the inputs read the model's outputs: a feedback law `u = f(t, y)`, evaluated
+    /// continuously by [`Inputs::eval_closed`]. Open-loop inputs (the default) do not.
+    fn reads_outputs(&self) -> bool {
+        false
+    }
+    /// `u(t, y)` into `out`: the law at time `t` and outputs `y`. Open-loop inputs ignore `y`
+    /// (the default calls [`Inputs::eval`]).
+    fn eval_closed(&self, t: f64, y: &[f64], out: &mut [f64]) {
+        let _ = y;
+        self.eval(t, out);
+    }
+}
+
+/// A feedback law written as a Rust closure, `u = f(t, y)`: the inputs of a closed-loop
+/// run of the nonlinear integrator (no switch times are known, so the law should be
+/// continuous in `t`; the integrator's error control follows what it is).
+pub struct Feedback<F: Fn(f64, &[f64], &mut [f64])> {
+    inputs: usize,
+    law: F,
+}
+
+impl<F: Fn(f64, &[f64], &mut [f64])> Feedback<F> {
+    /// A law for `inputs` inputs: `law(t, y, u)` writes u (length `inputs`) from the outputs y.
+    pub fn new(inputs: usize, law: F) -> Self {
+        Feedback { inputs, law }
+    }
+}
+
+impl<F: Fn(f64, &[f64], &mut [f64])> std::fmt::Debug for Feedback<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Feedback")
+            .field("inputs", &self.inputs)
+            .finish()
+    }
+}
+
+impl<F: Fn(f64, &[f64], &mut [f64])> Inputs for Feedback<F> {
+    fn count(&self) -> usize {
+        self.inputs
+    }
+    /// Without outputs the law is evaluated at y = 0 (only for the open-loop paths, which
+    /// [`Inputs::reads_outputs`] keeps it out of).
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        (self.law)(t, &[], out);
+    }
+    fn switches(&self, _t0: f64, _t1: f64) -> Vec<f64> {
+        Vec::new()
+    }
+    fn constant_near(&self, _t: f64) -> bool {
+        false
+    }
+    fn reads_outputs(&self) -> bool {
+        true
+    }
+    fn eval_closed(&self, t: f64, y: &[f64], out: &mut [f64]) {
+        (self.law)(t, y, out);
+    }
 }
 
 /// The sample times `t_k = k·dt`, `k = 0 … count − 1`.

@@ -96,6 +96,8 @@ impl Default for NonlinearOptions {
 }
 
 struct Scratch {
+    /// Outputs, for a feedback law.
+    y: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
     qdd: Vec<f64>,
@@ -213,6 +215,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             slip,
             window,
             scratch: RefCell::new(Scratch {
+                y: vec![0.0; mech.outputs()],
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
                 qdd: vec![0.0; n],
@@ -261,8 +264,13 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// mass matrix is not positive definite (a non-finite state).
     fn dynamics(&self, t: f64, s: &mut Scratch) -> bool {
         let n = s.q.len();
-        self.inputs
-            .eval(t.clamp(self.window.0, self.window.1), &mut s.u);
+        let tc = t.clamp(self.window.0, self.window.1);
+        if self.inputs.reads_outputs() {
+            self.mech.output(&s.q, &s.qd, &mut s.y);
+            self.inputs.eval_closed(tc, &s.y, &mut s.u);
+        } else {
+            self.inputs.eval(tc, &mut s.u);
+        }
         self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
         for c in 0..n {
             s.f[c] += self.slip[c];
@@ -544,7 +552,7 @@ pub fn run<M: Mechanics>(
     let mut ubuf = vec![0.0; m];
     let mut sample = |rec: &mut Record, t: f64, q: &[f64], qd: &[f64]| -> Result<()> {
         mech.output(q, qd, &mut ybuf);
-        inputs.eval(t, &mut ubuf);
+        inputs.eval_closed(t, &ybuf, &mut ubuf);
         if ybuf.iter().any(|x| !x.is_finite()) {
             return Err(SimError::NonFiniteState { time: t });
         }
@@ -564,7 +572,9 @@ pub fn run<M: Mechanics>(
     let mut q = q0.to_vec();
     let mut qd = qd0.to_vec();
     let mut u0 = vec![0.0; m];
-    inputs.eval(0.0, &mut u0);
+    let mut y0 = vec![0.0; p];
+    mech.output(&q, &qd, &mut y0);
+    inputs.eval_closed(0.0, &y0, &mut u0);
     check_inputs(&u0, 0.0)?;
     let none = vec![false; dry.len()];
     let first = inputs.switches(0.0, end).first().copied().unwrap_or(end);

@@ -1,7 +1,7 @@
 //! Output stage: files written atomically (temporary file and rename) and standard output
 //! that tolerates a closed pipe (`flexdyn … --json | head`).
 
-use crate::pipeline::Failure;
+use flexdyn::Error as Failure;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -47,9 +47,26 @@ pub fn write_file(dir: &Path, name: &str, text: &str) -> Result<PathBuf, Failure
     Ok(path)
 }
 
-/// Print to standard output; a reader that went away (a closed pipe) ends the output
-/// quietly instead of a panic.
-pub fn stdout(text: &str) {
+/// Print to standard output. A reader that went away (a closed pipe, `flexdyn … | head`)
+/// ends the output quietly; any other failure (a full disk) is an error, so that lost output
+/// is never reported as success.
+pub fn stdout(text: &str) -> Result<(), Failure> {
     let mut out = std::io::stdout().lock();
-    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(Failure::Io(format!("cannot write to standard output: {e}"))),
+    }
+}
+
+/// Print to standard error without panicking when it cannot be written (`2>/dev/full`):
+/// diagnostics are best effort there, the exit code still says what happened.
+pub fn stderr(text: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
+}
+
+/// One line on standard error: a note, a warning or `wrote FILE`.
+pub fn note(line: &str) {
+    stderr(&format!("{line}\n"));
 }

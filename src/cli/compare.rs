@@ -1,0 +1,144 @@
+//! Rendering stage for `flexdyn compare`: the comparison as a table, its findings, and the
+//! convergence and Bode-overlay plots.
+
+use flexdyn::Error as Failure;
+use flexdyn::compare::{COMPARED, Comparison, SEED_CHAPTER_V, findings, overlays, pct, rel};
+use flexdyn_dsl::model::Model;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::output::write_file;
+
+pub fn text(c: &Comparison) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "model {}: every method against the exact solution (undamped)",
+        c.model
+    );
+    let f: Vec<String> = c
+        .exact_frequencies
+        .iter()
+        .map(|w| format!("{w:.6}"))
+        .collect();
+    let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
+    let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
+    let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
+    let _ = writeln!(
+        s,
+        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
+        "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
+    );
+    for r in &c.rows {
+        let fe: Vec<String> = r.frequency_errors.iter().map(pct).collect();
+        let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
+        let _ = writeln!(
+            s,
+            "{:<12} {:>4}  {}   {}  {:>7.2}ms",
+            r.method,
+            r.dof,
+            fe.join(" "),
+            ze.join(" "),
+            r.seconds * 1e3
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n(relative errors (method − exact)/exact; — where the model has fewer modes)"
+    );
+    for n in &c.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    let _ = writeln!(s);
+    for f in findings(c) {
+        let _ = writeln!(s, "- {f}");
+    }
+    // The seed's own chapter V figures, as it prints them, beside ours.
+    let seed = SEED_CHAPTER_V;
+    let errs: Vec<String> = seed
+        .iter()
+        .zip(&c.exact_frequencies)
+        .map(|(w, e)| format!("{:+.1}%", 100.0 * rel(*w, *e)))
+        .collect();
+    let _ = writeln!(
+        s,
+        "- the seed's chapter V (one quintic element, as printed: {} rad/s) errs by {}: its \
+         coordinate q2 carries both the rigid rotation and the shape, so the rotation is counted \
+         twice; the ritz rows above are the correct Rayleigh–Ritz model",
+        seed.map(|w| format!("{w}")).join(", "),
+        errs.join(", ")
+    );
+    s
+}
+
+/// Convergence plot (error of ω1 against degrees of freedom, log–log, one line per method)
+/// and colocated Bode overlays of each method's highest order on the exact curve.
+pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, Failure> {
+    let mut written = Vec::new();
+    let mut series = Vec::new();
+    for fam in ["lumped", "modes", "ritz", "elements"] {
+        for k in 0..COMPARED {
+            let pts: Vec<(f64, f64)> = c
+                .rows
+                .iter()
+                .filter(|r| r.family == fam)
+                .filter_map(|r| {
+                    let e = r.frequency_errors.get(k).copied().flatten()?;
+                    (e.abs() > 0.0).then_some((r.dof as f64, e.abs()))
+                })
+                .collect();
+            if pts.len() > 1 {
+                series.push((format!("{fam} ω{}", k + 1), pts));
+            }
+        }
+    }
+    // The seed's chapter V figures (one quintic element: 4 dof), labelled as the seed's.
+    series.push((
+        "seed ch. V as printed (rotation counted twice)".to_string(),
+        SEED_CHAPTER_V
+            .iter()
+            .zip(&c.exact_frequencies)
+            .map(|(w, e)| (4.0, rel(*w, *e).abs()))
+            .collect(),
+    ));
+    let svg = super::plot::convergence_svg(
+        &format!(
+            "{}: relative frequency error against degrees of freedom",
+            c.model
+        ),
+        &series,
+    )
+    .map_err(Failure::Numeric)?;
+    written.push(write_file(dir, "convergence.svg", &svg)?);
+
+    let Some(ov) = overlays(model, c)? else {
+        return Ok(written);
+    };
+    let mut best = vec![("exact".to_string(), ov.exact.clone())];
+    for (fam, curves) in &ov.families {
+        if let Some(last) = curves.last() {
+            best.push(last.clone());
+        }
+        let svg = super::plot::overlay_svg(
+            &format!(
+                "{}: colocated Bode, {fam} against the exact solution",
+                c.model
+            ),
+            &ov.omega,
+            curves,
+        )
+        .map_err(Failure::Numeric)?;
+        written.push(write_file(dir, &format!("bode_overlay_{fam}.svg"), &svg)?);
+    }
+    let svg = super::plot::overlay_svg(
+        &format!(
+            "{}: colocated Bode, each method's highest order against the exact solution",
+            c.model
+        ),
+        &ov.omega,
+        &best,
+    )
+    .map_err(Failure::Numeric)?;
+    written.push(write_file(dir, "bode_overlay_colocated.svg", &svg)?);
+    Ok(written)
+}

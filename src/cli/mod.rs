@@ -1,0 +1,11 @@
+//! The command's rendering stage: text, JSON, CSV and SVG renderings of what the library
+//! computed, and the file writer. Private to the binary: not the library's API.
+
+pub mod analyze;
+pub mod codegen;
+pub mod compare;
+pub mod output;
+pub mod plot;
+pub mod sim_plot;
+pub mod simulate;
+pub mod summary;

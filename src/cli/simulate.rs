@@ -1,0 +1,220 @@
+//! Rendering stage for `flexdyn simulate`: CSV, JSON, SVG plots and the summary of a run;
+//! the run itself is the library's ([`flexdyn::simulate::run`]).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use flexdyn::Error;
+use flexdyn::method::Method;
+use flexdyn::simulate::{Mode, Run, Settings, run};
+use flexdyn_dsl::model::Model;
+
+use super::output::write_streamed;
+
+/// CSV: `t`, every output, every input (spec: Data files).
+pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
+    flexdyn::simulate::write_csv(w, &run.outputs, &run.inputs, &run.record)
+}
+
+/// Named series in file order, serialised as a JSON object.
+struct Series<'a>(&'a [String], &'a [Vec<f64>]);
+
+impl serde::Serialize for Series<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (name, v) in self.0.iter().zip(self.1) {
+            map.serialize_entry(name, v)?;
+        }
+        map.end()
+    }
+}
+
+/// `--json`: `{ "model", "experiment", "mode", "method", "t": [...], "outputs": {name: [...]},
+/// "inputs": {name: [...]}, "stats": {...} }`, series in the file's order, SI units.
+pub fn json(run: &Run) -> Result<String, Error> {
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        model: &'a str,
+        experiment: &'a str,
+        mode: &'a str,
+        method: &'a str,
+        t: &'a [f64],
+        outputs: Series<'a>,
+        inputs: Series<'a>,
+        stats: Stats<'a>,
+    }
+    #[derive(serde::Serialize)]
+    struct Stats<'a> {
+        steps: usize,
+        rejected_steps: usize,
+        exponentials: usize,
+        input_switches: usize,
+        friction_events: usize,
+        evaluations: usize,
+        notes: &'a [String],
+    }
+    let r = &run.record;
+    let out = Out {
+        model: &run.model,
+        experiment: &run.experiment,
+        mode: run.mode.label(),
+        method: &run.method,
+        t: &r.t,
+        outputs: Series(&run.outputs, &r.y),
+        inputs: Series(&run.inputs, &r.u),
+        stats: Stats {
+            steps: r.stats.steps,
+            rejected_steps: r.stats.rejected,
+            exponentials: r.stats.exponentials,
+            input_switches: r.stats.switches,
+            friction_events: r.stats.events,
+            evaluations: r.stats.evaluations,
+            notes: &run.notes,
+        },
+    };
+    serde_json::to_string(&out).map_err(|e| Error::Numeric(e.to_string()))
+}
+
+/// One SVG per output (the output against time, the inputs beneath), into `dir`.
+pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Error> {
+    let mut written = Vec::new();
+    for (i, name) in run.outputs.iter().enumerate() {
+        let svg = super::sim_plot::time_svg(
+            &format!("{} · {}: {}", run.model, run.experiment, name),
+            &run.record.t,
+            name,
+            &run.record.y[i],
+            run.friction_levels[i],
+            &run.inputs,
+            &run.record.u,
+        )
+        .map_err(Error::Numeric)?;
+        let safe: String = name
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        written.push(super::output::write_file(
+            dir,
+            &format!("{}_{}_{safe}.svg", run.model, run.experiment),
+            &svg,
+        )?);
+    }
+    Ok(written)
+}
+
+/// Arguments of `flexdyn simulate`.
+#[derive(Clone, Debug, Default)]
+pub struct Args {
+    pub experiment: Option<String>,
+    pub method: Option<String>,
+    pub csv: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+    pub json: bool,
+    pub linear: bool,
+    pub nonlinear: bool,
+}
+
+/// `flexdyn simulate`: run, then write what was asked (all files only after a successful
+/// run). Without `--csv`, `--json` or `--plot`, a short summary is printed.
+pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
+    let model = match args.method.as_deref() {
+        None => model.clone(),
+        Some(m) => {
+            let method: Method = m.parse()?;
+            if method.is_exact() {
+                return Err(Error::Usage(
+                    "--method exact is for analysis only; simulate needs a discretisation \
+                     (lumped:N, …)"
+                        .into(),
+                ));
+            }
+            let applied = method.apply(model)?;
+            for n in &applied.notes {
+                super::output::note(n);
+            }
+            applied.model
+        }
+    };
+    let mode = match (args.linear, args.nonlinear) {
+        (true, true) => {
+            return Err(Error::Usage(
+                "--linear and --nonlinear exclude each other".into(),
+            ));
+        }
+        (true, false) => Some(Mode::Linear),
+        (false, true) => Some(Mode::Nonlinear),
+        _ => None,
+    };
+    let settings = Settings {
+        experiment: args.experiment.clone(),
+        mode,
+        tolerances: None,
+    };
+    let bar = super::sim_plot::progress_bar();
+    let mut tick = |f: f64| {
+        if let Some(b) = &bar {
+            b.set_position((f * 1000.0) as u64);
+        }
+    };
+    let result = run(&model, &settings, &mut tick, None);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let run = result?;
+    for note in &run.notes {
+        super::output::note(&format!("note: {note}"));
+    }
+    if let Some(path) = &args.csv {
+        write_streamed(path, &|w| write_csv(w, &run))
+            .map_err(|e| Error::Io(format!("cannot write {}: {e}", path.display())))?;
+        super::output::note(&format!("wrote {}", path.display()));
+    }
+    if let Some(dir) = &args.plot {
+        for p in plots(dir, &run)? {
+            super::output::note(&format!("wrote {}", p.display()));
+        }
+    }
+    if args.json {
+        super::output::stdout(&format!("{}\n", json(&run)?))?;
+    } else if args.csv.is_none() && args.plot.is_none() {
+        super::output::stdout(&summary(&run))?;
+    }
+    Ok(())
+}
+
+/// A few lines about a run: samples, extremes of every output.
+pub fn summary(run: &Run) -> String {
+    let r = &run.record;
+    let mut s = format!(
+        "{} · experiment {} · {} model ({}) · {} samples to t = {} s\n",
+        run.model,
+        run.experiment,
+        run.mode.label(),
+        run.method,
+        r.t.len(),
+        r.t.last().copied().unwrap_or(0.0)
+    );
+    for (name, y) in run.outputs.iter().zip(&r.y) {
+        let (lo, hi) = y
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        s += &format!(
+            "  {name:<16} min {lo:>14.6e}  max {hi:>14.6e}  final {:>14.6e}\n",
+            y.last().copied().unwrap_or(0.0)
+        );
+    }
+    s += &format!(
+        "  steps {}, input switches {}, exponentials {}, friction events {}\n",
+        r.stats.steps, r.stats.switches, r.stats.exponentials, r.stats.events
+    );
+    s
+}
