@@ -89,6 +89,21 @@ struct Scope {
     time: bool,
     /// `x`, inside shape functions.
     x: bool,
+    /// Output and input names, inside an experiment's input laws (closed loop).
+    signals: bool,
+}
+
+/// A name an experiment's input law may read besides the parameters and `t`.
+#[derive(Clone, Debug)]
+struct LawSignal {
+    /// `None` where the output failed its own checks (already reported).
+    dim: Option<Dim>,
+    /// Index into the inputs, for an input name.
+    input: Option<usize>,
+    /// An output with direct feedthrough from every input (none today, see
+    /// [`Output::feedthrough`]).
+    feedthrough: bool,
+    span: Span,
 }
 
 #[derive(Default)]
@@ -100,9 +115,13 @@ struct Checker {
     dims: Vec<Option<Dim>>,
     failed: Vec<bool>,
     param_deps_cache: Vec<Vec<usize>>,
+    /// Where each parameter is defined.
+    param_spans: Vec<Span>,
     /// Names of every link, actuator and input declared, even those that failed their checks,
     /// so that a failed block is not reported again as unknown where it is used.
     declared: Vec<String>,
+    /// Outputs and inputs by name, for the input laws of experiments.
+    law_signals: HashMap<String, LawSignal>,
 }
 
 /// A numeric result: `None` where the value could not (or need not) be computed.
@@ -236,7 +255,7 @@ impl Checker {
         }
 
         let (inputs, outputs) = self.signals(stmts, &links, &actuators);
-        let experiments = self.experiments(stmts, &inputs, &links, &actuators);
+        let experiments = self.experiments(stmts, &inputs, &outputs, &links, &actuators);
 
         let dof: usize = links
             .iter()
@@ -277,23 +296,7 @@ impl Checker {
     }
 
     fn param_order(&self) -> Vec<usize> {
-        let mut order = Vec::new();
-        let mut state = vec![0u8; self.values.len()];
-        fn visit(i: usize, deps: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
-            if state[i] != 0 {
-                return;
-            }
-            state[i] = 1;
-            for &d in &deps[i] {
-                visit(d, deps, state, order);
-            }
-            order.push(i);
-        }
-        let deps = &self.param_deps_cache;
-        for i in 0..self.values.len() {
-            visit(i, deps, &mut state, &mut order);
-        }
-        order
+        crate::graph::order(&self.param_deps_cache)
     }
 }
 
@@ -342,35 +345,8 @@ impl Checker {
             }
         }
         // Cycles: depth-first search, reporting each cycle once at its first member.
-        let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
         let mut in_cycle = vec![false; n];
-        let mut stack = Vec::new();
-        fn dfs(
-            i: usize,
-            deps: &[Vec<usize>],
-            state: &mut [u8],
-            stack: &mut Vec<usize>,
-            cycles: &mut Vec<Vec<usize>>,
-        ) {
-            state[i] = 1;
-            stack.push(i);
-            for &j in &deps[i] {
-                if state[j] == 1 {
-                    let from = stack.iter().position(|&k| k == j).unwrap_or(0);
-                    cycles.push(stack[from..].to_vec());
-                } else if state[j] == 0 {
-                    dfs(j, deps, state, stack, cycles);
-                }
-            }
-            stack.pop();
-            state[i] = 2;
-        }
-        let mut cycles = Vec::new();
-        for i in 0..n {
-            if state[i] == 0 {
-                dfs(i, &deps, &mut state, &mut stack, &mut cycles);
-            }
-        }
+        let cycles = crate::graph::cycles(&deps);
         for cyc in &cycles {
             let path: Vec<&str> = cyc
                 .iter()
@@ -400,22 +376,9 @@ impl Checker {
         self.dims = vec![None; n];
         self.failed = vec![false; n];
         self.param_deps_cache = deps.clone();
+        self.param_spans = defs.iter().map(|(id, _)| id.span).collect();
         // Evaluate in dependency order.
-        let mut done = vec![false; n];
-        let mut order = Vec::new();
-        fn topo(i: usize, deps: &[Vec<usize>], done: &mut [bool], order: &mut Vec<usize>) {
-            if done[i] {
-                return;
-            }
-            done[i] = true;
-            for &j in &deps[i] {
-                topo(j, deps, done, order);
-            }
-            order.push(i);
-        }
-        for i in 0..n {
-            topo(i, &deps, &mut done, &mut order);
-        }
+        let order = crate::graph::order(&deps);
         let errors_before = self.diags.errors().count();
         for &i in &order {
             if in_cycle[i] || deps[i].iter().any(|&j| self.failed[j]) {
@@ -525,6 +488,34 @@ impl Checker {
                 if id.name == "x" && scope.x {
                     return num(None, Some(Dim::LENGTH));
                 }
+                if scope.signals
+                    && let Some(sig) = self.law_signals.get(&id.name)
+                {
+                    if let Some(&i) = self.param_index.get(&id.name) {
+                        let what = if sig.input.is_some() {
+                            "an input"
+                        } else {
+                            "an output"
+                        };
+                        let d = Diagnostic::error(
+                            id.span,
+                            format!("`{}` names both a parameter and {what}", id.name),
+                            "ambiguous in an experiment's input",
+                        )
+                        .with_related(
+                            self.param_spans.get(i).copied().unwrap_or(id.span),
+                            "the parameter",
+                        )
+                        .with_related(sig.span, "the signal")
+                        .with_help("rename one of them");
+                        self.diags.push(d);
+                        return bad;
+                    }
+                    return match sig.dim {
+                        Some(d) => num(None, Some(d)),
+                        None => bad,
+                    };
+                }
                 match self.param_index.get(&id.name) {
                     Some(&i) => {
                         if self.failed.get(i).copied().unwrap_or(false) {
@@ -534,6 +525,23 @@ impl Checker {
                             self.values.get(i).copied().filter(|v| !v.is_nan()),
                             self.dims.get(i).copied().flatten(),
                         )
+                    }
+                    None if scope.signals => {
+                        let mut d = Diagnostic::error(
+                            id.span,
+                            format!("unknown name `{}`", id.name),
+                            "no parameter, output or input has this name",
+                        );
+                        let known = self
+                            .param_index
+                            .keys()
+                            .chain(self.law_signals.keys())
+                            .map(String::as_str);
+                        if let Some(h) = did_you_mean(&id.name, known) {
+                            d = d.with_help(h);
+                        }
+                        self.diags.push(d);
+                        bad
                     }
                     None => {
                         let mut d = Diagnostic::error(
@@ -739,6 +747,13 @@ impl Checker {
                     mismatch(self, if op == BinOp::Add { "add" } else { "subtract" });
                     bad
                 }
+            },
+            // A plain number times a signal in an input law is a gain in SI units: its
+            // dimension is whatever makes the term a torque (`6 * speed`), as a parameter
+            // without a unit would be. A gain with a unit is checked.
+            BinOp::Mul | BinOp::Div if scope.signals && self.is_gain(a, b, op) => Val {
+                v: None,
+                ty: Ty::Num(None),
             },
             BinOp::Mul => Val {
                 v: both(|x, y| x * y),
@@ -1110,6 +1125,35 @@ impl Checker {
             return None;
         }
         Some(v as usize)
+    }
+}
+
+impl Checker {
+    /// `a * b` or `a / b` in an input law where one side is a plain number (no unit) and the
+    /// other reads a signal (a divisor must be the number: `speed / 6`).
+    fn is_gain(&self, a: &ast::Expr, b: &ast::Expr, op: BinOp) -> bool {
+        let reads_signal = |e: &ast::Expr| {
+            let mut names = Vec::new();
+            collect_names(e, &mut names);
+            names
+                .iter()
+                .any(|id| self.law_signals.contains_key(&id.name))
+        };
+        (plain_number(b) && reads_signal(a))
+            || (op == BinOp::Mul && plain_number(a) && reads_signal(b))
+    }
+}
+
+/// A number written without a unit: `6`, `-0.5`, `2 * 3`.
+fn plain_number(e: &ast::Expr) -> bool {
+    match &e.kind {
+        ExprKind::Num(_) => true,
+        ExprKind::Name(id) => id.name == "pi",
+        ExprKind::Unary(UnOp::Neg, a) => plain_number(a),
+        ExprKind::Binary(BinOp::Mul | BinOp::Div | BinOp::Add | BinOp::Sub, a, b) => {
+            plain_number(a) && plain_number(b)
+        }
+        _ => false,
     }
 }
 
@@ -1632,7 +1676,7 @@ impl Checker {
         }
         let scope = Scope {
             x: true,
-            time: false,
+            ..Scope::default()
         };
         let mut ok = true;
         for e in items {
@@ -2101,7 +2145,7 @@ impl Checker {
                 ok = false;
                 continue;
             }
-            if ["duration", "sample", "t", "initial"].contains(&id.name.as_str()) {
+            if ["duration", "sample", "t", "pi", "initial"].contains(&id.name.as_str()) {
                 self.err(
                     id.span,
                     format!(
@@ -2177,19 +2221,111 @@ impl Checker {
         (ok.then_some(inputs), ok.then_some(outputs))
     }
 
+    /// The names an input law may read: every output and input declared (with no dimension
+    /// where it failed its checks, so that its use is not reported again).
+    fn law_signals(
+        &mut self,
+        stmts: &[ast::Statement],
+        inputs: &Option<Vec<Input>>,
+        outputs: &Option<Vec<Output>>,
+    ) {
+        let mut table = HashMap::new();
+        for s in stmts {
+            let (id, is_input) = match &s.kind {
+                StmtKind::Input(id, _) => (id, true),
+                StmtKind::Output(id, _) => (id, false),
+                _ => continue,
+            };
+            if table.contains_key(&id.name) {
+                continue;
+            }
+            let sig = if is_input {
+                let input = inputs.iter().flatten().position(|i| i.name == id.name);
+                LawSignal {
+                    dim: Some(Dim::TORQUE),
+                    input,
+                    feedthrough: false,
+                    span: id.span,
+                }
+            } else {
+                let out = outputs.iter().flatten().find(|o| o.name == id.name);
+                LawSignal {
+                    dim: out.map(Output::dim),
+                    input: None,
+                    feedthrough: out.is_some_and(Output::feedthrough),
+                    span: id.span,
+                }
+            };
+            table.insert(id.name.clone(), sig);
+        }
+        self.law_signals = table;
+    }
+
+    /// An algebraic loop among an experiment's input laws: an input that reads itself through
+    /// other inputs, or through outputs with direct feedthrough. `laws[i]` is input `i`'s.
+    fn algebraic_loops(&mut self, inputs: &[Input], laws: &[ast::Expr]) {
+        let n = inputs.len();
+        let mut deps = vec![Vec::new(); n];
+        for (i, e) in laws.iter().enumerate() {
+            let mut names = Vec::new();
+            collect_names(e, &mut names);
+            for id in names {
+                let Some(sig) = self.law_signals.get(&id.name) else {
+                    continue;
+                };
+                let reads: Vec<usize> = match sig.input {
+                    Some(j) => vec![j],
+                    None if sig.feedthrough => (0..n).collect(),
+                    None => Vec::new(),
+                };
+                for j in reads {
+                    if !deps[i].contains(&j) {
+                        deps[i].push(j);
+                    }
+                }
+            }
+        }
+        for cyc in crate::graph::cycles(&deps) {
+            let path: Vec<&str> = cyc
+                .iter()
+                .chain(cyc.first())
+                .map(|&k| inputs[k].name.as_str())
+                .collect();
+            let first = cyc[0];
+            let mut d = Diagnostic::error(
+                laws[first].span,
+                format!(
+                    "algebraic loop: input `{}` depends on itself without dynamics in between: {}",
+                    inputs[first].name,
+                    path.join(" → ")
+                ),
+                "this input is part of the loop",
+            );
+            for &k in &cyc[1..] {
+                d = d.with_related(laws[k].span, "in the loop");
+            }
+            self.diags.push(d.with_help(
+                "an input may read the outputs (states of the model) and inputs that do not read it back",
+            ));
+        }
+    }
+
     fn experiments(
         &mut self,
         stmts: &[ast::Statement],
         inputs: &Option<Vec<Input>>,
+        outputs: &Option<Vec<Output>>,
         links: &[Option<Link>],
         actuators: &[Option<Actuator>],
     ) -> Option<Vec<Experiment>> {
+        self.law_signals(stmts, inputs, outputs);
         let mut out = Vec::new();
         let mut ok = true;
         let mut names: HashMap<String, Span> = HashMap::new();
         let time = Scope {
             time: true,
-            x: false,
+            signals: true,
+            ..Scope::default()
         };
         for s in stmts {
             let StmtKind::Experiment(id, items) = &s.kind else {
@@ -2375,6 +2511,11 @@ impl Checker {
                         }
                     }
                 }
+            }
+            if let Some(inputs) = inputs
+                && exprs.len() == inputs.len()
+            {
+                self.algebraic_loops(inputs, &exprs);
             }
             if self.diags.errors().count() > errors {
                 ok = false;

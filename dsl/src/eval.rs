@@ -1,6 +1,9 @@
 //! Experiment stage: numeric evaluation of an experiment's input expressions (functions of
 //! the time `t`) and location of their discontinuities, for the simulator.
 //!
+//! [`TimeFn`] is one expression of `t`; [`InputLaws`] is every input law of an experiment
+//! together, which may also read the model's outputs (a closed loop) and other inputs.
+//!
 //! An expression is compiled once ([`TimeFn::compile`]): parameters become their SI values,
 //! units their SI factors, conditions evaluate to 1 (true) or 0 (false). Nothing here
 //! panics; unknown names or functions (which the check stage already refuses) are typed
@@ -42,6 +45,13 @@ pub enum EvalError {
     },
     #[error("number `{text}` cannot be read")]
     BadNumber { text: String, span: ast::Span },
+    #[error("`{name}` names both a parameter and a signal")]
+    Ambiguous { name: String, span: ast::Span },
+    /// An input law that reads itself through other inputs; `path` is `a → b → a`.
+    #[error("algebraic loop: {path}")]
+    AlgebraicLoop { path: String, span: ast::Span },
+    #[error("the experiment gives {found} input expression(s) for {expected} input(s)")]
+    InputCount { expected: usize, found: usize },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,6 +83,10 @@ enum Cmp {
 enum Node {
     Const(f64),
     T,
+    /// Output `k` of the model (input laws only).
+    Y(usize),
+    /// Input `j`'s value, from its own law (input laws only).
+    U(usize),
     Neg(Box<Node>),
     Not(Box<Node>),
     Add(Box<Node>, Box<Node>),
@@ -87,6 +101,20 @@ enum Node {
     F(F1, Box<Node>),
     Min(Box<Node>, Box<Node>),
     Max(Box<Node>, Box<Node>),
+}
+
+/// What an expression reads: the time, the outputs and the inputs computed so far.
+#[derive(Clone, Copy)]
+struct Env<'a> {
+    t: f64,
+    y: &'a [f64],
+    u: &'a [f64],
+}
+
+impl Env<'_> {
+    fn time(t: f64) -> Env<'static> {
+        Env { t, y: &[], u: &[] }
+    }
 }
 
 /// A compiled expression of `t`.
@@ -112,19 +140,26 @@ fn truth(b: bool) -> f64 {
 }
 
 impl Node {
-    fn eval(&self, t: f64) -> f64 {
+    /// The value at time `t`, for an expression of `t` only.
+    fn at(&self, t: f64) -> f64 {
+        self.eval(&Env::time(t))
+    }
+
+    fn eval(&self, env: &Env) -> f64 {
         match self {
             Node::Const(c) => *c,
-            Node::T => t,
-            Node::Neg(a) => -a.eval(t),
-            Node::Not(a) => truth(a.eval(t) == 0.0),
-            Node::Add(a, b) => a.eval(t) + b.eval(t),
-            Node::Sub(a, b) => a.eval(t) - b.eval(t),
-            Node::Mul(a, b) => a.eval(t) * b.eval(t),
-            Node::Div(a, b) => a.eval(t) / b.eval(t),
-            Node::Pow(a, b) => pow(a.eval(t), b.eval(t)),
+            Node::T => env.t,
+            Node::Y(k) => env.y.get(*k).copied().unwrap_or(f64::NAN),
+            Node::U(j) => env.u.get(*j).copied().unwrap_or(f64::NAN),
+            Node::Neg(a) => -a.eval(env),
+            Node::Not(a) => truth(a.eval(env) == 0.0),
+            Node::Add(a, b) => a.eval(env) + b.eval(env),
+            Node::Sub(a, b) => a.eval(env) - b.eval(env),
+            Node::Mul(a, b) => a.eval(env) * b.eval(env),
+            Node::Div(a, b) => a.eval(env) / b.eval(env),
+            Node::Pow(a, b) => pow(a.eval(env), b.eval(env)),
             Node::Cmp(op, a, b) => {
-                let (x, y) = (a.eval(t), b.eval(t));
+                let (x, y) = (a.eval(env), b.eval(env));
                 truth(match op {
                     Cmp::Lt => x < y,
                     Cmp::Le => x <= y,
@@ -134,53 +169,54 @@ impl Node {
                     Cmp::Ne => x != y,
                 })
             }
-            Node::And(a, b) => truth(a.eval(t) != 0.0 && b.eval(t) != 0.0),
-            Node::Or(a, b) => truth(a.eval(t) != 0.0 || b.eval(t) != 0.0),
+            Node::And(a, b) => truth(a.eval(env) != 0.0 && b.eval(env) != 0.0),
+            Node::Or(a, b) => truth(a.eval(env) != 0.0 || b.eval(env) != 0.0),
             Node::If(c, a, b) => {
-                if c.eval(t) != 0.0 {
-                    a.eval(t)
+                if c.eval(env) != 0.0 {
+                    a.eval(env)
                 } else {
-                    b.eval(t)
+                    b.eval(env)
                 }
             }
-            Node::F(f, a) => apply(*f, a.eval(t)),
-            Node::Min(a, b) => a.eval(t).min(b.eval(t)),
-            Node::Max(a, b) => a.eval(t).max(b.eval(t)),
+            Node::F(f, a) => apply(*f, a.eval(env)),
+            Node::Min(a, b) => a.eval(env).min(b.eval(env)),
+            Node::Max(a, b) => a.eval(env).max(b.eval(env)),
         }
     }
 
     /// Whether the value depends on `t` on an open interval around `t` where no switching
     /// function changes sign: conditions, `sign` and the unselected sides of `if`, `min`,
-    /// `max` are constant there.
-    fn varies_near(&self, t: f64) -> bool {
+    /// `max` are constant there. An output varies; input `j` varies where `varies_u[j]`.
+    fn varies_near(&self, env: &Env, varies_u: &[bool]) -> bool {
         match self {
             Node::Const(_) => false,
-            Node::T => true,
-            Node::Neg(a) => a.varies_near(t),
+            Node::T | Node::Y(_) => true,
+            Node::U(j) => varies_u.get(*j).copied().unwrap_or(true),
+            Node::Neg(a) => a.varies_near(env, varies_u),
             Node::Not(_) | Node::Cmp(..) | Node::And(..) | Node::Or(..) => false,
             Node::Add(a, b)
             | Node::Sub(a, b)
             | Node::Mul(a, b)
             | Node::Div(a, b)
-            | Node::Pow(a, b) => a.varies_near(t) || b.varies_near(t),
+            | Node::Pow(a, b) => a.varies_near(env, varies_u) || b.varies_near(env, varies_u),
             Node::If(c, a, b) => {
-                if c.eval(t) != 0.0 {
-                    a.varies_near(t)
+                if c.eval(env) != 0.0 {
+                    a.varies_near(env, varies_u)
                 } else {
-                    b.varies_near(t)
+                    b.varies_near(env, varies_u)
                 }
             }
             Node::F(F1::Sign, _) => false,
-            Node::F(_, a) => a.varies_near(t),
+            Node::F(_, a) => a.varies_near(env, varies_u),
             Node::Min(a, b) | Node::Max(a, b) => {
                 let pick_a = match self {
-                    Node::Min(..) => a.eval(t) <= b.eval(t),
-                    _ => a.eval(t) >= b.eval(t),
+                    Node::Min(..) => a.eval(env) <= b.eval(env),
+                    _ => a.eval(env) >= b.eval(env),
                 };
                 if pick_a {
-                    a.varies_near(t)
+                    a.varies_near(env, varies_u)
                 } else {
-                    b.varies_near(t)
+                    b.varies_near(env, varies_u)
                 }
             }
         }
@@ -188,7 +224,7 @@ impl Node {
 
     fn collect_switching(&self, out: &mut Vec<Node>) {
         match self {
-            Node::Const(_) | Node::T => {}
+            Node::Const(_) | Node::T | Node::Y(_) | Node::U(_) => {}
             Node::Neg(a) | Node::Not(a) => a.collect_switching(out),
             Node::F(f, a) => {
                 if matches!(f, F1::Sign | F1::Abs) {
@@ -224,6 +260,8 @@ impl Node {
         match self {
             Node::Const(c) => Iv::point(*c),
             Node::T => iv,
+            // Switching functions are located only when they are functions of t alone.
+            Node::Y(_) | Node::U(_) => Iv::WHOLE,
             Node::Neg(a) => a.enclose(iv).neg(),
             Node::Not(a) => a.enclose(iv).not(),
             Node::Add(a, b) => a.enclose(iv).add(b.enclose(iv)),
@@ -549,63 +587,88 @@ const BUDGET: usize = 200_000;
 impl TimeFn {
     /// Compile an expression of `t` at the model's parameter values (SI).
     pub fn compile(model: &Model, e: &ast::Expr) -> Result<TimeFn, EvalError> {
-        let root = lower(model, e)?;
+        Ok(TimeFn::from_root(lower(model, e, None)?))
+    }
+
+    /// An expression of `t` alone (no output or input nodes).
+    fn from_root(root: Node) -> TimeFn {
         let mut switching = Vec::new();
         root.collect_switching(&mut switching);
         // A switching function that does not involve t never switches.
-        switching.retain(contains_t);
-        switching.dedup();
-        Ok(TimeFn { root, switching })
+        let switching = time_switching(switching);
+        TimeFn { root, switching }
     }
 
     /// The value at time `t` (conditions are 1 or 0).
     pub fn eval(&self, t: f64) -> f64 {
-        self.root.eval(t)
+        self.root.at(t)
     }
 
     /// Whether the expression is constant on the open interval around `t` bounded by the
     /// nearest switches (so `t` must not be a switch time itself).
     pub fn constant_near(&self, t: f64) -> bool {
-        !self.root.varies_near(t)
+        !self.root.varies_near(&Env::time(t), &[])
     }
 
     /// Every time in the open interval (t0, t1) where the expression may switch, ascending,
     /// without duplicates (see the module docs for how they are found).
     pub fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
-        let mut out = Vec::new();
-        if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
-            return out;
-        }
-        for g in &self.switching {
-            roots(g, t0, t1, &mut out);
-        }
-        out.sort_by(f64::total_cmp);
-        // A zero of g that falls exactly on a sample point of the search shows up as two
-        // state changes one ulp apart (−1 → 0 → 1): one switch. Likewise a switch within a
-        // few ulps of an end of the window is at the end.
-        let close = |a: f64, b: f64| (b - a).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
-        let span = t0.abs().max(t1.abs());
-        let mut merged: Vec<f64> = Vec::with_capacity(out.len());
-        for t in out {
-            let at_end = (t - t0).abs() <= 4.0 * f64::EPSILON * span
-                || (t1 - t).abs() <= 4.0 * f64::EPSILON * span;
-            if at_end || !(t > t0 && t < t1) {
-                continue;
-            }
-            match merged.last() {
-                Some(&p) if close(p, t) => {}
-                _ => merged.push(t),
-            }
-        }
-        merged
+        switches(&self.switching, t0, t1)
     }
 }
 
-fn contains_t(n: &Node) -> bool {
+/// The switching functions that vary with time and read nothing else, without duplicates.
+fn time_switching(all: Vec<Node>) -> Vec<Node> {
+    let mut out: Vec<Node> = Vec::with_capacity(all.len());
+    for g in all {
+        if contains(&g, &|n| matches!(n, Node::T))
+            && !contains(&g, &|n| matches!(n, Node::Y(_) | Node::U(_)))
+            && !out.contains(&g)
+        {
+            out.push(g);
+        }
+    }
+    out
+}
+
+/// Every zero of the switching functions in the open interval (t0, t1), ascending, merged.
+fn switches(switching: &[Node], t0: f64, t1: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
+        return out;
+    }
+    for g in switching {
+        roots(g, t0, t1, &mut out);
+    }
+    out.sort_by(f64::total_cmp);
+    // A zero of g that falls exactly on a sample point of the search shows up as two
+    // state changes one ulp apart (−1 → 0 → 1): one switch. Likewise a switch within a
+    // few ulps of an end of the window is at the end.
+    let close = |a: f64, b: f64| (b - a).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
+    let span = t0.abs().max(t1.abs());
+    let mut merged: Vec<f64> = Vec::with_capacity(out.len());
+    for t in out {
+        let at_end = (t - t0).abs() <= 4.0 * f64::EPSILON * span
+            || (t1 - t).abs() <= 4.0 * f64::EPSILON * span;
+        if at_end || !(t > t0 && t < t1) {
+            continue;
+        }
+        match merged.last() {
+            Some(&p) if close(p, t) => {}
+            _ => merged.push(t),
+        }
+    }
+    merged
+}
+
+/// Whether some node of the tree satisfies `leaf`.
+fn contains(n: &Node, leaf: &dyn Fn(&Node) -> bool) -> bool {
+    if leaf(n) {
+        return true;
+    }
     match n {
-        Node::Const(_) => false,
-        Node::T => true,
-        Node::Neg(a) | Node::Not(a) | Node::F(_, a) => contains_t(a),
+        Node::Const(_) | Node::T | Node::Y(_) | Node::U(_) => false,
+        Node::Neg(a) | Node::Not(a) | Node::F(_, a) => contains(a, leaf),
         Node::Add(a, b)
         | Node::Sub(a, b)
         | Node::Mul(a, b)
@@ -615,8 +678,31 @@ fn contains_t(n: &Node) -> bool {
         | Node::And(a, b)
         | Node::Or(a, b)
         | Node::Min(a, b)
-        | Node::Max(a, b) => contains_t(a) || contains_t(b),
-        Node::If(c, a, b) => contains_t(c) || contains_t(a) || contains_t(b),
+        | Node::Max(a, b) => contains(a, leaf) || contains(b, leaf),
+        Node::If(c, a, b) => contains(c, leaf) || contains(a, leaf) || contains(b, leaf),
+    }
+}
+
+/// The tree with every `U(j)` replaced by `by(j)`.
+fn substitute_u(n: &Node, by: &dyn Fn(usize) -> Node) -> Node {
+    let r = |a: &Node| Box::new(substitute_u(a, by));
+    match n {
+        Node::U(j) => by(*j),
+        Node::Const(_) | Node::T | Node::Y(_) => n.clone(),
+        Node::Neg(a) => Node::Neg(r(a)),
+        Node::Not(a) => Node::Not(r(a)),
+        Node::F(f, a) => Node::F(*f, r(a)),
+        Node::Add(a, b) => Node::Add(r(a), r(b)),
+        Node::Sub(a, b) => Node::Sub(r(a), r(b)),
+        Node::Mul(a, b) => Node::Mul(r(a), r(b)),
+        Node::Div(a, b) => Node::Div(r(a), r(b)),
+        Node::Pow(a, b) => Node::Pow(r(a), r(b)),
+        Node::Cmp(op, a, b) => Node::Cmp(*op, r(a), r(b)),
+        Node::And(a, b) => Node::And(r(a), r(b)),
+        Node::Or(a, b) => Node::Or(r(a), r(b)),
+        Node::Min(a, b) => Node::Min(r(a), r(b)),
+        Node::Max(a, b) => Node::Max(r(a), r(b)),
+        Node::If(c, a, b) => Node::If(r(c), r(a), r(b)),
     }
 }
 
@@ -629,7 +715,7 @@ fn roots(g: &Node, t0: f64, t1: f64, out: &mut Vec<f64>) {
     // bracketing above it visits at most 2^(BRACKET_DEPTH+1) intervals.
     let mut budget = BUDGET;
     // Depth-first, left to right, so the times come out ascending.
-    let mut stack = vec![(t0, t1, g.eval(t0), g.eval(t1))];
+    let mut stack = vec![(t0, t1, g.at(t0), g.at(t1))];
     while let Some((a, b, ga, gb)) = stack.pop() {
         let w = b - a;
         let (sa, sb) = (state(ga), state(gb));
@@ -657,7 +743,7 @@ fn roots(g: &Node, t0: f64, t1: f64, out: &mut Vec<f64>) {
             continue;
         }
         let m = 0.5 * (a + b);
-        let gm = g.eval(m);
+        let gm = g.at(m);
         stack.push((m, b, gm, gb));
         stack.push((a, m, ga, gm));
     }
@@ -672,7 +758,7 @@ fn bisect(g: &Node, mut a: f64, mut b: f64, ga: f64) -> f64 {
         if m <= a || m >= b {
             return b;
         }
-        if state(g.eval(m)) == sa {
+        if state(g.at(m)) == sa {
             a = m;
         } else {
             b = m;
@@ -680,8 +766,11 @@ fn bisect(g: &Node, mut a: f64, mut b: f64, ga: f64) -> f64 {
     }
 }
 
-fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
-    let rec = |x: &ast::Expr| lower(model, x).map(Box::new);
+/// Output and input names of an input law, as nodes.
+type Signals = std::collections::HashMap<String, Node>;
+
+fn lower(model: &Model, e: &ast::Expr, signals: Option<&Signals>) -> Result<Node, EvalError> {
+    let rec = |x: &ast::Expr| lower(model, x, signals).map(Box::new);
     Ok(match &e.kind {
         ExprKind::Num(s) => match s.parse::<f64>() {
             Ok(v) => Node::Const(v),
@@ -695,9 +784,16 @@ fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
         ExprKind::Name(id) => match id.name.as_str() {
             "t" => Node::T,
             "pi" => Node::Const(std::f64::consts::PI),
-            n => match model.param_index(n) {
-                Some(i) => Node::Const(model.params[i].value),
-                None => {
+            n => match (model.param_index(n), signals.and_then(|s| s.get(n))) {
+                (Some(_), Some(_)) => {
+                    return Err(EvalError::Ambiguous {
+                        name: n.to_string(),
+                        span: id.span,
+                    });
+                }
+                (None, Some(node)) => node.clone(),
+                (Some(i), None) => Node::Const(model.params[i].value),
+                (None, None) => {
                     return Err(EvalError::UnknownName {
                         name: n.to_string(),
                         span: id.span,
@@ -774,6 +870,9 @@ fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
         }
     })
 }
+
+mod laws;
+pub use laws::{Affine, InputLaws};
 
 #[cfg(test)]
 mod tests;

@@ -174,6 +174,19 @@ pub enum Signal {
     JointDeflection(usize, usize),
 }
 
+impl Signal {
+    /// Dimension of the signal's value (angles are dimensionless, rad).
+    pub fn dim(&self) -> Dim {
+        match self {
+            Signal::TipPosition(_) => Dim::LENGTH,
+            Signal::OutputTorque(_) => Dim::TORQUE,
+            Signal::ActuatorAngle(_) | Signal::TipSlope(_) | Signal::JointDeflection(..) => {
+                Dim::NONE
+            }
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Input {
     pub name: String,
@@ -191,6 +204,29 @@ pub struct Output {
     pub span: Span,
 }
 
+impl Output {
+    /// Dimension of the output: its signal's, per second with `.rate`.
+    pub fn dim(&self) -> Dim {
+        let d = self.signal.dim();
+        if self.rate { d.per(Dim::TIME) } else { d }
+    }
+
+    /// Whether the output depends on the inputs directly, without dynamics in between (a
+    /// non-zero row of D in y = C·x + D·u). An experiment input that reads such an output
+    /// and is read back by it closes an algebraic loop. No output has it: angles, positions,
+    /// slopes, deflections and the reducer torque Ke·(θr/n − θ1) are functions of the
+    /// coordinates, and their rates of the coordinates and rates — all states.
+    pub fn feedthrough(&self) -> bool {
+        match self.signal {
+            Signal::ActuatorAngle(_)
+            | Signal::OutputTorque(_)
+            | Signal::TipPosition(_)
+            | Signal::TipSlope(_)
+            | Signal::JointDeflection(..) => false,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Initial {
     pub signal: Signal,
@@ -205,7 +241,9 @@ pub struct Experiment {
     pub name: String,
     pub duration: Quantity,
     pub sample: Quantity,
-    /// One expression of `t` per input, in the order of `Model::inputs`.
+    /// One expression per input, in the order of `Model::inputs`: a function of `t`, or a
+    /// feedback law that also reads the outputs and other inputs by name (closed loop;
+    /// compile with [`crate::eval::InputLaws`]).
     pub inputs: Vec<ast::Expr>,
     pub initial: Vec<Initial>,
     pub span: Span,

@@ -323,3 +323,93 @@ fn method_override_replaces_flexible_links_only() {
     .with_method(&Discretization::Modes(2));
     assert_eq!(rigid.links[0].method, Discretization::Rigid);
 }
+
+#[test]
+fn closed_loop_laws_resolve_outputs_and_inputs() {
+    let pd = with(
+        "output load_angle = blade.tip.slope",
+        "output load_angle = blade.tip.slope\noutput speed = motor.angle.rate\noutput tip = blade.tip.position",
+    );
+    let law = |l: &str| with_law(&pd, l);
+    // The language page's example: plain gains are SI in whatever dimension the term needs.
+    assert!(errors(&law("60 * (0.3 - rotor) - 6 * speed")).is_empty());
+    assert!(errors(&law("60 [N*m/rad] * (0.3 - rotor) - 6 [N*m*s/rad] * speed")).is_empty());
+    assert!(errors(&law("speed / 2 + 3 [N*m/m] * tip")).is_empty());
+    // A gain with a unit is checked.
+    let e = errors(&law("60 [N*m] * tip"));
+    assert_eq!(
+        e,
+        vec!["input `torque` is a torque: dimension N*m, found N*m^2"],
+        "{e:?}"
+    );
+    let e = errors(&law("60 [N*m/rad] * (0.3 - rotor) - 6 [N*m] * speed"));
+    assert!(
+        e[0].starts_with("cannot subtract values of dimensions N*m and"),
+        "{e:?}"
+    );
+    let e = errors(&law("sin(3 [1/s] * tip)"));
+    assert!(e[0].contains("needs a dimensionless argument"), "{e:?}");
+    // A misspelt output is suggested.
+    let e = load(&law("60 * (0.3 - rotr)")).expect_err("unknown");
+    let d = &e.diagnostics.0[0];
+    assert_eq!(d.message, "unknown name `rotr`");
+    assert_eq!(d.label, "no parameter, output or input has this name");
+    assert_eq!(d.help.as_deref(), Some("did you mean `rotor`?"));
+    // A parameter and an output of one name: ambiguous where a law reads it, fine elsewhere.
+    let both = with(
+        "param cr  = 2.56 [N*m*s/rad]",
+        "param cr  = 2.56 [N*m*s/rad]\nparam rotor = 2",
+    );
+    assert!(errors(&both).is_empty());
+    let e = errors(&with_law(&both, "60 * (0.3 - rotor)"));
+    assert_eq!(e, vec!["`rotor` names both a parameter and an output"]);
+    // `pi` cannot name a signal any more (a law would read the constant).
+    let e = errors(&with(
+        "output rotor  = motor.angle",
+        "output pi = motor.angle",
+    ));
+    assert!(e[0].contains("`pi` is reserved"), "{e:?}");
+}
+
+/// The seed arm's bang-bang experiment with another law for `torque`.
+fn with_law(src: &str, law: &str) -> String {
+    let old = "torque = if t < 0.2 then 8 else if t < 0.4 then -8 else 0";
+    assert!(src.contains(old));
+    src.replacen(old, &format!("torque = {law}"), 1)
+}
+
+#[test]
+fn inputs_reading_inputs_in_a_cycle_are_an_algebraic_loop() {
+    let two = include_str!("../../../examples/two_link.flex");
+    let laws = |a: &str, b: &str| {
+        two.replace(
+            "tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0",
+            &format!("tau1 = {a}"),
+        )
+        .replace(
+            "tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+            &format!("tau2 = {b}"),
+        )
+    };
+    assert!(errors(&laws("if t < 0.1 then 4 else 0", "-0.5 * tau1")).is_empty());
+    assert!(errors(&laws("-0.5 * tau2 - 2 * q1", "4 - 3 * tip")).is_empty());
+    assert_eq!(
+        errors(&laws("-0.5 * tau2 - 2 * q1", "tau1 + 1")),
+        vec![
+            "algebraic loop: input `tau1` depends on itself without dynamics in between: tau1 → tau2 → tau1"
+        ]
+    );
+    assert_eq!(
+        errors(&laws("tau1 / 2", "0")),
+        vec![
+            "algebraic loop: input `tau1` depends on itself without dynamics in between: tau1 → tau1"
+        ]
+    );
+    // An input's dimension is N·m.
+    let e = errors(&laws("0", "tau1 * 2 [s]"));
+    assert_eq!(
+        e,
+        vec!["input `tau2` is a torque: dimension N*m, found N*m*s/rad"],
+        "{e:?}"
+    );
+}
