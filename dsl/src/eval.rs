@@ -27,6 +27,7 @@
 //! beyond the refinement budget (a tangency of g with 0 is, correctly, not a switch).
 
 use crate::ast::{self, BinOp, ExprKind, UnOp};
+use crate::functions::{self, Function, sign};
 use crate::model::Model;
 use crate::units;
 
@@ -52,21 +53,6 @@ pub enum EvalError {
     AlgebraicLoop { path: String, span: ast::Span },
     #[error("the experiment gives {found} input expression(s) for {expected} input(s)")]
     InputCount { expected: usize, found: usize },
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum F1 {
-    Sin,
-    Cos,
-    Tan,
-    Sinh,
-    Cosh,
-    Tanh,
-    Exp,
-    Log,
-    Sqrt,
-    Abs,
-    Sign,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,7 +84,7 @@ enum Node {
     And(Box<Node>, Box<Node>),
     Or(Box<Node>, Box<Node>),
     If(Box<Node>, Box<Node>, Box<Node>),
-    F(F1, Box<Node>),
+    F(Function, Box<Node>),
     Min(Box<Node>, Box<Node>),
     Max(Box<Node>, Box<Node>),
 }
@@ -123,16 +109,6 @@ pub struct TimeFn {
     root: Node,
     /// Switching functions of every comparison, `sign`, `abs`, `min`, `max`.
     switching: Vec<Node>,
-}
-
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        x
-    }
 }
 
 fn truth(b: bool) -> f64 {
@@ -178,7 +154,7 @@ impl Node {
                     b.eval(env)
                 }
             }
-            Node::F(f, a) => apply(*f, a.eval(env)),
+            Node::F(f, a) => (f.def().eval)(a.eval(env), f64::NAN),
             Node::Min(a, b) => a.eval(env).min(b.eval(env)),
             Node::Max(a, b) => a.eval(env).max(b.eval(env)),
         }
@@ -206,7 +182,7 @@ impl Node {
                     b.varies_near(env, varies_u)
                 }
             }
-            Node::F(F1::Sign, _) => false,
+            Node::F(Function::Sign, _) => false,
             Node::F(_, a) => a.varies_near(env, varies_u),
             Node::Min(a, b) | Node::Max(a, b) => {
                 let pick_a = match self {
@@ -227,7 +203,7 @@ impl Node {
             Node::Const(_) | Node::T | Node::Y(_) | Node::U(_) => {}
             Node::Neg(a) | Node::Not(a) => a.collect_switching(out),
             Node::F(f, a) => {
-                if matches!(f, F1::Sign | F1::Abs) {
+                if matches!(f, Function::Sign | Function::Abs) {
                     out.push((**a).clone());
                 }
                 a.collect_switching(out);
@@ -327,22 +303,6 @@ fn pow(x: f64, y: f64) -> f64 {
         x.powi(y as i32)
     } else {
         x.powf(y)
-    }
-}
-
-fn apply(f: F1, x: f64) -> f64 {
-    match f {
-        F1::Sin => x.sin(),
-        F1::Cos => x.cos(),
-        F1::Tan => x.tan(),
-        F1::Sinh => x.sinh(),
-        F1::Cosh => x.cosh(),
-        F1::Tanh => x.tanh(),
-        F1::Exp => x.exp(),
-        F1::Log => x.ln(),
-        F1::Sqrt => x.sqrt(),
-        F1::Abs => x.abs(),
-        F1::Sign => sign(x),
     }
 }
 
@@ -473,11 +433,13 @@ impl Iv {
         }
         if self.lo > 0.0 {
             // x^y = exp(y ln x), monotone in each argument on x > 0.
-            return e.mul(Iv::new(self.lo.ln(), self.hi.ln())).apply(F1::Exp);
+            return e
+                .mul(Iv::new(self.lo.ln(), self.hi.ln()))
+                .apply(Function::Exp);
         }
         Iv::WHOLE
     }
-    fn apply(self, f: F1) -> Iv {
+    fn apply(self, f: Function) -> Iv {
         use std::f64::consts::{FRAC_PI_2, PI, TAU};
         if self.is_nan() {
             return self;
@@ -487,12 +449,12 @@ impl Iv {
             Iv::new(a.next_down(), b.next_up())
         };
         match f {
-            F1::Sin | F1::Cos => {
+            Function::Sin | Function::Cos => {
                 if self.hi - self.lo >= TAU || !self.lo.is_finite() || !self.hi.is_finite() {
                     return Iv::new(-1.0, 1.0);
                 }
                 // cos has maxima at 2kπ and minima at (2k+1)π; sin(x) = cos(x − π/2).
-                let shift = if f == F1::Sin { FRAC_PI_2 } else { 0.0 };
+                let shift = if f == Function::Sin { FRAC_PI_2 } else { 0.0 };
                 let (a, b) = (self.lo - shift, self.hi - shift);
                 let (ca, cb) = (a.cos(), b.cos());
                 let has = |k0: f64| {
@@ -508,7 +470,7 @@ impl Iv {
                     hi: (hi + w).min(1.0),
                 }
             }
-            F1::Tan => {
+            Function::Tan => {
                 if self.hi - self.lo >= PI || !self.lo.is_finite() || !self.hi.is_finite() {
                     return Iv::WHOLE;
                 }
@@ -519,24 +481,24 @@ impl Iv {
                 }
                 mono(f64::tan)
             }
-            F1::Sinh => mono(f64::sinh),
-            F1::Tanh => mono(f64::tanh),
-            F1::Exp => mono(f64::exp),
-            F1::Log => {
+            Function::Sinh => mono(f64::sinh),
+            Function::Tanh => mono(f64::tanh),
+            Function::Exp => mono(f64::exp),
+            Function::Log => {
                 if self.lo <= 0.0 {
                     Iv::new(f64::NAN, f64::NAN)
                 } else {
                     mono(f64::ln)
                 }
             }
-            F1::Sqrt => {
+            Function::Sqrt => {
                 if self.lo < 0.0 {
                     Iv::new(f64::NAN, f64::NAN)
                 } else {
                     mono(f64::sqrt)
                 }
             }
-            F1::Cosh => {
+            Function::Cosh => {
                 let (a, b) = (self.lo.cosh(), self.hi.cosh());
                 if self.lo <= 0.0 && self.hi >= 0.0 {
                     Iv::new(1.0, a.max(b).next_up())
@@ -544,7 +506,7 @@ impl Iv {
                     Iv::new(a.min(b).next_down(), a.max(b).next_up())
                 }
             }
-            F1::Abs => {
+            Function::Abs => {
                 if self.lo >= 0.0 {
                     self
                 } else if self.hi <= 0.0 {
@@ -556,10 +518,12 @@ impl Iv {
                     }
                 }
             }
-            F1::Sign => Iv {
+            Function::Sign => Iv {
                 lo: sign(self.lo),
                 hi: sign(self.hi),
             },
+            // Built as their own nodes (`Node::Min`, `Node::Max`), never as `Node::F`.
+            Function::Min | Function::Max => Iv::WHOLE,
         }
     }
 }
@@ -842,29 +806,13 @@ fn lower(model: &Model, e: &ast::Expr, signals: Option<&Signals>) -> Result<Node
                 args: args.len(),
                 span: f.span,
             };
-            match args.as_slice() {
-                [a] => {
-                    let g = match f.name.as_str() {
-                        "sin" => F1::Sin,
-                        "cos" => F1::Cos,
-                        "tan" => F1::Tan,
-                        "sinh" => F1::Sinh,
-                        "cosh" => F1::Cosh,
-                        "tanh" => F1::Tanh,
-                        "exp" => F1::Exp,
-                        "log" => F1::Log,
-                        "sqrt" => F1::Sqrt,
-                        "abs" => F1::Abs,
-                        "sign" => F1::Sign,
-                        _ => return Err(unknown()),
-                    };
-                    Node::F(g, rec(a)?)
-                }
-                [a, b] => match f.name.as_str() {
-                    "min" => Node::Min(rec(a)?, rec(b)?),
-                    "max" => Node::Max(rec(a)?, rec(b)?),
-                    _ => return Err(unknown()),
-                },
+            let Some(def) = functions::lookup(&f.name).filter(|d| d.arity == args.len()) else {
+                return Err(unknown());
+            };
+            match (def.function, args.as_slice()) {
+                (Function::Min, [a, b]) => Node::Min(rec(a)?, rec(b)?),
+                (Function::Max, [a, b]) => Node::Max(rec(a)?, rec(b)?),
+                (g, [a]) => Node::F(g, rec(a)?),
                 _ => return Err(unknown()),
             }
         }

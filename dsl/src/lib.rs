@@ -13,6 +13,7 @@ pub mod continuous;
 pub mod derive;
 pub mod diag;
 pub mod eval;
+pub mod functions;
 mod graph;
 pub mod lower;
 pub mod model;

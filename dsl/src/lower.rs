@@ -86,19 +86,9 @@ pub fn lower(model: &Model, e: &ast::Expr, b: &Bindings) -> Result<Expr, Diagnos
         ExprKind::If(..) => return Err(refuse("`if … then … else`")),
         ExprKind::Call(f, args) => {
             let a = rec(&args[0])?;
-            match f.name.as_str() {
-                "sin" => a.sin(),
-                "cos" => a.cos(),
-                "tan" => a.tan(),
-                "sinh" => a.sinh(),
-                "cosh" => a.cosh(),
-                "tanh" => a.tanh(),
-                "exp" => a.exp(),
-                "log" => a.log(),
-                "sqrt" => a.sqrt(),
-                "abs" => a.abs(),
-                "sign" => a.sign(),
-                other => return Err(refuse(&format!("`{other}`"))),
+            match crate::functions::lookup(&f.name).and_then(|d| d.sym) {
+                Some(g) => g(&a),
+                None => return Err(refuse(&format!("`{}`", f.name))),
             }
         }
     })

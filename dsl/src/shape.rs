@@ -72,19 +72,12 @@ fn eval(e: &Expr, index: &HashMap<String, usize>, values: &[f64], x: f64) -> Dua
         }
         ExprKind::Call(f, args) => {
             let a = args.first().map_or(nan, rec);
-            let (v, d) = match f.name.as_str() {
-                "sin" => (a.0.sin(), a.0.cos()),
-                "cos" => (a.0.cos(), -a.0.sin()),
-                "tan" => (a.0.tan(), 1.0 / a.0.cos().powi(2)),
-                "sinh" => (a.0.sinh(), a.0.cosh()),
-                "cosh" => (a.0.cosh(), a.0.sinh()),
-                "tanh" => (a.0.tanh(), 1.0 / a.0.cosh().powi(2)),
-                "exp" => (a.0.exp(), a.0.exp()),
-                "log" => (a.0.ln(), 1.0 / a.0),
-                "sqrt" => (a.0.sqrt(), 0.5 / a.0.sqrt()),
-                "abs" => (a.0.abs(), a.0.signum()),
-                _ => return nan,
+            let Some((eval, slope)) = crate::functions::lookup(&f.name)
+                .and_then(|d| d.slope.map(|slope| (d.eval, slope)))
+            else {
+                return nan;
             };
+            let (v, d) = (eval(a.0, f64::NAN), slope(a.0));
             // A flat argument contributes nothing, even where f' is infinite (sqrt at 0).
             Dual(v, if a.1 == 0.0 { 0.0 } else { d * a.1 })
         }

@@ -380,7 +380,7 @@ impl Checker {
             v: None,
             ty: Ty::Num(None),
         };
-        let Some(&(_, arity)) = FUNCTIONS.iter().find(|(n, _)| *n == f.name) else {
+        let Some(def) = functions::lookup(&f.name) else {
             let mut d = Diagnostic::error(
                 f.span,
                 format!("unknown function `{}`", f.name),
@@ -388,14 +388,19 @@ impl Checker {
             )
             .with_help(format!(
                 "the functions are {}",
-                FUNCTIONS.iter().map(|f| f.0).collect::<Vec<_>>().join(" ")
+                FUNCTIONS
+                    .iter()
+                    .map(|f| f.name)
+                    .collect::<Vec<_>>()
+                    .join(" ")
             ));
-            if let Some(h) = did_you_mean(&f.name, FUNCTIONS.iter().map(|f| f.0)) {
+            if let Some(h) = did_you_mean(&f.name, FUNCTIONS.iter().map(|f| f.name)) {
                 d = d.with_help(h);
             }
             self.diags.push(d);
             return bad;
         };
+        let arity = def.arity;
         if args.len() != arity {
             self.err(
                 e.span,
@@ -425,8 +430,8 @@ impl Checker {
             }
         }
         let x = vals[0].v;
-        let dim = match f.name.as_str() {
-            "min" | "max" => match self.unify(dims[0], dims[1]) {
+        let dim = match def.dim {
+            DimRule::Common => match self.unify(dims[0], dims[1]) {
                 Ok(d) => d,
                 Err(()) => {
                     self.err(
@@ -442,9 +447,9 @@ impl Checker {
                     return bad;
                 }
             },
-            "abs" => dims[0],
-            "sign" => Some(Dim::NONE),
-            "sqrt" => {
+            DimRule::Same => dims[0],
+            DimRule::Pure => Some(Dim::NONE),
+            DimRule::Root => {
                 match dims[0] {
                     None => None,
                     Some(d) => match d.sqrt() {
@@ -460,7 +465,7 @@ impl Checker {
                     },
                 }
             }
-            _ => {
+            DimRule::Dimensionless => {
                 if let Some(d) = dims[0].filter(|d| !d.is_none()) {
                     self.err(
                         args[0].span,
@@ -472,32 +477,8 @@ impl Checker {
                 Some(Dim::NONE)
             }
         };
-        let v = x.map(|x| {
-            let y = vals.get(1).and_then(|v| v.v).unwrap_or(f64::NAN);
-            match f.name.as_str() {
-                "sin" => x.sin(),
-                "cos" => x.cos(),
-                "tan" => x.tan(),
-                "sinh" => x.sinh(),
-                "cosh" => x.cosh(),
-                "tanh" => x.tanh(),
-                "exp" => x.exp(),
-                "log" => x.ln(),
-                "sqrt" => x.sqrt(),
-                "abs" => x.abs(),
-                "sign" => {
-                    if x > 0.0 {
-                        1.0
-                    } else if x < 0.0 {
-                        -1.0
-                    } else {
-                        0.0
-                    }
-                }
-                "min" => x.min(y),
-                _ => x.max(y),
-            }
-        });
+        let y = vals.get(1).and_then(|v| v.v).unwrap_or(f64::NAN);
+        let v = x.map(|x| (def.eval)(x, y));
         if numeric && v.is_some_and(f64::is_nan) {
             self.err(
                 e.span,

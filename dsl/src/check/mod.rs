@@ -42,22 +42,9 @@ pub mod limits {
     pub const MIDPOINTS_WARN: usize = 6;
 }
 
-/// The functions of the expression language, with their arity.
-pub const FUNCTIONS: &[(&str, usize)] = &[
-    ("sin", 1),
-    ("cos", 1),
-    ("tan", 1),
-    ("sinh", 1),
-    ("cosh", 1),
-    ("tanh", 1),
-    ("exp", 1),
-    ("log", 1),
-    ("sqrt", 1),
-    ("abs", 1),
-    ("sign", 1),
-    ("min", 2),
-    ("max", 2),
-];
+/// The functions of the expression language (the one table every stage reads).
+pub use crate::functions::FUNCTIONS;
+use crate::functions::{self, DimRule};
 
 const LINK_FIELDS: &[&str] = &[
     "length",

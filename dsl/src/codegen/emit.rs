@@ -15,6 +15,7 @@ use quote::{format_ident, quote};
 use std::collections::BTreeSet;
 use std::str::FromStr;
 
+use crate::functions::RustSpelling;
 use crate::sym::{Expr, Func, Op, Var, compile};
 
 /// Straight-line code for a list of expressions.
@@ -288,21 +289,16 @@ use quote::ToTokens as _;
 /// An elementary function applied to a simple operand (a temporary, literal or load, so it
 /// may be repeated).
 fn function(f: Func, a: &TokenStream) -> TokenStream {
-    let call = |name: &str| {
-        let name = Ident::new(name, Span::call_site());
-        quote!(f64::#name(#a))
-    };
-    match f {
-        Func::Sin => call("sin"),
-        Func::Cos => call("cos"),
-        Func::Tan => call("tan"),
-        Func::Sinh => call("sinh"),
-        Func::Cosh => call("cosh"),
-        Func::Tanh => call("tanh"),
-        Func::Exp => call("exp"),
-        Func::Log => call("ln"),
-        Func::Abs => call("abs"),
+    match crate::functions::lookup(f.name()).map(|d| d.rust) {
+        Some(RustSpelling::F64(name)) => {
+            let name = Ident::new(name, Span::call_site());
+            quote!(f64::#name(#a))
+        }
         // `f64::signum` maps ±0 to ±1; the language's sign(0) is 0 (as `Func::apply_f64`).
-        Func::Sign => quote!(if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { #a }),
+        Some(RustSpelling::Sign) => {
+            quote!(if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { #a })
+        }
+        // Every symbolic function is a function of the language (tested in `functions`).
+        None => quote!(f64::NAN),
     }
 }

@@ -13,6 +13,7 @@ use std::collections::HashSet;
 use super::emit::float;
 use crate::ast::{BinOp, Expr, ExprKind, UnOp};
 use crate::diag::SourceFile;
+use crate::functions::RustSpelling;
 use crate::model::{Model, Param};
 use crate::units;
 
@@ -268,26 +269,21 @@ fn term(e: &Expr, model: &Model, names: &[Ident]) -> (TokenStream, u8) {
             let a: Vec<TokenStream> = args.iter().map(|x| rec(x, 0)).collect();
             let x = a.first().cloned().unwrap_or_else(|| quote!(f64::NAN));
             let y = a.get(1).cloned().unwrap_or_else(|| quote!(f64::NAN));
-            let tokens = match f.name.as_str() {
-                "sin" => quote!(f64::sin(#x)),
-                "cos" => quote!(f64::cos(#x)),
-                "tan" => quote!(f64::tan(#x)),
-                "sinh" => quote!(f64::sinh(#x)),
-                "cosh" => quote!(f64::cosh(#x)),
-                "tanh" => quote!(f64::tanh(#x)),
-                "exp" => quote!(f64::exp(#x)),
-                "log" => quote!(f64::ln(#x)),
-                "sqrt" => quote!(f64::sqrt(#x)),
-                "abs" => quote!(f64::abs(#x)),
-                "min" => quote!(f64::min(#x, #y)),
-                "max" => quote!(f64::max(#x, #y)),
-                // sign(0) = 0, unlike `f64::signum`.
-                "sign" => quote!({
+            let tokens = match crate::functions::lookup(&f.name).map(|d| (d.rust, d.arity)) {
+                Some((RustSpelling::F64(name), 1)) => {
+                    let name = Ident::new(name, Span::call_site());
+                    quote!(f64::#name(#x))
+                }
+                Some((RustSpelling::F64(name), _)) => {
+                    let name = Ident::new(name, Span::call_site());
+                    quote!(f64::#name(#x, #y))
+                }
+                Some((RustSpelling::Sign, _)) => quote!({
                     let x: f64 = #x;
                     if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { x }
                 }),
                 // The checker refuses unknown functions; NaN keeps this total.
-                _ => quote!(f64::NAN),
+                None => quote!(f64::NAN),
             };
             (tokens, ATOM)
         }
