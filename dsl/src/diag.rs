@@ -13,10 +13,40 @@ pub enum Severity {
     Warning,
 }
 
+/// What kind of problem a diagnostic reports, for callers that treat some differently
+/// (never for the text: that is the message).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Category {
+    /// The text does not follow the grammar (or is not UTF-8).
+    Syntax,
+    /// A name that no definition provides.
+    UnknownName,
+    /// A required statement is missing (`model`, `chain`).
+    MissingStatement,
+    /// A link, actuator or payload that is defined but not in the chain.
+    NotInChain,
+    /// Every other finding: dimensions, values, limits, duplicates, cycles, ….
+    #[default]
+    Model,
+}
+
+impl Category {
+    /// Whether a finding of this kind may be only an echo of a syntax error elsewhere: a
+    /// statement that did not parse defines nothing, so what it defined is unknown, missing
+    /// or unused where the rest of the file refers to it.
+    pub fn may_echo_syntax_error(self) -> bool {
+        matches!(
+            self,
+            Category::UnknownName | Category::MissingStatement | Category::NotInChain
+        )
+    }
+}
+
 /// One message about the model file: what is wrong, where, and what was expected.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
     pub severity: Severity,
+    pub category: Category,
     pub message: String,
     pub span: Span,
     /// Text under the caret; usually what was expected.
@@ -30,6 +60,7 @@ impl Diagnostic {
     pub fn error(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Error,
+            category: Category::Model,
             message: message.into(),
             span,
             label: label.into(),
@@ -42,6 +73,10 @@ impl Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(span, message, label)
         }
+    }
+    pub fn with_category(mut self, category: Category) -> Self {
+        self.category = category;
+        self
     }
     pub fn with_help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());

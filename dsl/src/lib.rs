@@ -22,7 +22,7 @@ mod shape;
 pub mod sym;
 pub mod units;
 
-pub use diag::{Diagnostic, Diagnostics, Severity, SourceFile};
+pub use diag::{Category, Diagnostic, Diagnostics, Severity, SourceFile};
 pub use model::Model;
 
 /// A checked model together with its source (for later diagnostics) and its warnings.
@@ -61,7 +61,8 @@ pub fn load_bytes(name: &str, bytes: &[u8]) -> Result<Loaded, LoadError> {
                 format!("the file is not valid UTF-8 (invalid byte at offset {at})"),
                 "invalid UTF-8 here",
             )
-            .with_help("save the model as UTF-8 text");
+            .with_help("save the model as UTF-8 text")
+            .with_category(Category::Syntax);
             Err(LoadError {
                 source: SourceFile::new(name, text),
                 diagnostics: Diagnostics(vec![d]),
@@ -78,12 +79,10 @@ pub fn load_str(name: &str, text: &str) -> Result<Loaded, LoadError> {
     // Syntax errors in one statement make names defined there unknown elsewhere; report
     // the check's findings only where they do not echo a syntax error.
     if diags.has_errors() {
-        let syntax_only = check_diags.0.into_iter().filter(|d| {
-            !d.message.starts_with("unknown name")
-                && !d.message.contains("is not in the chain")
-                && !d.message.starts_with("missing `model")
-                && !d.message.starts_with("the model has no `chain`")
-        });
+        let syntax_only = check_diags
+            .0
+            .into_iter()
+            .filter(|d| !d.category.may_echo_syntax_error());
         diags.0.extend(syntax_only);
         diags.sort();
         return Err(LoadError {

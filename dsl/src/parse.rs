@@ -78,6 +78,9 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
             Err(e) => diags.push(syntax_error(&e, text, start, src.len())),
         }
     }
+    for d in &mut diags.0 {
+        d.category = crate::diag::Category::Syntax;
+    }
     (file, diags)
 }
 

@@ -32,7 +32,8 @@ impl Checker {
                     "the model has no `chain`",
                     "expected `chain = ground, ACTUATOR, LINK, …`",
                 )
-                .with_help("e.g. `chain = ground, motor, blade, load`"),
+                .with_help("e.g. `chain = ground, motor, blade, load`")
+                .with_category(Category::MissingStatement),
             );
             return None;
         };
@@ -108,7 +109,8 @@ impl Checker {
                             id.span,
                             format!("unknown name `{}` in the chain", id.name),
                             "no link, actuator or payload has this name",
-                        );
+                        )
+                        .with_category(Category::UnknownName);
                         if let Some(h) = did_you_mean(&id.name, declared.iter().map(|d| d.0)) {
                             d = d.with_help(h);
                         }
@@ -170,12 +172,14 @@ impl Checker {
                     Kind::Actuator => "actuator",
                     Kind::Payload => "payload",
                 };
-                self.twice(
-                    *span,
-                    format!("{what} `{name}` is not in the chain"),
-                    "defined but never used",
-                    cspan,
-                    "the chain",
+                self.diags.push(
+                    Diagnostic::error(
+                        *span,
+                        format!("{what} `{name}` is not in the chain"),
+                        "defined but never used",
+                    )
+                    .with_related(cspan, "the chain")
+                    .with_category(Category::NotInChain),
                 );
                 ok = false;
             }

@@ -79,7 +79,8 @@ impl Checker {
                             id.span,
                             format!("unknown name `{}`", id.name),
                             "no parameter, output or input has this name",
-                        );
+                        )
+                        .with_category(Category::UnknownName);
                         let known = self
                             .param_index
                             .keys()
@@ -96,7 +97,8 @@ impl Checker {
                             id.span,
                             format!("unknown name `{}`", id.name),
                             "no parameter has this name",
-                        );
+                        )
+                        .with_category(Category::UnknownName);
                         if id.name == "t" {
                             d = d.with_help("time `t` can only be used inside an experiment");
                         } else if id.name == "x" {

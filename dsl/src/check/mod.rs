@@ -17,7 +17,7 @@ mod signals;
 use params::collect_names;
 
 use crate::ast::{self, BinOp, ExpItem, ExprKind, Field, Ident, Span, StmtKind, UnOp, Value};
-use crate::diag::{Diagnostic, Diagnostics, did_you_mean};
+use crate::diag::{Category, Diagnostic, Diagnostics, did_you_mean};
 use crate::model::*;
 use crate::units::{self, Dim};
 use std::collections::HashMap;
@@ -182,7 +182,8 @@ impl Checker {
                     "missing `model NAME` statement",
                     "expected `model NAME` as the first statement",
                 )
-                .with_help("a .flex file starts with e.g. `model seed_arm`"),
+                .with_help("a .flex file starts with e.g. `model seed_arm`")
+                .with_category(Category::MissingStatement),
             );
         }
 

@@ -122,7 +122,8 @@ impl Checker {
             head.span,
             format!("unknown name `{}`", head.name),
             "no link or actuator has this name",
-        );
+        )
+        .with_category(Category::UnknownName);
         if let Some(h) = did_you_mean(&head.name, known) {
             d = d.with_help(h);
         }

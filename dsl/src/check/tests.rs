@@ -413,3 +413,39 @@ fn inputs_reading_inputs_in_a_cycle_are_an_algebraic_loop() {
         "{e:?}"
     );
 }
+
+#[test]
+fn echoes_of_a_syntax_error_are_dropped_by_category() {
+    use crate::diag::Category;
+    // `param EI 77` does not parse, so `EI` is unknown where the link reads it: an echo.
+    // The wrong dimension of `length` is a finding of its own and stays.
+    let src = with("param EI  = 77 [N*m^2]", "param EI 77 [N*m^2]")
+        .replace("    length = l\n", "    length = l * 1 [kg]\n");
+    let e = load(&src).expect_err("bad");
+    let kinds: Vec<(Category, &str)> = e
+        .diagnostics
+        .0
+        .iter()
+        .map(|d| (d.category, d.message.as_str()))
+        .collect();
+    assert_eq!(kinds.len(), 2, "{kinds:?}");
+    assert_eq!(kinds[0].0, Category::Syntax, "{kinds:?}");
+    assert_eq!(
+        kinds[1],
+        (
+            Category::Model,
+            "`length` must have dimension m, found kg*m"
+        )
+    );
+    // Without the syntax error the unknown name is reported, with its category.
+    let src = with("    EI = EI\n", "    EI = EJ\n");
+    let e = load(&src).expect_err("bad");
+    let d = &e.diagnostics.0[0];
+    assert_eq!(
+        (d.category, d.message.as_str()),
+        (Category::UnknownName, "unknown name `EJ`")
+    );
+    assert!(
+        Category::UnknownName.may_echo_syntax_error() && !Category::Model.may_echo_syntax_error()
+    );
+}
