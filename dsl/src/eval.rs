@@ -1,6 +1,9 @@
 //! Experiment stage: numeric evaluation of an experiment's input expressions (functions of
 //! the time `t`) and location of their discontinuities, for the simulator.
 //!
+//! [`TimeFn`] is one expression of `t`; [`InputLaws`] is every input law of an experiment
+//! together, which may also read the model's outputs (a closed loop) and other inputs.
+//!
 //! An expression is compiled once ([`TimeFn::compile`]): parameters become their SI values,
 //! units their SI factors, conditions evaluate to 1 (true) or 0 (false). Nothing here
 //! panics; unknown names or functions (which the check stage already refuses) are typed
@@ -24,6 +27,7 @@
 //! beyond the refinement budget (a tangency of g with 0 is, correctly, not a switch).
 
 use crate::ast::{self, BinOp, ExprKind, UnOp};
+use crate::functions::{self, Function, sign};
 use crate::model::Model;
 use crate::units;
 
@@ -42,21 +46,13 @@ pub enum EvalError {
     },
     #[error("number `{text}` cannot be read")]
     BadNumber { text: String, span: ast::Span },
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum F1 {
-    Sin,
-    Cos,
-    Tan,
-    Sinh,
-    Cosh,
-    Tanh,
-    Exp,
-    Log,
-    Sqrt,
-    Abs,
-    Sign,
+    #[error("`{name}` names both a parameter and a signal")]
+    Ambiguous { name: String, span: ast::Span },
+    /// An input law that reads itself through other inputs; `path` is `a → b → a`.
+    #[error("algebraic loop: {path}")]
+    AlgebraicLoop { path: String, span: ast::Span },
+    #[error("the experiment gives {found} input expression(s) for {expected} input(s)")]
+    InputCount { expected: usize, found: usize },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,6 +69,10 @@ enum Cmp {
 enum Node {
     Const(f64),
     T,
+    /// Output `k` of the model (input laws only).
+    Y(usize),
+    /// Input `j`'s value, from its own law (input laws only).
+    U(usize),
     Neg(Box<Node>),
     Not(Box<Node>),
     Add(Box<Node>, Box<Node>),
@@ -84,9 +84,23 @@ enum Node {
     And(Box<Node>, Box<Node>),
     Or(Box<Node>, Box<Node>),
     If(Box<Node>, Box<Node>, Box<Node>),
-    F(F1, Box<Node>),
+    F(Function, Box<Node>),
     Min(Box<Node>, Box<Node>),
     Max(Box<Node>, Box<Node>),
+}
+
+/// What an expression reads: the time, the outputs and the inputs computed so far.
+#[derive(Clone, Copy)]
+struct Env<'a> {
+    t: f64,
+    y: &'a [f64],
+    u: &'a [f64],
+}
+
+impl Env<'_> {
+    fn time(t: f64) -> Env<'static> {
+        Env { t, y: &[], u: &[] }
+    }
 }
 
 /// A compiled expression of `t`.
@@ -97,34 +111,31 @@ pub struct TimeFn {
     switching: Vec<Node>,
 }
 
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        x
-    }
-}
-
 fn truth(b: bool) -> f64 {
     if b { 1.0 } else { 0.0 }
 }
 
 impl Node {
-    fn eval(&self, t: f64) -> f64 {
+    /// The value at time `t`, for an expression of `t` only.
+    fn at(&self, t: f64) -> f64 {
+        self.eval(&Env::time(t))
+    }
+
+    fn eval(&self, env: &Env) -> f64 {
         match self {
             Node::Const(c) => *c,
-            Node::T => t,
-            Node::Neg(a) => -a.eval(t),
-            Node::Not(a) => truth(a.eval(t) == 0.0),
-            Node::Add(a, b) => a.eval(t) + b.eval(t),
-            Node::Sub(a, b) => a.eval(t) - b.eval(t),
-            Node::Mul(a, b) => a.eval(t) * b.eval(t),
-            Node::Div(a, b) => a.eval(t) / b.eval(t),
-            Node::Pow(a, b) => pow(a.eval(t), b.eval(t)),
+            Node::T => env.t,
+            Node::Y(k) => env.y.get(*k).copied().unwrap_or(f64::NAN),
+            Node::U(j) => env.u.get(*j).copied().unwrap_or(f64::NAN),
+            Node::Neg(a) => -a.eval(env),
+            Node::Not(a) => truth(a.eval(env) == 0.0),
+            Node::Add(a, b) => a.eval(env) + b.eval(env),
+            Node::Sub(a, b) => a.eval(env) - b.eval(env),
+            Node::Mul(a, b) => a.eval(env) * b.eval(env),
+            Node::Div(a, b) => a.eval(env) / b.eval(env),
+            Node::Pow(a, b) => pow(a.eval(env), b.eval(env)),
             Node::Cmp(op, a, b) => {
-                let (x, y) = (a.eval(t), b.eval(t));
+                let (x, y) = (a.eval(env), b.eval(env));
                 truth(match op {
                     Cmp::Lt => x < y,
                     Cmp::Le => x <= y,
@@ -134,53 +145,54 @@ impl Node {
                     Cmp::Ne => x != y,
                 })
             }
-            Node::And(a, b) => truth(a.eval(t) != 0.0 && b.eval(t) != 0.0),
-            Node::Or(a, b) => truth(a.eval(t) != 0.0 || b.eval(t) != 0.0),
+            Node::And(a, b) => truth(a.eval(env) != 0.0 && b.eval(env) != 0.0),
+            Node::Or(a, b) => truth(a.eval(env) != 0.0 || b.eval(env) != 0.0),
             Node::If(c, a, b) => {
-                if c.eval(t) != 0.0 {
-                    a.eval(t)
+                if c.eval(env) != 0.0 {
+                    a.eval(env)
                 } else {
-                    b.eval(t)
+                    b.eval(env)
                 }
             }
-            Node::F(f, a) => apply(*f, a.eval(t)),
-            Node::Min(a, b) => a.eval(t).min(b.eval(t)),
-            Node::Max(a, b) => a.eval(t).max(b.eval(t)),
+            Node::F(f, a) => (f.def().eval)(a.eval(env), f64::NAN),
+            Node::Min(a, b) => a.eval(env).min(b.eval(env)),
+            Node::Max(a, b) => a.eval(env).max(b.eval(env)),
         }
     }
 
     /// Whether the value depends on `t` on an open interval around `t` where no switching
     /// function changes sign: conditions, `sign` and the unselected sides of `if`, `min`,
-    /// `max` are constant there.
-    fn varies_near(&self, t: f64) -> bool {
+    /// `max` are constant there. An output varies; input `j` varies where `varies_u[j]`.
+    fn varies_near(&self, env: &Env, varies_u: &[bool]) -> bool {
         match self {
             Node::Const(_) => false,
-            Node::T => true,
-            Node::Neg(a) => a.varies_near(t),
+            Node::T | Node::Y(_) => true,
+            Node::U(j) => varies_u.get(*j).copied().unwrap_or(true),
+            Node::Neg(a) => a.varies_near(env, varies_u),
             Node::Not(_) | Node::Cmp(..) | Node::And(..) | Node::Or(..) => false,
             Node::Add(a, b)
             | Node::Sub(a, b)
             | Node::Mul(a, b)
             | Node::Div(a, b)
-            | Node::Pow(a, b) => a.varies_near(t) || b.varies_near(t),
+            | Node::Pow(a, b) => a.varies_near(env, varies_u) || b.varies_near(env, varies_u),
             Node::If(c, a, b) => {
-                if c.eval(t) != 0.0 {
-                    a.varies_near(t)
+                if c.eval(env) != 0.0 {
+                    a.varies_near(env, varies_u)
                 } else {
-                    b.varies_near(t)
+                    b.varies_near(env, varies_u)
                 }
             }
-            Node::F(F1::Sign, _) => false,
-            Node::F(_, a) => a.varies_near(t),
+            Node::F(Function::Sign, _) => false,
+            Node::F(_, a) => a.varies_near(env, varies_u),
             Node::Min(a, b) | Node::Max(a, b) => {
                 let pick_a = match self {
-                    Node::Min(..) => a.eval(t) <= b.eval(t),
-                    _ => a.eval(t) >= b.eval(t),
+                    Node::Min(..) => a.eval(env) <= b.eval(env),
+                    _ => a.eval(env) >= b.eval(env),
                 };
                 if pick_a {
-                    a.varies_near(t)
+                    a.varies_near(env, varies_u)
                 } else {
-                    b.varies_near(t)
+                    b.varies_near(env, varies_u)
                 }
             }
         }
@@ -188,10 +200,10 @@ impl Node {
 
     fn collect_switching(&self, out: &mut Vec<Node>) {
         match self {
-            Node::Const(_) | Node::T => {}
+            Node::Const(_) | Node::T | Node::Y(_) | Node::U(_) => {}
             Node::Neg(a) | Node::Not(a) => a.collect_switching(out),
             Node::F(f, a) => {
-                if matches!(f, F1::Sign | F1::Abs) {
+                if matches!(f, Function::Sign | Function::Abs) {
                     out.push((**a).clone());
                 }
                 a.collect_switching(out);
@@ -224,6 +236,8 @@ impl Node {
         match self {
             Node::Const(c) => Iv::point(*c),
             Node::T => iv,
+            // Switching functions are located only when they are functions of t alone.
+            Node::Y(_) | Node::U(_) => Iv::WHOLE,
             Node::Neg(a) => a.enclose(iv).neg(),
             Node::Not(a) => a.enclose(iv).not(),
             Node::Add(a, b) => a.enclose(iv).add(b.enclose(iv)),
@@ -289,22 +303,6 @@ fn pow(x: f64, y: f64) -> f64 {
         x.powi(y as i32)
     } else {
         x.powf(y)
-    }
-}
-
-fn apply(f: F1, x: f64) -> f64 {
-    match f {
-        F1::Sin => x.sin(),
-        F1::Cos => x.cos(),
-        F1::Tan => x.tan(),
-        F1::Sinh => x.sinh(),
-        F1::Cosh => x.cosh(),
-        F1::Tanh => x.tanh(),
-        F1::Exp => x.exp(),
-        F1::Log => x.ln(),
-        F1::Sqrt => x.sqrt(),
-        F1::Abs => x.abs(),
-        F1::Sign => sign(x),
     }
 }
 
@@ -435,11 +433,13 @@ impl Iv {
         }
         if self.lo > 0.0 {
             // x^y = exp(y ln x), monotone in each argument on x > 0.
-            return e.mul(Iv::new(self.lo.ln(), self.hi.ln())).apply(F1::Exp);
+            return e
+                .mul(Iv::new(self.lo.ln(), self.hi.ln()))
+                .apply(Function::Exp);
         }
         Iv::WHOLE
     }
-    fn apply(self, f: F1) -> Iv {
+    fn apply(self, f: Function) -> Iv {
         use std::f64::consts::{FRAC_PI_2, PI, TAU};
         if self.is_nan() {
             return self;
@@ -449,12 +449,12 @@ impl Iv {
             Iv::new(a.next_down(), b.next_up())
         };
         match f {
-            F1::Sin | F1::Cos => {
+            Function::Sin | Function::Cos => {
                 if self.hi - self.lo >= TAU || !self.lo.is_finite() || !self.hi.is_finite() {
                     return Iv::new(-1.0, 1.0);
                 }
                 // cos has maxima at 2kπ and minima at (2k+1)π; sin(x) = cos(x − π/2).
-                let shift = if f == F1::Sin { FRAC_PI_2 } else { 0.0 };
+                let shift = if f == Function::Sin { FRAC_PI_2 } else { 0.0 };
                 let (a, b) = (self.lo - shift, self.hi - shift);
                 let (ca, cb) = (a.cos(), b.cos());
                 let has = |k0: f64| {
@@ -470,7 +470,7 @@ impl Iv {
                     hi: (hi + w).min(1.0),
                 }
             }
-            F1::Tan => {
+            Function::Tan => {
                 if self.hi - self.lo >= PI || !self.lo.is_finite() || !self.hi.is_finite() {
                     return Iv::WHOLE;
                 }
@@ -481,24 +481,24 @@ impl Iv {
                 }
                 mono(f64::tan)
             }
-            F1::Sinh => mono(f64::sinh),
-            F1::Tanh => mono(f64::tanh),
-            F1::Exp => mono(f64::exp),
-            F1::Log => {
+            Function::Sinh => mono(f64::sinh),
+            Function::Tanh => mono(f64::tanh),
+            Function::Exp => mono(f64::exp),
+            Function::Log => {
                 if self.lo <= 0.0 {
                     Iv::new(f64::NAN, f64::NAN)
                 } else {
                     mono(f64::ln)
                 }
             }
-            F1::Sqrt => {
+            Function::Sqrt => {
                 if self.lo < 0.0 {
                     Iv::new(f64::NAN, f64::NAN)
                 } else {
                     mono(f64::sqrt)
                 }
             }
-            F1::Cosh => {
+            Function::Cosh => {
                 let (a, b) = (self.lo.cosh(), self.hi.cosh());
                 if self.lo <= 0.0 && self.hi >= 0.0 {
                     Iv::new(1.0, a.max(b).next_up())
@@ -506,7 +506,7 @@ impl Iv {
                     Iv::new(a.min(b).next_down(), a.max(b).next_up())
                 }
             }
-            F1::Abs => {
+            Function::Abs => {
                 if self.lo >= 0.0 {
                     self
                 } else if self.hi <= 0.0 {
@@ -518,10 +518,12 @@ impl Iv {
                     }
                 }
             }
-            F1::Sign => Iv {
+            Function::Sign => Iv {
                 lo: sign(self.lo),
                 hi: sign(self.hi),
             },
+            // Built as their own nodes (`Node::Min`, `Node::Max`), never as `Node::F`.
+            Function::Min | Function::Max => Iv::WHOLE,
         }
     }
 }
@@ -549,63 +551,88 @@ const BUDGET: usize = 200_000;
 impl TimeFn {
     /// Compile an expression of `t` at the model's parameter values (SI).
     pub fn compile(model: &Model, e: &ast::Expr) -> Result<TimeFn, EvalError> {
-        let root = lower(model, e)?;
+        Ok(TimeFn::from_root(lower(model, e, None)?))
+    }
+
+    /// An expression of `t` alone (no output or input nodes).
+    fn from_root(root: Node) -> TimeFn {
         let mut switching = Vec::new();
         root.collect_switching(&mut switching);
         // A switching function that does not involve t never switches.
-        switching.retain(contains_t);
-        switching.dedup();
-        Ok(TimeFn { root, switching })
+        let switching = time_switching(switching);
+        TimeFn { root, switching }
     }
 
     /// The value at time `t` (conditions are 1 or 0).
     pub fn eval(&self, t: f64) -> f64 {
-        self.root.eval(t)
+        self.root.at(t)
     }
 
     /// Whether the expression is constant on the open interval around `t` bounded by the
     /// nearest switches (so `t` must not be a switch time itself).
     pub fn constant_near(&self, t: f64) -> bool {
-        !self.root.varies_near(t)
+        !self.root.varies_near(&Env::time(t), &[])
     }
 
     /// Every time in the open interval (t0, t1) where the expression may switch, ascending,
     /// without duplicates (see the module docs for how they are found).
     pub fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
-        let mut out = Vec::new();
-        if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
-            return out;
-        }
-        for g in &self.switching {
-            roots(g, t0, t1, &mut out);
-        }
-        out.sort_by(f64::total_cmp);
-        // A zero of g that falls exactly on a sample point of the search shows up as two
-        // state changes one ulp apart (−1 → 0 → 1): one switch. Likewise a switch within a
-        // few ulps of an end of the window is at the end.
-        let close = |a: f64, b: f64| (b - a).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
-        let span = t0.abs().max(t1.abs());
-        let mut merged: Vec<f64> = Vec::with_capacity(out.len());
-        for t in out {
-            let at_end = (t - t0).abs() <= 4.0 * f64::EPSILON * span
-                || (t1 - t).abs() <= 4.0 * f64::EPSILON * span;
-            if at_end || !(t > t0 && t < t1) {
-                continue;
-            }
-            match merged.last() {
-                Some(&p) if close(p, t) => {}
-                _ => merged.push(t),
-            }
-        }
-        merged
+        switches(&self.switching, t0, t1)
     }
 }
 
-fn contains_t(n: &Node) -> bool {
+/// The switching functions that vary with time and read nothing else, without duplicates.
+fn time_switching(all: Vec<Node>) -> Vec<Node> {
+    let mut out: Vec<Node> = Vec::with_capacity(all.len());
+    for g in all {
+        if contains(&g, &|n| matches!(n, Node::T))
+            && !contains(&g, &|n| matches!(n, Node::Y(_) | Node::U(_)))
+            && !out.contains(&g)
+        {
+            out.push(g);
+        }
+    }
+    out
+}
+
+/// Every zero of the switching functions in the open interval (t0, t1), ascending, merged.
+fn switches(switching: &[Node], t0: f64, t1: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
+        return out;
+    }
+    for g in switching {
+        roots(g, t0, t1, &mut out);
+    }
+    out.sort_by(f64::total_cmp);
+    // A zero of g that falls exactly on a sample point of the search shows up as two
+    // state changes one ulp apart (−1 → 0 → 1): one switch. Likewise a switch within a
+    // few ulps of an end of the window is at the end.
+    let close = |a: f64, b: f64| (b - a).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
+    let span = t0.abs().max(t1.abs());
+    let mut merged: Vec<f64> = Vec::with_capacity(out.len());
+    for t in out {
+        let at_end = (t - t0).abs() <= 4.0 * f64::EPSILON * span
+            || (t1 - t).abs() <= 4.0 * f64::EPSILON * span;
+        if at_end || !(t > t0 && t < t1) {
+            continue;
+        }
+        match merged.last() {
+            Some(&p) if close(p, t) => {}
+            _ => merged.push(t),
+        }
+    }
+    merged
+}
+
+/// Whether some node of the tree satisfies `leaf`.
+fn contains(n: &Node, leaf: &dyn Fn(&Node) -> bool) -> bool {
+    if leaf(n) {
+        return true;
+    }
     match n {
-        Node::Const(_) => false,
-        Node::T => true,
-        Node::Neg(a) | Node::Not(a) | Node::F(_, a) => contains_t(a),
+        Node::Const(_) | Node::T | Node::Y(_) | Node::U(_) => false,
+        Node::Neg(a) | Node::Not(a) | Node::F(_, a) => contains(a, leaf),
         Node::Add(a, b)
         | Node::Sub(a, b)
         | Node::Mul(a, b)
@@ -615,8 +642,31 @@ fn contains_t(n: &Node) -> bool {
         | Node::And(a, b)
         | Node::Or(a, b)
         | Node::Min(a, b)
-        | Node::Max(a, b) => contains_t(a) || contains_t(b),
-        Node::If(c, a, b) => contains_t(c) || contains_t(a) || contains_t(b),
+        | Node::Max(a, b) => contains(a, leaf) || contains(b, leaf),
+        Node::If(c, a, b) => contains(c, leaf) || contains(a, leaf) || contains(b, leaf),
+    }
+}
+
+/// The tree with every `U(j)` replaced by `by(j)`.
+fn substitute_u(n: &Node, by: &dyn Fn(usize) -> Node) -> Node {
+    let r = |a: &Node| Box::new(substitute_u(a, by));
+    match n {
+        Node::U(j) => by(*j),
+        Node::Const(_) | Node::T | Node::Y(_) => n.clone(),
+        Node::Neg(a) => Node::Neg(r(a)),
+        Node::Not(a) => Node::Not(r(a)),
+        Node::F(f, a) => Node::F(*f, r(a)),
+        Node::Add(a, b) => Node::Add(r(a), r(b)),
+        Node::Sub(a, b) => Node::Sub(r(a), r(b)),
+        Node::Mul(a, b) => Node::Mul(r(a), r(b)),
+        Node::Div(a, b) => Node::Div(r(a), r(b)),
+        Node::Pow(a, b) => Node::Pow(r(a), r(b)),
+        Node::Cmp(op, a, b) => Node::Cmp(*op, r(a), r(b)),
+        Node::And(a, b) => Node::And(r(a), r(b)),
+        Node::Or(a, b) => Node::Or(r(a), r(b)),
+        Node::Min(a, b) => Node::Min(r(a), r(b)),
+        Node::Max(a, b) => Node::Max(r(a), r(b)),
+        Node::If(c, a, b) => Node::If(r(c), r(a), r(b)),
     }
 }
 
@@ -629,7 +679,7 @@ fn roots(g: &Node, t0: f64, t1: f64, out: &mut Vec<f64>) {
     // bracketing above it visits at most 2^(BRACKET_DEPTH+1) intervals.
     let mut budget = BUDGET;
     // Depth-first, left to right, so the times come out ascending.
-    let mut stack = vec![(t0, t1, g.eval(t0), g.eval(t1))];
+    let mut stack = vec![(t0, t1, g.at(t0), g.at(t1))];
     while let Some((a, b, ga, gb)) = stack.pop() {
         let w = b - a;
         let (sa, sb) = (state(ga), state(gb));
@@ -657,7 +707,7 @@ fn roots(g: &Node, t0: f64, t1: f64, out: &mut Vec<f64>) {
             continue;
         }
         let m = 0.5 * (a + b);
-        let gm = g.eval(m);
+        let gm = g.at(m);
         stack.push((m, b, gm, gb));
         stack.push((a, m, ga, gm));
     }
@@ -672,7 +722,7 @@ fn bisect(g: &Node, mut a: f64, mut b: f64, ga: f64) -> f64 {
         if m <= a || m >= b {
             return b;
         }
-        if state(g.eval(m)) == sa {
+        if state(g.at(m)) == sa {
             a = m;
         } else {
             b = m;
@@ -680,8 +730,11 @@ fn bisect(g: &Node, mut a: f64, mut b: f64, ga: f64) -> f64 {
     }
 }
 
-fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
-    let rec = |x: &ast::Expr| lower(model, x).map(Box::new);
+/// Output and input names of an input law, as nodes.
+type Signals = std::collections::HashMap<String, Node>;
+
+fn lower(model: &Model, e: &ast::Expr, signals: Option<&Signals>) -> Result<Node, EvalError> {
+    let rec = |x: &ast::Expr| lower(model, x, signals).map(Box::new);
     Ok(match &e.kind {
         ExprKind::Num(s) => match s.parse::<f64>() {
             Ok(v) => Node::Const(v),
@@ -695,9 +748,16 @@ fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
         ExprKind::Name(id) => match id.name.as_str() {
             "t" => Node::T,
             "pi" => Node::Const(std::f64::consts::PI),
-            n => match model.param_index(n) {
-                Some(i) => Node::Const(model.params[i].value),
-                None => {
+            n => match (model.param_index(n), signals.and_then(|s| s.get(n))) {
+                (Some(_), Some(_)) => {
+                    return Err(EvalError::Ambiguous {
+                        name: n.to_string(),
+                        span: id.span,
+                    });
+                }
+                (None, Some(node)) => node.clone(),
+                (Some(i), None) => Node::Const(model.params[i].value),
+                (None, None) => {
                     return Err(EvalError::UnknownName {
                         name: n.to_string(),
                         span: id.span,
@@ -746,34 +806,21 @@ fn lower(model: &Model, e: &ast::Expr) -> Result<Node, EvalError> {
                 args: args.len(),
                 span: f.span,
             };
-            match args.as_slice() {
-                [a] => {
-                    let g = match f.name.as_str() {
-                        "sin" => F1::Sin,
-                        "cos" => F1::Cos,
-                        "tan" => F1::Tan,
-                        "sinh" => F1::Sinh,
-                        "cosh" => F1::Cosh,
-                        "tanh" => F1::Tanh,
-                        "exp" => F1::Exp,
-                        "log" => F1::Log,
-                        "sqrt" => F1::Sqrt,
-                        "abs" => F1::Abs,
-                        "sign" => F1::Sign,
-                        _ => return Err(unknown()),
-                    };
-                    Node::F(g, rec(a)?)
-                }
-                [a, b] => match f.name.as_str() {
-                    "min" => Node::Min(rec(a)?, rec(b)?),
-                    "max" => Node::Max(rec(a)?, rec(b)?),
-                    _ => return Err(unknown()),
-                },
+            let Some(def) = functions::lookup(&f.name).filter(|d| d.arity == args.len()) else {
+                return Err(unknown());
+            };
+            match (def.function, args.as_slice()) {
+                (Function::Min, [a, b]) => Node::Min(rec(a)?, rec(b)?),
+                (Function::Max, [a, b]) => Node::Max(rec(a)?, rec(b)?),
+                (g, [a]) => Node::F(g, rec(a)?),
                 _ => return Err(unknown()),
             }
         }
     })
 }
+
+mod laws;
+pub use laws::{Affine, InputLaws};
 
 #[cfg(test)]
 mod tests;
