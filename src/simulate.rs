@@ -18,7 +18,7 @@
 
 use flexdyn_dsl::ast::Span;
 use flexdyn_dsl::derive::{self, Derived};
-use flexdyn_dsl::eval::TimeFn;
+use flexdyn_dsl::eval::{InputLaws, TimeFn};
 use flexdyn_dsl::model::{Experiment, Input, Model, Output, Signal};
 use flexdyn_dsl::sym::{Env, Expr, Tape, compile};
 use flexdyn_dsl::{Diagnostic, Diagnostics};
@@ -89,27 +89,53 @@ pub struct Run {
     pub record: Record,
 }
 
-/// The experiment's input expressions, compiled.
+/// The experiment's input laws, compiled: functions of time, or feedback laws of the
+/// outputs (and of other inputs), evaluated continuously.
 #[derive(Clone, Debug)]
-pub struct ExperimentInputs(Vec<TimeFn>);
+pub struct ExperimentInputs(InputLaws);
 
 impl ExperimentInputs {
     /// Compile an experiment's input laws at the model's parameter values.
     pub fn new(model: &Model, e: &Experiment) -> Result<Self, Failure> {
-        let fns = e
-            .inputs
-            .iter()
-            .map(|x| {
-                TimeFn::compile(model, x).map_err(|err| {
-                    Failure::from(Diagnostic::error(x.span, err.to_string(), "here"))
-                })
+        InputLaws::compile(model, e)
+            .map(ExperimentInputs)
+            .map_err(|err| {
+                let span = e.inputs.first().map_or(e.span, |x| x.span);
+                Failure::from(Diagnostic::error(span, err.to_string(), "here"))
             })
-            .collect::<Result<_, _>>()?;
-        Ok(ExperimentInputs(fns))
+    }
+
+    /// The compiled laws.
+    pub fn laws(&self) -> &InputLaws {
+        &self.0
     }
 }
 
 impl sim::Inputs for ExperimentInputs {
+    fn count(&self) -> usize {
+        self.0.count()
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        self.0.eval(t, &[], out);
+    }
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+        self.0.switches(t0, t1)
+    }
+    fn constant_near(&self, t: f64) -> bool {
+        self.0.constant_near(t)
+    }
+    fn reads_outputs(&self) -> bool {
+        self.0.reads_outputs()
+    }
+    fn eval_closed(&self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.0.eval(t, y, out);
+    }
+}
+
+/// The open-loop part u₀(t) of an affine feedback law, as inputs of the exact propagator.
+struct OpenLoop(Vec<TimeFn>);
+
+impl sim::Inputs for OpenLoop {
     fn count(&self) -> usize {
         self.0.len()
     }
@@ -185,9 +211,50 @@ pub fn run(
             let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
                 .map_err(|e| Failure::Numeric(e.to_string()))?;
             let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
-            let lin = LinearSim::new(&sys, LinearOptions::default()).map_err(Failure::from)?;
-            lin.run(&inputs, &q0, &qd0, grid, progress, observe)
-                .map_err(Failure::from)?
+            let lin = LinearSim::new(&sys, LinearOptions::default())?;
+            if !inputs.0.reads_outputs() {
+                lin.run(&inputs, &q0, &qd0, grid, progress, observe)?
+            } else if let Some(affine) = inputs.0.affine() {
+                // u = u₀(t) + F y: the closed loop is linear, and propagated exactly.
+                let f = DMatrix::from_fn(affine.f.len(), model.outputs.len(), |j, i| {
+                    affine.f[j].get(i).copied().unwrap_or(0.0)
+                });
+                notes.push(
+                    "the feedback law is affine in the outputs: the closed loop is propagated \
+                     exactly"
+                        .into(),
+                );
+                lin.with_feedback(&f)?.run(
+                    &OpenLoop(affine.u0),
+                    &q0,
+                    &qd0,
+                    grid,
+                    progress,
+                    observe,
+                )?
+            } else {
+                let mut options = NonlinearOptions::default();
+                if let Some(t) = settings.tolerances {
+                    options.tol = t;
+                }
+                notes.push(format!(
+                    "the feedback law is not affine in the outputs: the linear model is \
+                     integrated to rtol {:e}, atol {:e}",
+                    options.tol.rtol, options.tol.atol
+                ));
+                let mech = LinearMechanics::new(&sys);
+                sim::nonlinear::run(
+                    &mech,
+                    &[],
+                    &inputs,
+                    &q0,
+                    &qd0,
+                    grid,
+                    options,
+                    progress,
+                    observe,
+                )?
+            }
         }
         Mode::Nonlinear => {
             let mech = TapeMechanics::new(model)?;
