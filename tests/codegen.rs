@@ -11,6 +11,7 @@ use flexdyn::nalgebra::{DMatrix, SVector};
 use flexdyn::runtime::model::{MechanicalModel, ModelError};
 
 flexdyn::model!("examples/seed_arm.flex");
+flexdyn::model!("examples/seed_arm_pd.flex");
 flexdyn::model!("examples/two_link.flex");
 flexdyn::model!("examples/harmonic_drive.flex");
 flexdyn::model!("examples/seed_rigid.flex");
@@ -338,10 +339,15 @@ fn check_against_pipeline(
 /// command line's linear model: 1e-12 relative, 1e-10 for assumed modes.
 #[test]
 fn generated_linear_models_equal_the_pipeline_for_every_example() {
-    let cases: [(&str, &dyn MechanicalModel, f64); 13] = [
+    let cases: [(&str, &dyn MechanicalModel, f64); 14] = [
         (
             "examples/seed_arm.flex",
             &seed_arm::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_arm_pd.flex",
+            &seed_arm_pd::Params::default(),
             1e-12,
         ),
         (
@@ -670,4 +676,65 @@ fn continuous_names_sizes_and_poles() {
     for (g, w) in got.iter().zip(&want) {
         assert!((g - w).norm() <= 1e-9 * (1.0 + w.norm()), "{g} vs {w}");
     }
+}
+
+/// The largest difference between two records, relative to each output's peak.
+fn record_difference(a: &flexdyn::runtime::sim::Record, b: &flexdyn::runtime::sim::Record) -> f64 {
+    assert_eq!(a.t, b.t, "sample times");
+    let mut worst = 0.0f64;
+    for (x, y) in a.y.iter().chain(&a.u).zip(b.y.iter().chain(&b.u)) {
+        let peak = y.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+        let d = x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        worst = worst.max(d / peak);
+    }
+    worst
+}
+
+/// A generated experiment simulated from generated code is the file's run: the bang-bang
+/// (switch times found by scanning the generated switching functions, propagated exactly)
+/// to 1e-9, and the PD loop (integrated from the generated law at rtol 1e-10) to 1e-6 of
+/// the file's run (the affine law, propagated exactly as A + B F C).
+#[test]
+fn generated_experiments_run_as_the_file_does() {
+    use flexdyn::simulate::{self, Mode};
+    use flexdyn::runtime::sim::experiment::Experiment;
+    let file = |path: &str| load_text(path, &file_text(path));
+    assert!(seed_arm::LINEAR_BY_DEFAULT && seed_arm_pd::LINEAR_BY_DEFAULT);
+    assert!(!two_link::LINEAR_BY_DEFAULT && !harmonic_drive::LINEAR_BY_DEFAULT);
+
+    let p = seed_arm::Params::default();
+    let bang = seed_arm::experiments::BangBang(p);
+    assert_eq!((bang.name(), bang.grid().count), ("bang_bang", 2001));
+    let generated = simulate::run_generated(&p, &bang, Mode::Linear).expect("generated run");
+    let cli = simulate::run(&file("examples/seed_arm.flex"), &Default::default(), &mut |_| {}, None)
+        .expect("file run");
+    let d = record_difference(&generated, &cli.record);
+    assert!(d <= 1e-9, "bang-bang differs by {d:e}");
+
+    let p = seed_arm_pd::Params::default();
+    let hold = seed_arm_pd::experiments::Hold(p);
+    assert!(hold.reads_outputs() && !hold.piecewise_constant());
+    let tol = flexdyn::runtime::sim::ode::Tolerances {
+        rtol: 1e-10,
+        atol: 1e-12,
+    };
+    let generated = simulate::run_mechanical(
+        &p,
+        &flexdyn::runtime::sim::experiment::Laws(&hold),
+        hold.grid(),
+        Mode::Linear,
+        Some(tol),
+        None,
+        &mut |_| {},
+        None,
+    )
+    .expect("generated closed loop");
+    let settings = simulate::Settings {
+        experiment: Some("hold".into()),
+        ..Default::default()
+    };
+    let cli = simulate::run(&file("examples/seed_arm_pd.flex"), &settings, &mut |_| {}, None)
+        .expect("file run");
+    let d = record_difference(&generated, &cli.record);
+    assert!(d <= 1e-6, "PD loop differs by {d:e}");
 }
