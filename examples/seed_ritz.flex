@@ -1,5 +1,5 @@
-# The seed's arm by one polynomial Rayleigh–Ritz element of degree 5 (chapter V, done
-# right: the rigid rotation is its own coordinate, the shapes start with w(0) = w'(0) = 0).
+# The seed's arm by one polynomial Rayleigh–Ritz element of degree 5: any quintic with
+# w(0) = w'(0) = 0 (4 shapes); the seed's chapter V basis is `moment_free_tip = true`.
 model seed_ritz
 param l   = 1.61 [m]
 param e   = 0.005 [m]

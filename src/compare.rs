@@ -62,7 +62,24 @@ pub fn schedule() -> Vec<(&'static str, Discretization)> {
     };
     let mut v: Vec<(&str, Discretization)> = (1..=6).map(|n| ("lumped", lumped(n))).collect();
     v.extend([1, 2, 3, 4, 6, 8].map(|n| ("modes", Discretization::Modes(n))));
-    v.extend([3, 4, 5, 6, 8, 10].map(|d| ("ritz", Discretization::RitzDegree(d))));
+    v.extend([3, 4, 5, 6, 8, 10].map(|degree| {
+        (
+            "ritz",
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip: false,
+            },
+        )
+    }));
+    // The seed's chapter V basis (w''(l) = 0 imposed as well) done right: one row, beside
+    // the seed's printed figures for the same quintic.
+    v.push((
+        "ritz (moment-free tip)",
+        Discretization::RitzDegree {
+            degree: 5,
+            moment_free_tip: true,
+        },
+    ));
     v.extend([1, 2, 4, 8, 16].map(|n| ("elements", Discretization::Elements(n))));
     v
 }
@@ -108,8 +125,10 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             Ok(nm) => undamped(&nm),
             Err(Failure::Model(d)) => {
                 let why = d.0.first().map_or_else(String::new, |d| d.message.clone());
-                if !notes.iter().any(|n: &String| n.starts_with(family)) {
-                    notes.push(format!("{family}: {why}"));
+                // One note per method: the moment-free ritz row fails as the ritz family does.
+                let method_name = family.split(' ').next().unwrap_or(family);
+                if !notes.iter().any(|n: &String| n.starts_with(method_name)) {
+                    notes.push(format!("{method_name}: {why}"));
                 }
                 continue;
             }
@@ -256,9 +275,14 @@ pub fn text(c: &Comparison) -> String {
     let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
     let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
     let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
+    let width = c
+        .rows
+        .iter()
+        .map(|r| r.method.chars().count())
+        .fold(12, usize::max);
     let _ = writeln!(
         s,
-        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
+        "\n{:<width$} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
         "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
     );
     for r in &c.rows {
@@ -266,7 +290,7 @@ pub fn text(c: &Comparison) -> String {
         let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
         let _ = writeln!(
             s,
-            "{:<12} {:>4}  {}   {}  {:>7.2}ms",
+            "{:<width$} {:>4}  {}   {}  {:>7.2}ms",
             r.method,
             r.dof,
             fe.join(" "),

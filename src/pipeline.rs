@@ -79,7 +79,12 @@ pub fn parse_method(s: &str) -> Result<Discretization, String> {
             rotary_inertia: false,
         },
         "modes" => Discretization::Modes(bound(1, limits::MAX_MODES, "the number of modes")?),
-        "ritz" => Discretization::RitzDegree(bound(3, limits::MAX_RITZ_DEGREE, "the degree")?),
+        // The basis on the geometric conditions only; the file's `moment_free_tip = true`
+        // has no command-line spelling.
+        "ritz" => Discretization::RitzDegree {
+            degree: bound(2, limits::MAX_RITZ_DEGREE, "the degree")?,
+            moment_free_tip: false,
+        },
         "elements" => {
             Discretization::Elements(bound(1, limits::MAX_ELEMENTS, "the number of elements")?)
         }

@@ -197,7 +197,17 @@ fn method_text(d: &Discretization) -> String {
             )
         }
         Discretization::Modes(n) => format!("assumed modes, {n} flexible"),
-        Discretization::RitzDegree(d) => format!("Rayleigh–Ritz, polynomial degree {d}"),
+        Discretization::RitzDegree {
+            degree,
+            moment_free_tip,
+        } => format!(
+            "Rayleigh–Ritz, polynomial degree {degree}{}",
+            if *moment_free_tip {
+                " with w''(l) = 0 (moment-free tip)"
+            } else {
+                ""
+            }
+        ),
         Discretization::RitzShapes(s) => format!("Rayleigh–Ritz, {} user shapes", s.len()),
         Discretization::Elements(n) => format!("{n} cubic beam elements"),
     }

@@ -631,8 +631,9 @@ fn linear_model_cache_state_space_and_failures() {
 /// assumed modes equal the command line's.
 #[test]
 fn continuous_names_sizes_and_poles() {
-    assert_eq!(seed_ritz::DOF, 4);
-    assert_eq!(seed_ritz::FLEXIBLE, 3);
+    // ritz(degree = 5): the rotation and the four quintic shapes with w(0) = w'(0) = 0.
+    assert_eq!(seed_ritz::DOF, 5);
+    assert_eq!(seed_ritz::FLEXIBLE, 4);
     assert_eq!(seed_elements::DOF, 17);
     assert_eq!(seed_elements::COORDINATES[1..3], ["blade.w1", "blade.s1"]);
     assert_eq!(

@@ -62,7 +62,22 @@ fn assumed_modes_are_exact_and_lumped_converges_slowly() {
         l6.frequency_errors[2].is_some_and(|e| e > 0.05),
         "lumped:6 mode 3 is still poor"
     );
+    // The seed's chapter V basis done right: one row, the corrected quintic.
+    let mft = c
+        .rows
+        .iter()
+        .find(|r| r.method == "ritz:5 (moment-free tip)")
+        .expect("the moment-free quintic");
+    assert_eq!(mft.dof, 4);
+    for (w, want) in mft.frequencies.iter().zip([17.5101, 51.7751, 150.8022]) {
+        assert!((w - want).abs() < 5e-5, "{:?}", mft.frequencies);
+    }
     let text = flexdyn::compare::text(&c);
+    assert!(text.contains(
+        "errs by +43.8%, +31.3%, +5.9%: its coordinate q2 carries both the rigid rotation and \
+         the shape, so the rotation is counted twice; the ritz rows above are the correct \
+         Rayleigh–Ritz model"
+    ));
     assert!(text.contains("N+1 joints for N good modes"));
     assert!(text.contains("the seed's chapter V"));
     assert!(text.contains("+43.8%"), "{text}");

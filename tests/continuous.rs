@@ -80,6 +80,14 @@ fn ritz(d: usize) -> String {
     RITZ.replace("degree = 5", &format!("degree = {d}"))
 }
 
+/// The seed's chapter V basis: w''(l) = 0 imposed as well.
+fn ritz_moment_free(d: usize) -> String {
+    RITZ.replace(
+        "degree = 5",
+        &format!("degree = {d}, moment_free_tip = true"),
+    )
+}
+
 fn elements(n: usize) -> String {
     ELEMENTS.replace("elements(8)", &format!("elements({n})"))
 }
@@ -90,15 +98,15 @@ fn shapes(list: &str) -> String {
 
 /// Rayleigh–Ritz: each frequency is an upper bound of the exact one (a subspace of the
 /// admissible functions), falls as the subspace grows (the spaces are nested), and tends to
-/// the exact value. The errors are printed for D = 3 … 12.
+/// the exact value. The errors are printed for D = 2 … 12.
 #[test]
 fn ritz_degree_bounds_and_converges_from_above() {
     let ex = exact(6);
     let mut prev: Option<Vec<f64>> = None;
     eprintln!("ritz(degree = D): relative error of the first flexible frequencies");
-    for d in 3..=12 {
+    for d in 2..=12 {
         let w = frequencies(&ritz(d));
-        assert_eq!(w.len(), d - 2);
+        assert_eq!(w.len(), d - 1);
         let shown = w.len().min(3);
         let errs: Vec<f64> = (0..shown).map(|k| rel(w[k], ex[k])).collect();
         eprintln!("  D = {d:2}: {}", sci(&errs));
@@ -149,8 +157,9 @@ fn ritz_degree_bounds_and_converges_from_above() {
 /// 25.18, 67.83, 157.18 rad/s to the printed digits, i.e. errors of +43.8%, +31.3%, +5.9%
 /// against the exact 17.509, 51.673, 148.367 (the seed prints "38%, 20%, 6%"). With the
 /// rotation counted once (θ its own coordinate, w = φ₃q₃ + φ₄q₄ + φ₅q₅, which satisfy
-/// w(0) = w'(0) = w''(l) = 0), the same shapes span exactly ritz(degree = 5): 17.510,
-/// 51.775, 150.802 rad/s, errors +3.9e-5, +2.0e-3, +1.6e-2, above the exact values.
+/// w(0) = w'(0) = w''(l) = 0), the same shapes span exactly
+/// ritz(degree = 5, moment_free_tip = true): 17.510, 51.775, 150.802 rad/s, errors +3.9e-5,
+/// +2.0e-3, +1.6e-2, above the exact values.
 #[test]
 fn seed_chapter_v_counts_the_rotation_twice() {
     // Polynomials in x as coefficient vectors (f64; degree ≤ 10, exact to rounding).
@@ -249,7 +258,7 @@ fn seed_chapter_v_counts_the_rotation_twice() {
         &[&vec![0.0], &phi3, &phi4, &phi5],
         0,
     );
-    let ours = frequencies(&ritz(5));
+    let ours = frequencies(&ritz_moment_free(5));
     let ex = exact(3);
     for k in 0..3 {
         assert!(
@@ -322,7 +331,7 @@ fn elements_bound_and_converge_from_above() {
 #[test]
 fn equal_spans_give_equal_frequencies() {
     // The degree-5 space {w(0) = w'(0) = w''(l) = 0} written as user shapes.
-    let a = frequencies(&ritz(5));
+    let a = frequencies(&ritz_moment_free(5));
     let b = frequencies(&shapes("x^3 - 3*l*x^2, x^4 - 2*l*x^3, x^5 - 5*l*x^4/3"));
     // The same span in a nearly collinear basis (every shape dominated by its x² term): the
     // matrices are exact, but their f64 values and the eigensolver lose digits to the
@@ -331,13 +340,15 @@ fn equal_spans_give_equal_frequencies() {
     for k in 0..3 {
         assert!(rel(b2[k], a[k]).abs() < 1e-8, "{a:?} vs {b2:?}");
     }
-    // [x², x³, x⁴] and another basis of the same span.
+    // [x², x³, x⁴] and another basis of the same span; ritz(degree = 4) spans it too.
     let c = frequencies(&shapes("x^2, x^3, x^4"));
     let d = frequencies(&shapes("x^2 + x^3/l, x^3 + 2*x^4/l, x^4"));
+    let r4 = frequencies(&ritz(4));
     let ex = exact(3);
     for k in 0..3 {
         assert!(rel(a[k], b[k]).abs() < 1e-10, "{a:?} vs {b:?}");
         assert!(rel(c[k], d[k]).abs() < 1e-10, "{c:?} vs {d:?}");
+        assert!(rel(c[k], r4[k]).abs() < 1e-10, "{c:?} vs {r4:?}");
         assert!(c[k] >= ex[k], "shapes are Ritz bounds too");
     }
     // One cubic element spans {x², x³}: the same as ritz(shapes = [x^2, x^3]).
@@ -497,13 +508,14 @@ fn output_rows_agree_on_the_rigid_mode() {
 }
 
 /// With payload rotary inertia Jc the exact tip moment is EI y''(l) = −Jc ÿ'(l) ≠ 0.
-/// Elements (free w''(l)) converge to the exact poles with Jc at their usual rate;
-/// `ritz(degree = D)` imposes w''(l) = 0, as the spec says, which the exact modes now
-/// violate: it stays an upper bound and still converges (a point condition on w'' does not
-/// close the energy space), but only algebraically — 4e-3 at D = 12, 1.4e-3 at D = 20 on
-/// the first mode, against 1e-15 for Jc = 0.
+/// Elements and `ritz(degree = D)` (free w''(l)) converge to the exact poles with Jc at their
+/// usual rates; `ritz(degree = D, moment_free_tip = true)` imposes w''(l) = 0, which the exact
+/// modes now violate: it stays an upper bound and still converges (a point condition on w''
+/// does not close the energy space), but only algebraically — 4e-3 at D = 12, 1.4e-3 at
+/// D = 20 on the first mode, against 1e-15 for the free basis. (tests/ritz_payload_inertia.rs
+/// checks the free basis against external references at a smaller Jc.)
 #[test]
-fn payload_inertia_elements_converge_ritz_degree_is_constrained() {
+fn payload_inertia_elements_and_ritz_converge_moment_free_tip_is_slow() {
     let jc = 0.5;
     let with_jc = |s: &str| {
         s.replace(
@@ -524,19 +536,22 @@ fn payload_inertia_elements_converge_ritz_degree_is_constrained() {
             ex[k]
         );
     }
-    let r12 = frequencies(&with_jc(&ritz(12)));
-    let r20 = frequencies(&with_jc(&ritz(20)));
+    let free = frequencies(&with_jc(&ritz(12)));
+    let r12 = frequencies(&with_jc(&ritz_moment_free(12)));
+    let r20 = frequencies(&with_jc(&ritz_moment_free(20)));
     eprintln!(
-        "Jc = {jc}: elements(24) {}, ritz(12) {}, ritz(20) {}",
+        "Jc = {jc}: elements(24) {}, ritz(12) {}, moment-free ritz(12) {}, ritz(20) {}",
         sci(&(0..3).map(|k| rel(e[k], ex[k])).collect::<Vec<_>>()),
+        sci(&(0..3).map(|k| rel(free[k], ex[k])).collect::<Vec<_>>()),
         sci(&(0..3).map(|k| rel(r12[k], ex[k])).collect::<Vec<_>>()),
         sci(&(0..3).map(|k| rel(r20[k], ex[k])).collect::<Vec<_>>()),
     );
     for k in 0..3 {
+        assert!(free[k] >= ex[k] * (1.0 - 1e-12) && rel(free[k], ex[k]) < 1e-9);
         assert!(r20[k] >= ex[k] && r20[k] < r12[k]);
     }
     assert!(
         rel(r20[0], ex[0]) > 1e-4,
-        "the constraint slows ritz(degree) down"
+        "the constraint slows ritz(degree, moment_free_tip) down"
     );
 }

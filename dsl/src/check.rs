@@ -1363,18 +1363,15 @@ impl Checker {
             )
             .map(Discretization::Elements),
             "ritz" => match m.args.as_slice() {
-                [MethodArg::Named(n, Value::Expr(e))] if n.name == "degree" => self
-                    .count(
-                        e,
-                        "degree",
-                        3,
-                        limits::MAX_RITZ_DEGREE,
-                        "(polynomial degree)",
-                    )
-                    .map(Discretization::RitzDegree),
                 [MethodArg::Named(n, Value::List(items, lspan))] if n.name == "shapes" => self
                     .shapes(items, *lspan, length)
                     .map(Discretization::RitzShapes),
+                args if args
+                    .iter()
+                    .any(|a| matches!(a, MethodArg::Named(n, _) if n.name == "degree")) =>
+                {
+                    self.ritz_degree(args)
+                }
                 _ => {
                     self.err(
                         m.span,
@@ -1386,6 +1383,87 @@ impl Checker {
             },
             _ => self.lumped(m, length),
         }
+    }
+
+    // ritz(degree = D) | ritz(degree = D, moment_free_tip = true | false)
+    fn ritz_degree(&mut self, args: &[ast::MethodArg]) -> Option<Discretization> {
+        use ast::MethodArg;
+        let mut degree: Option<&ast::Expr> = None;
+        let mut moment_free_tip = false;
+        let mut seen: Vec<(&str, Span)> = Vec::new();
+        let mut ok = true;
+        for a in args {
+            let (n, v) = match a {
+                MethodArg::Named(n, v) => (n, v),
+                MethodArg::At(n, _, _) => {
+                    self.err(
+                        n.span,
+                        "`ritz` takes named arguments",
+                        "expected `degree = D`",
+                    );
+                    ok = false;
+                    continue;
+                }
+                MethodArg::Positional(e) => {
+                    self.err(
+                        e.span,
+                        "`ritz` takes named arguments",
+                        "expected `degree = D`",
+                    );
+                    ok = false;
+                    continue;
+                }
+            };
+            if let Some((_, first)) = seen.iter().find(|(k, _)| *k == n.name) {
+                let first = *first;
+                self.twice(
+                    n.span,
+                    format!("`{}` given twice", n.name),
+                    "remove one",
+                    first,
+                    "first given here",
+                );
+                ok = false;
+                continue;
+            }
+            seen.push((n.name.as_str(), n.span));
+            match (n.name.as_str(), v) {
+                ("degree", Value::Expr(e)) => degree = Some(e),
+                ("moment_free_tip", Value::Expr(e)) => match &e.kind {
+                    ExprKind::Name(id) if id.name == "true" => moment_free_tip = true,
+                    ExprKind::Name(id) if id.name == "false" => moment_free_tip = false,
+                    _ => {
+                        self.err(
+                            e.span,
+                            "`moment_free_tip` is `true` or `false`",
+                            "expected `true` or `false`",
+                        );
+                        ok = false;
+                    }
+                },
+                _ => {
+                    self.err(
+                        n.span,
+                        format!("unknown argument `{}` of `ritz(degree = D, ...)`", n.name),
+                        "expected `degree = D` or `moment_free_tip = true | false`",
+                    );
+                    ok = false;
+                }
+            }
+        }
+        // Free tip: D − 1 shapes, so D ≥ 2; w''(l) = 0 removes one, so D ≥ 3.
+        let min = if moment_free_tip { 3 } else { 2 };
+        let degree = self.count(
+            degree?,
+            "degree",
+            min,
+            limits::MAX_RITZ_DEGREE,
+            "(polynomial degree)",
+        )?;
+        ok.then_some(Discretization::RitzDegree {
+            degree,
+            moment_free_tip,
+        })
     }
 
     fn lumped(&mut self, m: &ast::Method, length: Option<&Quantity>) -> Option<Discretization> {

@@ -21,11 +21,13 @@
 //! Outputs: `ACTUATOR.angle` = θ, `LINK.tip.position` = l θ + Σ φₖ(l) qₖ,
 //! `LINK.tip.slope` = θ + Σ φₖ'(l) qₖ, and their `.rate`s.
 //!
-//! `ritz(degree = D)` also imposes w''(l) = 0 (the spec's rule, the natural condition of a
-//! free tip without payload inertia). With Jc > 0 the exact modes have EI w''(l) ≠ 0, so the
-//! method stays an upper bound but converges only algebraically (first mode 1.4e-3 high at
-//! D = 20 with Jc = 0.5 kg·m², against 1e-15 for Jc = 0); elements and user shapes do not
-//! impose it.
+//! `ritz(degree = D)` imposes the geometric conditions w(0) = w'(0) = 0 only: the tip's
+//! natural conditions (EI w''(l) = −Jc ÿ'(l), EI w'''(l) = mc ÿ(l)) come out of the
+//! energy, as Rayleigh–Ritz requires, so it converges with or without payload inertia.
+//! `ritz(degree = D, moment_free_tip = true)` also imposes w''(l) = 0 (the seed's chapter V
+//! basis): the natural condition of a tip without rotary inertia. With Jc > 0 the exact modes
+//! have EI w''(l) ≠ 0, so that basis stays an upper bound but converges only algebraically
+//! (first mode 1.4e-3 high at D = 20 with Jc = 0.5 kg·m², against 1e-15 for Jc = 0).
 //!
 //! Gravity (along −y) does not enter the linear matrices: V_g = g(∫ρ y + mc y(l)) is linear
 //! in the coordinates at rest, so its Hessian vanishes; its gradient is reported as
@@ -142,7 +144,7 @@ fn method_name(d: &Discretization) -> &'static str {
         Discretization::Rigid => "a rigid link",
         Discretization::Lumped { .. } => "lumped",
         Discretization::Modes(_) => "modes",
-        Discretization::RitzDegree(_) | Discretization::RitzShapes(_) => "ritz",
+        Discretization::RitzDegree { .. } | Discretization::RitzShapes(_) => "ritz",
         Discretization::Elements(_) => "elements",
     }
 }
@@ -397,12 +399,13 @@ fn q(r: &BigRational) -> Expr {
     }
 }
 
-/// `ritz(degree = D)`: w(x) = Σ qₙ φₙ(x/l) over the basis of [`poly::ritz_basis`].
+/// `ritz(degree = D[, moment_free_tip])`: w(x) = Σ qₙ φₙ(x/l) over the basis of
+/// [`poly::ritz_basis`].
 ///
 /// Formula (ξ = x/l, everything exact): ∫ρxφ = ρl²∫ξφ dξ, ∫ρφφ = ρl∫φφ dξ,
 /// ∫EIφ''φ'' = (EI/l³)∫φ_ξξ φ_ξξ dξ, φ'(l) = φ_ξ(1)/l.
-fn ritz_degree(link: &str, degree: usize, s: &Sym) -> Elastic {
-    let basis = poly::ritz_basis(degree);
+fn ritz_degree(link: &str, degree: usize, moment_free_tip: bool, s: &Sym) -> Elastic {
+    let basis = poly::ritz_basis(degree, moment_free_tip);
     let scaled: Vec<poly::Scaled> = basis.iter().map(poly::Scaled::new).collect();
     let d2: Vec<poly::Scaled> = basis
         .iter()
@@ -641,7 +644,10 @@ pub fn linear_continuous(model: &Model) -> Result<Continuous, Diagnostic> {
     let link = &model.links[sl.link];
     let s = symbols(model, sl)?;
     let (el, quadrature) = match &link.method {
-        Discretization::RitzDegree(d) => (ritz_degree(&link.name, *d, &s), None),
+        Discretization::RitzDegree {
+            degree,
+            moment_free_tip,
+        } => (ritz_degree(&link.name, *degree, *moment_free_tip, &s), None),
         Discretization::Elements(n) => (elements(&link.name, *n, &s), None),
         Discretization::RitzShapes(shapes) => shapes::shapes(model, link, shapes, &s)?,
         Discretization::Modes(_) => {

@@ -56,7 +56,13 @@ pub enum Discretization {
         rotary_inertia: bool,
     },
     Modes(usize),
-    RitzDegree(usize),
+    /// `ritz(degree = D[, moment_free_tip = true])`: polynomials of degree ≤ D with
+    /// w(0) = w'(0) = 0 (D − 1 shapes); with `moment_free_tip`, also w''(l) = 0 (D − 2
+    /// shapes, the seed's chapter V basis).
+    RitzDegree {
+        degree: usize,
+        moment_free_tip: bool,
+    },
     /// User shape functions of `x`.
     RitzShapes(Vec<ast::Expr>),
     Elements(usize),
@@ -69,7 +75,10 @@ impl Discretization {
             Discretization::Rigid => 1,
             Discretization::Lumped { joints, .. } => joints + 1,
             Discretization::Modes(n) => 1 + n,
-            Discretization::RitzDegree(d) => 1 + (d - 2),
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip,
+            } => 1 + degree.saturating_sub(if *moment_free_tip { 2 } else { 1 }),
             Discretization::RitzShapes(s) => 1 + s.len(),
             Discretization::Elements(n) => 1 + 2 * n,
         }
@@ -78,13 +87,22 @@ impl Discretization {
     pub fn flexible(&self) -> usize {
         self.dof() - 1
     }
-    /// The command-line spelling: `lumped:3`, `modes:2`, `ritz:5`, `elements:4`, `rigid`.
+    /// The command-line spelling: `lumped:3`, `modes:2`, `ritz:5`, `elements:4`, `rigid`;
+    /// `ritz:5 (moment-free tip)` for `ritz(degree = 5, moment_free_tip = true)`, which has no
+    /// command-line spelling.
     pub fn label(&self) -> String {
         match self {
             Discretization::Rigid => "rigid".into(),
             Discretization::Lumped { joints, .. } => format!("lumped:{joints}"),
             Discretization::Modes(n) => format!("modes:{n}"),
-            Discretization::RitzDegree(d) => format!("ritz:{d}"),
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip: false,
+            } => format!("ritz:{degree}"),
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip: true,
+            } => format!("ritz:{degree} (moment-free tip)"),
             Discretization::RitzShapes(s) => format!("ritz:shapes({})", s.len()),
             Discretization::Elements(n) => format!("elements:{n}"),
         }

@@ -12,7 +12,7 @@ export CARGO_TARGET_DIR="$here/target"
 cargo build --quiet
 out="$(cargo run --quiet)"
 grep -q -- "-250.0298" <<<"$out" || { echo "FAIL: the seed's 250 rad/s pole is missing"; echo "$out"; exit 1; }
-grep -q -- "seed_ritz (4 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
+grep -q -- "seed_ritz (5 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
 cargo clippy --quiet --all-features -- -D warnings
 echo "ok: builds, runs, prints the seed's poles and seed_ritz's first flexible pole; clippy -D warnings clean (pedantic, missing_docs)"
 

@@ -12,7 +12,7 @@ link blade {
     length = l
     mass = rho * h * e * l
     EI = EI
-    discretize = ritz(degree = 2)      # the seed prints "c = 0.005c": c = 0.005·c_r
+    discretize = ritz(degree = 1)      # the seed prints "c = 0.005c": c = 0.005·c_r
 }
 actuator motor { inertia = Ir; viscous = cr }
 payload load { mass = mc }

@@ -190,7 +190,10 @@ fn midpoints_past_six_joints_warns() {
 fn degrees_of_freedom_per_method() {
     let cases = [
         ("modes(3)", 4),
-        ("ritz(degree = 5)", 4),
+        ("ritz(degree = 5)", 5),
+        ("ritz(degree = 2)", 2),
+        ("ritz(degree = 5, moment_free_tip = true)", 4),
+        ("ritz(moment_free_tip = false, degree = 5)", 5),
         ("ritz(shapes = [x^2, x^3])", 3),
         ("elements(4)", 9),
         ("rigid", 1),
@@ -204,6 +207,51 @@ fn degrees_of_freedom_per_method() {
         let l = load(&src).unwrap_or_else(|e| panic!("{m}: {}", e.render()));
         assert_eq!(l.model.dof(), dof, "{m}");
     }
+}
+
+#[test]
+fn ritz_degree_arguments() {
+    let ritz = |m: &str| {
+        errors(&with(
+            "discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr",
+            &format!("discretize = ritz({m})"),
+        ))
+    };
+    let src = with(
+        "discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr",
+        "discretize = ritz(degree = 7, moment_free_tip = true)",
+    );
+    assert_eq!(
+        load(&src).expect("valid").model.links[0].method,
+        Discretization::RitzDegree {
+            degree: 7,
+            moment_free_tip: true
+        }
+    );
+    assert_eq!(ritz("degree = 1"), ["degree must be at least 2, found 1"]);
+    assert_eq!(
+        ritz("degree = 2, moment_free_tip = true"),
+        ["degree must be at least 3, found 2"]
+    );
+    assert_eq!(
+        ritz("degree = 31"),
+        ["degree is 31, over the limit of 30 (polynomial degree)"]
+    );
+    assert_eq!(
+        ritz("degree = 5, moment_free_tip = yes"),
+        ["`moment_free_tip` is `true` or `false`"]
+    );
+    assert_eq!(
+        ritz("degree = 5, tip = free"),
+        ["unknown argument `tip` of `ritz(degree = D, ...)`"]
+    );
+    assert_eq!(ritz("degree = 5, degree = 6"), ["`degree` given twice"]);
+    // Every error at once.
+    assert_eq!(ritz("degree = 1, moment_free_tip = 2").len(), 2);
+    assert_eq!(
+        ritz("moment_free_tip = true"),
+        ["`ritz` takes `degree = D` or `shapes = [...]`"]
+    );
 }
 
 #[test]

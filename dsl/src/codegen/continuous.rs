@@ -49,7 +49,7 @@ use super::{
 use crate::continuous::{BeamSignal, SingleLink, beam_values, linear_continuous, single_link};
 use crate::diag::{Diagnostic, Diagnostics, SourceFile};
 use crate::lower::{Bindings, lower};
-use crate::model::{Model, Quantity};
+use crate::model::{Discretization, Model, Quantity};
 use crate::sym::Expr;
 
 fn one(e: Diagnostic) -> Diagnostics {
@@ -424,6 +424,19 @@ pub(super) fn ritz_or_elements(
             }
         ));
         frozen = q.frozen.clone();
+    }
+    // What the ritz coordinates are amplitudes of (`dsl::continuous::poly::ritz_basis`).
+    if let Discretization::RitzDegree {
+        moment_free_tip, ..
+    } = &link.method
+    {
+        doc.push_str(if *moment_free_tip {
+            "The elastic coordinates q1, q2, … are the amplitudes of the polynomials φ₀, φ₁, … of\n\
+             ξ = x/l with φₙ(0) = φₙ'(0) = 0, φₙ''(ξ) = (1 − ξ)·P_n^{(2,0)}(2ξ − 1): w''(l) = 0.\n"
+        } else {
+            "The elastic coordinates q1, q2, … are the amplitudes of the polynomials φ₀, φ₁, … of\n\
+             ξ = x/l with φₙ(0) = φₙ'(0) = 0, φₙ''(ξ) = Pₙ(2ξ − 1) (Legendre).\n"
+        });
     }
     doc.push_str(&format!("Coordinates: {}.", c.coords.join(", ")));
     let tokens = module(

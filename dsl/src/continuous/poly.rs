@@ -122,17 +122,17 @@ fn binomial(n: usize, k: usize) -> BigInt {
     b
 }
 
-/// The shifted Jacobi polynomial Jₙ(ξ) = P_n^{(2,0)}(2ξ − 1), orthogonal on [0, 1] with the
-/// weight (1 − ξ)².
+/// The shifted Jacobi polynomial Jₙ^α(ξ) = P_n^{(α,0)}(2ξ − 1), orthogonal on [0, 1] with the
+/// weight (1 − ξ)^α (α = 0: the shifted Legendre polynomials).
 ///
-/// Formula: Jₙ(ξ) = Σ_{m=0}^{n} (−1)^{n−m} C(n, m) C(n+m+2, m) ξᵐ (the hypergeometric form
-/// (−1)ⁿ ₂F₁(−n, n+3; 1; ξ) of P_n^{(2,0)}(2ξ − 1)), so Jₙ(1) = C(n+2, 2) and
-/// ∫₀¹ (1 − ξ)² Jₘ Jₙ dξ = δₘₙ/(2n + 3). Exact (integer coefficients).
-pub fn jacobi_2_0(n: usize) -> Poly {
+/// Formula: Jₙ^α(ξ) = Σ_{m=0}^{n} (−1)^{n−m} C(n, m) C(n+m+α, m) ξᵐ (the hypergeometric form
+/// (−1)ⁿ ₂F₁(−n, n+α+1; 1; ξ) of P_n^{(α,0)}(2ξ − 1)), so Jₙ^α(1) = C(n+α, α) and
+/// ∫₀¹ (1 − ξ)^α Jₘ^α Jₙ^α dξ = δₘₙ/(2n + α + 1). Exact (integer coefficients).
+pub fn jacobi(alpha: usize, n: usize) -> Poly {
     Poly(
         (0..=n)
             .map(|m| {
-                let c = binomial(n, m) * binomial(n + m + 2, m);
+                let c = binomial(n, m) * binomial(n + m + alpha, m);
                 BigRational::from_integer(if (n - m) % 2 == 1 { -c } else { c })
             })
             .collect(),
@@ -185,20 +185,30 @@ impl Scaled {
     }
 }
 
-/// The `ritz(degree = D)` basis: D − 2 polynomials φₙ(ξ), n = 0 … D−3, spanning exactly the
-/// polynomials of degree ≤ D with φ(0) = φ'(0) = 0 and φ''(1) = 0.
+/// The `ritz(degree = D)` basis: D − 1 polynomials φₙ(ξ), n = 0 … D−2, spanning exactly the
+/// polynomials of degree ≤ D with φ(0) = φ'(0) = 0 — the geometric conditions of a link
+/// clamped to the rotor frame, and nothing else (Rayleigh–Ritz leaves the tip's natural
+/// conditions to the energy, so the basis converges with or without payload inertia).
+/// With `moment_free_tip`, D − 2 polynomials that also satisfy φ''(1) = 0 (the seed's
+/// chapter V basis; the natural condition of a tip without rotary inertia).
 ///
-/// Construction: φₙ'' = (1 − ξ) Jₙ(ξ), φₙ = ∫₀^ξ ∫₀^t φₙ''. Every φ'' of the space is
-/// (1 − ξ) times a polynomial of degree ≤ D − 3, so the Jₙ span it; and because the Jₙ are
-/// orthogonal with weight (1 − ξ)², the stiffness Gram matrix ∫φₘ''φₙ'' is diagonal,
-/// diag(1/(2n + 3)). That keeps the matrices well conditioned up to D = 30, where the
-/// monomial basis ξ², ξ³, … would have a Hilbert-like mass matrix (condition ~10⁴⁰).
-pub fn ritz_basis(degree: usize) -> Vec<Poly> {
-    let one_minus = Poly::from_ints(&[1, -1]);
-    (0..degree.saturating_sub(2))
+/// Construction: φₙ'' = (1 − ξ)ᵃ Jₙ^{2a}(ξ), φₙ = ∫₀^ξ ∫₀^t φₙ'', with a = 0 (shifted
+/// Legendre polynomials) for the free tip and a = 1 (P_n^{(2,0)}) for the moment-free one.
+/// Every φ'' of the space is (1 − ξ)ᵃ times a polynomial of degree ≤ D − 2 − a, so the Jₙ
+/// span it; and ∫φₘ''φₙ'' = ∫(1 − ξ)^{2a} Jₘ^{2a} Jₙ^{2a} is the Jacobi orthogonality, so
+/// the stiffness Gram matrix is diagonal, diag(1/(2n + 2a + 1)). That keeps the matrices
+/// well conditioned up to D = 30, where the monomial basis ξ², ξ³, … would have a
+/// Hilbert-like mass matrix (condition ~10⁴⁰).
+pub fn ritz_basis(degree: usize, moment_free_tip: bool) -> Vec<Poly> {
+    let (factor, weight, count) = if moment_free_tip {
+        (Poly::from_ints(&[1, -1]), 2, degree.saturating_sub(2))
+    } else {
+        (Poly::from_ints(&[1]), 0, degree.saturating_sub(1))
+    };
+    (0..count)
         .map(|n| {
-            one_minus
-                .mul(&jacobi_2_0(n))
+            factor
+                .mul(&jacobi(weight, n))
                 .antiderivative()
                 .antiderivative()
         })
@@ -253,30 +263,54 @@ mod tests {
     }
 
     #[test]
-    fn jacobi_is_orthogonal_with_weight_one_minus_xi_squared() {
-        let w = Poly::from_ints(&[1, -2, 1]);
-        for m in 0..8 {
-            for n in 0..8 {
-                let g = w.mul(&jacobi_2_0(m)).mul(&jacobi_2_0(n)).integral();
-                let want = if m == n {
-                    q(1, 2 * n as i64 + 3)
-                } else {
-                    q(0, 1)
-                };
-                assert_eq!(g, want, "m={m} n={n}");
+    fn jacobi_is_orthogonal_with_its_weight() {
+        // Weights (1 − ξ)⁰ and (1 − ξ)², the two the Ritz bases use.
+        for (alpha, w) in [
+            (0, Poly::from_ints(&[1])),
+            (2, Poly::from_ints(&[1, -2, 1])),
+        ] {
+            for m in 0..8 {
+                for n in 0..8 {
+                    let g = w.mul(&jacobi(alpha, m)).mul(&jacobi(alpha, n)).integral();
+                    let want = if m == n {
+                        q(1, (2 * n + alpha + 1) as i64)
+                    } else {
+                        q(0, 1)
+                    };
+                    assert_eq!(g, want, "alpha={alpha} m={m} n={n}");
+                }
+                // The standard normalisation P_n^{(α,0)}(1) = C(n+α, α).
+                let n = m as i64;
+                let want = if alpha == 0 { 1 } else { (n + 2) * (n + 1) / 2 };
+                assert_eq!(jacobi(alpha, m).at_one(), q(want, 1));
             }
-            // The standard normalisation P_n^{(2,0)}(1) = C(n+2, 2).
-            let n = m as i64;
-            assert_eq!(jacobi_2_0(m).at_one(), q((n + 2) * (n + 1) / 2, 1));
         }
-        // P₁^{(2,0)}(t) = 3 + 2(t − 1), i.e. J₁ = 4ξ − 1 in ξ.
-        assert_eq!(jacobi_2_0(1), Poly::from_ints(&[-1, 4]));
+        // P₁^{(2,0)}(t) = 3 + 2(t − 1), i.e. J₁ = 4ξ − 1 in ξ; the shifted Legendre
+        // P̃₂ = 6ξ² − 6ξ + 1 (any table).
+        assert_eq!(jacobi(2, 1), Poly::from_ints(&[-1, 4]));
+        assert_eq!(jacobi(0, 2), Poly::from_ints(&[1, -6, 6]));
     }
 
     #[test]
     fn ritz_basis_satisfies_the_boundary_conditions_and_spans_the_space() {
+        for d in 2..=12 {
+            let b = ritz_basis(d, false);
+            assert_eq!(b.len(), d - 1);
+            for (n, p) in b.iter().enumerate() {
+                assert_eq!(p.degree(), n + 2);
+                assert!(p.at_zero().is_zero());
+                assert!(p.derivative().at_zero().is_zero());
+            }
+            // Degrees n + 2 are distinct, so the D − 1 polynomials are independent, and the
+            // space {deg ≤ D, φ(0) = φ'(0) = 0} = span{ξ², …, ξᴰ} has dimension D − 1.
+        }
+        // The free basis does not impose φ''(1) = 0: φ₀ = ξ²/2 has φ''(1) = 1.
+        assert_eq!(
+            ritz_basis(2, false),
+            [Poly(vec![q(0, 1), q(0, 1), q(1, 2)])]
+        );
         for d in 3..=12 {
-            let b = ritz_basis(d);
+            let b = ritz_basis(d, true);
             assert_eq!(b.len(), d - 2);
             for (n, p) in b.iter().enumerate() {
                 assert_eq!(p.degree(), n + 3);
@@ -289,14 +323,34 @@ mod tests {
         }
         // D = 3: the single shape is ξ²/2 − ξ³/6 (φ'' = 1 − ξ).
         assert_eq!(
-            ritz_basis(3)[0],
+            ritz_basis(3, true)[0],
             Poly(vec![q(0, 1), q(0, 1), q(1, 2), q(-1, 6)])
         );
+        assert!(ritz_basis(2, true).is_empty());
+    }
+
+    /// Both bases have a diagonal stiffness Gram matrix, ∫φₘ''φₙ'' = δₘₙ/(2n + 2a + 1).
+    #[test]
+    fn ritz_stiffness_is_diagonal() {
+        for (mft, a) in [(false, 0), (true, 1)] {
+            let b = ritz_basis(14, mft);
+            let d2: Vec<Poly> = b.iter().map(|p| p.derivative().derivative()).collect();
+            for (m, pm) in d2.iter().enumerate() {
+                for (n, pn) in d2.iter().enumerate() {
+                    let want = if m == n {
+                        q(1, (2 * n + 2 * a + 1) as i64)
+                    } else {
+                        q(0, 1)
+                    };
+                    assert_eq!(pm.mul(pn).integral(), want, "mft={mft} m={m} n={n}");
+                }
+            }
+        }
     }
 
     #[test]
     fn scaled_inner_products_are_the_plain_ones() {
-        let b = ritz_basis(9);
+        let b = ritz_basis(9, false);
         let xi = Poly::from_ints(&[0, 1]);
         for p in &b {
             for r in &b {

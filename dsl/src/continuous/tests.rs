@@ -175,11 +175,43 @@ fn two_elements_assemble_like_the_hand_assembly() {
     assert_eq!(c.modal_damping, [0.01; 4]);
 }
 
-/// ritz(degree = 3) has the single shape φ = ξ²/2 − ξ³/6 (φ'' = 1 − ξ); by hand:
-/// ∫ξφ = 11/120, ∫φ² = 11/420, ∫φ''² = 1/3, φ(1) = 1/3, φ'(1) = 1/2.
+/// ritz(degree = 2) has the single shape φ = ξ²/2 (φ'' = 1); by hand: ∫ξφ = 1/8,
+/// ∫φ² = 1/20, ∫φ''² = 1, φ(1) = 1/2, φ'(1) = 1 — and the payload's Jc enters through φ'(1).
 #[test]
-fn cubic_ritz_by_hand() {
-    let m = model(&RITZ.replace("degree = 5", "degree = 3"));
+fn quadratic_ritz_by_hand() {
+    let src = RITZ.replace("degree = 5", "degree = 2").replace(
+        "payload load { mass = mc }",
+        "payload load { mass = mc; inertia = 0.2 }",
+    );
+    let m = model(&src);
+    let c = linear_continuous(&m).unwrap();
+    assert_eq!(c.coords, ["motor.angle", "blade.q1"]);
+    let jc = 0.2;
+    let it = IR + RHO * L.powi(3) / 3.0 + MC * L * L + jc;
+    let m01 = RHO * L * L / 8.0 + MC * L / 2.0 + jc / L;
+    let m11 = RHO * L / 20.0 + MC / 4.0 + jc / (L * L);
+    close(
+        &num(&m, &c.linear.mass),
+        &[vec![it, m01], vec![m01, m11]],
+        1e-14,
+    );
+    close(
+        &num(&m, &c.linear.stiffness),
+        &[vec![0.0, 0.0], vec![0.0, EI / L.powi(3)]],
+        1e-14,
+    );
+    close(
+        &num(&m, &c.linear.cq),
+        &[vec![1.0, 0.0], vec![L, 0.5], vec![1.0, 1.0 / L]],
+        1e-15,
+    );
+}
+
+/// ritz(degree = 3, moment_free_tip = true) has the single shape φ = ξ²/2 − ξ³/6
+/// (φ'' = 1 − ξ); by hand: ∫ξφ = 11/120, ∫φ² = 11/420, ∫φ''² = 1/3, φ(1) = 1/3, φ'(1) = 1/2.
+#[test]
+fn cubic_moment_free_ritz_by_hand() {
+    let m = model(&RITZ.replace("degree = 5", "degree = 3, moment_free_tip = true"));
     let c = linear_continuous(&m).unwrap();
     assert_eq!(c.coords, ["motor.angle", "blade.q1"]);
     let it = IR + RHO * L.powi(3) / 3.0 + MC * L * L;
@@ -212,23 +244,29 @@ fn ritz_entries_are_exact_in_the_parameters() {
     let m = model(RITZ);
     let c = linear_continuous(&m).unwrap();
     let (l, ei) = (Expr::param(0), Expr::param(4));
-    // The Jacobi basis makes K diagonal: EI/l³ · 1/(2n+3).
-    for (j, row) in c.linear.stiffness.iter().enumerate().skip(1) {
-        for (k, e) in row.iter().enumerate() {
-            let want = if j == k {
-                &ei / l.powi(3) * Expr::rational(1, 2 * (j as i64 - 1) + 3)
-            } else {
-                Expr::zero()
-            };
-            assert_eq!(*e, want, "K[{j}][{k}]");
+    // The Legendre basis makes K diagonal: EI/l³ · 1/(2n+1); the moment-free Jacobi
+    // basis EI/l³ · 1/(2n+3).
+    let mft = model(&RITZ.replace("degree = 5", "degree = 5, moment_free_tip = true"));
+    let c_mft = linear_continuous(&mft).unwrap();
+    for (c, shift, shapes) in [(&c, 1, 4), (&c_mft, 3, 3)] {
+        assert_eq!(c.coords.len(), 1 + shapes);
+        for (j, row) in c.linear.stiffness.iter().enumerate().skip(1) {
+            for (k, e) in row.iter().enumerate() {
+                let want = if j == k {
+                    &ei / l.powi(3) * Expr::rational(1, 2 * (j as i64 - 1) + shift)
+                } else {
+                    Expr::zero()
+                };
+                assert_eq!(*e, want, "K[{j}][{k}]");
+            }
         }
     }
     // Degree 30 works and stays exact.
     let m30 = model(&RITZ.replace("degree = 5", "degree = 30"));
     let c30 = linear_continuous(&m30).unwrap();
-    assert_eq!(c30.coords.len(), 29);
+    assert_eq!(c30.coords.len(), 30);
     assert!(
-        c30.linear.mass[28][28]
+        c30.linear.mass[29][29]
             .free_vars()
             .iter()
             .all(|v| matches!(v, crate::sym::Var::Param(_)))
@@ -358,7 +396,7 @@ fn gear_payload_inertia_and_rates() {
 #[test]
 fn gravity_gradient_at_rest() {
     let src = RITZ
-        .replace("degree = 5", "degree = 3")
+        .replace("degree = 5", "degree = 3, moment_free_tip = true")
         .replace("chain = ground", "gravity = 9.81\nchain = ground");
     let m = model(&src);
     let c = linear_continuous(&m).unwrap();
@@ -380,7 +418,7 @@ fn modal_damping_ratios_expand() {
     assert_eq!(expand_ratios(&[], 2), [0.0, 0.0]);
     assert_eq!(expand_ratios(&[0.1, 0.2, 0.3], 2), [0.1, 0.2]);
     let m = model(&RITZ.replace("modal_damping = [0.01]\n", ""));
-    assert_eq!(linear_continuous(&m).unwrap().modal_damping, [0.0; 3]);
+    assert_eq!(linear_continuous(&m).unwrap().modal_damping, [0.0; 4]);
 }
 
 #[test]
