@@ -45,12 +45,36 @@ fn rayleigh_ritz_methods_are_upper_bounds_that_fall_monotonically() {
     assert!(e16.frequency_errors[2].is_some_and(|e| e < 3e-5));
 }
 
+/// The seed's arm's first free frequencies, computed outside flexdyn: the roots of the 4×4
+/// boundary-condition determinant in mpmath (tests/reference/hub_beam_tip_inertia.py).
+fn mpmath_seed() -> Vec<f64> {
+    include_str!("reference/hub_beam_tip_inertia.csv")
+        .lines()
+        .filter_map(|l| l.strip_prefix("seed,"))
+        .map(|l| l.split(',').nth(1).expect("omega").parse().expect("number"))
+        .collect()
+}
+
 #[test]
 fn assumed_modes_are_exact_and_lumped_converges_slowly() {
     let c = seed();
-    for r in c.rows.iter().filter(|r| r.family == "modes") {
-        for e in r.frequency_errors.iter().flatten() {
-            assert!(e.abs() < 1e-9, "{}: {e}", r.method);
+    // modes(N) and the exact column are built by the same root finder: check both against
+    // the independent roots, not against each other.
+    let reference = mpmath_seed();
+    assert_eq!(reference.len(), 4);
+    for (a, b) in c.exact_frequencies.iter().zip(&reference) {
+        assert!(((a - b) / b).abs() < 1e-11, "exact {a} vs mpmath {b}");
+    }
+    let modes: Vec<_> = c.rows.iter().filter(|r| r.family == "modes").collect();
+    assert!(modes.len() >= 4);
+    for r in modes {
+        assert!(!r.frequencies.is_empty());
+        for (a, b) in r.frequencies.iter().zip(&reference) {
+            assert!(
+                ((a - b) / b).abs() < 1e-9,
+                "{}: {a} vs mpmath {b}",
+                r.method
+            );
         }
     }
     let l6 = c

@@ -19,7 +19,11 @@ fn render(path: &Path) -> String {
 #[test]
 fn bad_inputs_render_located_diagnostics() {
     insta::glob!("bad/*.flex", |path| {
-        insta::assert_snapshot!(render(path));
+        let text = render(path);
+        if let Err(why) = carets_under_columns(&text) {
+            panic!("{}: {why}\n{text}", path.display());
+        }
+        insta::assert_snapshot!(text);
     });
 }
 
@@ -33,6 +37,58 @@ fn at_least_fifteen_kinds_of_bad_input() {
         })
         .count();
     assert!(n >= 15, "only {n} fixtures");
+}
+
+/// Every `--> FILE:LINE:COL` of a rendering quotes source line LINE and puts a caret `^`
+/// under column COL (counted in characters after the `LINE | ` gutter). Returns how many
+/// locations were checked (at least one).
+fn carets_under_columns(err: &str) -> Result<usize, String> {
+    let lines: Vec<&str> = err.lines().collect();
+    let mut checked = 0;
+    for (i, l) in lines.iter().enumerate() {
+        let Some((_, location)) = l.split_once("--> ") else {
+            continue;
+        };
+        let mut parts = location.rsplitn(3, ':');
+        let (Some(col), Some(line)) = (parts.next(), parts.next()) else {
+            return Err(format!("`{location}` is not FILE:LINE:COL"));
+        };
+        let col: usize = col.parse().map_err(|_| format!("column in `{location}`"))?;
+        let line = line.trim().to_string();
+        // This diagnostic's lines: up to the next `error`/`warning` header.
+        let end = lines[i + 1..]
+            .iter()
+            .position(|l| l.starts_with("error") || l.starts_with("warning"))
+            .map_or(lines.len(), |p| i + 1 + p);
+        let found = (i + 1..end.saturating_sub(1)).any(|j| {
+            let Some((gutter, _)) = lines[j].split_once(" |") else {
+                return false;
+            };
+            // `LINE | text`: the text starts 3 characters after the line number.
+            gutter.trim() == line
+                && lines[j + 1]
+                    .chars()
+                    .nth(gutter.chars().count() + 3 + col - 1)
+                    == Some('^')
+        });
+        if !found {
+            return Err(format!("no caret under line {line}, column {col}"));
+        }
+        checked += 1;
+    }
+    if checked == 0 {
+        return Err("no `--> FILE:LINE:COL` location".into());
+    }
+    Ok(checked)
+}
+
+#[test]
+fn the_caret_check_can_fail() {
+    let good = "error: x\n  --> a.flex:2:5\n  |\n2 | abcdefg\n  |     ^ here\n";
+    assert_eq!(carets_under_columns(good), Ok(1));
+    assert!(carets_under_columns(&good.replace("    ^", "   ^")).is_err());
+    assert!(carets_under_columns(&good.replace("a.flex:2:5", "a.flex:3:5")).is_err());
+    assert!(carets_under_columns("error: x | y ^").is_err());
 }
 
 #[test]
@@ -53,10 +109,9 @@ fn check_exits_2_with_file_line_col_on_stderr() {
         let err = String::from_utf8_lossy(&out.stderr);
         let located = format!("{}:", path.display());
         assert!(err.contains(&located), "{}: {err}", path.display());
-        assert!(
-            err.contains('^') || err.contains('|'),
-            "caret missing: {err}"
-        );
+        if let Err(why) = carets_under_columns(&err) {
+            panic!("{}: {why}\n{err}", path.display());
+        }
         assert!(!err.contains("panicked"), "{err}");
     }
 }

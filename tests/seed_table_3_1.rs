@@ -15,19 +15,29 @@ fn report(method: &str) -> Report {
     analyze(&m.name, method, &nm).expect("analysis").0
 }
 
-/// One unit in the last printed digit, and at least 1e-9 relative: the seed prints some
-/// values to 15 digits, past what its own arithmetic held (its χ₁ for 3 joints, 909508.21508,
-/// is 909508.2157107 exactly — off by 7e-10 relative).
-fn unit(printed: &str) -> f64 {
+/// What is left of a value the seed prints as a whole number `0` (the rigid pole, γ₀, the
+/// imaginary part of a real root): zero in exact arithmetic, rounding here. Absolute, and
+/// used only for those.
+const PRINTED_ZERO: f64 = 1e-9;
+
+/// The tolerance of a printed value. With decimals: one unit in the last printed digit (the
+/// seed truncates as often as it rounds), and at least 1e-9 relative (it prints some values
+/// to 15 digits, past what its own arithmetic held: its χ₁ for 3 joints, 909508.21508, is
+/// 909508.2157107 exactly — off by 7e-10 relative). Whole numbers are exact by construction:
+/// `1` is γ's monic leading coefficient (1e-12 relative), `0` see [`PRINTED_ZERO`].
+fn tolerance(printed: &str) -> f64 {
     let v: f64 = printed.parse().expect("number");
-    let decimals = printed.split_once('.').map_or(0, |(_, d)| d.len());
-    (10f64.powi(-(decimals as i32))).max(1e-9 * v.abs())
+    match printed.split_once('.') {
+        Some((_, d)) => (10f64.powi(-(d.len() as i32))).max(1e-9 * v.abs()),
+        None if v == 0.0 => PRINTED_ZERO,
+        None => 1e-12 * v.abs(),
+    }
 }
 
 fn close(what: &str, got: f64, printed: &str) {
     let want: f64 = printed.parse().expect("number");
     assert!(
-        (got - want).abs() <= unit(printed),
+        (got - want).abs() <= tolerance(printed),
         "{what}: computed {got}, the seed prints {printed}"
     );
 }
@@ -39,7 +49,8 @@ fn close_all(what: &str, got: &[f64], printed: &[&str]) {
     }
 }
 
-/// Complex values printed as "re ± im": compare as a set of (re, |im|), in the report's order.
+/// Complex values printed as "re ± im": matched one to one (each computed root matches
+/// exactly one printed root or conjugate, and each printed one is used once), in any order.
 fn close_complex(what: &str, got: &[[f64; 2]], printed: &[(&str, &str)]) {
     let mut want: Vec<(f64, f64, &str, &str)> = Vec::new();
     for (re, im) in printed {
@@ -50,14 +61,27 @@ fn close_complex(what: &str, got: &[[f64; 2]], printed: &[(&str, &str)]) {
         }
     }
     assert_eq!(got.len(), want.len(), "{what}: {got:?}");
+    let mut used = vec![false; want.len()];
     for [re, im] in got {
-        let hit = want.iter().any(|(r, i, pr, pi)| {
-            (re - r).abs() <= unit(pr) && (im - i).abs() <= unit(pi).max(1e-9 * i.abs())
-        });
+        let hits: Vec<usize> = want
+            .iter()
+            .enumerate()
+            .filter(|(_, (r, i, pr, pi))| {
+                (re - r).abs() <= tolerance(pr) && (im - i).abs() <= tolerance(pi)
+            })
+            .map(|(k, _)| k)
+            .collect();
         assert!(
-            hit,
-            "{what}: {re} {im:+}i is not among the seed's {printed:?}"
+            hits.len() == 1,
+            "{what}: {re} {im:+}i matches {} of the seed's {printed:?}",
+            hits.len()
         );
+        assert!(
+            !used[hits[0]],
+            "{what}: two computed roots match the seed's {:?}",
+            want[hits[0]]
+        );
+        used[hits[0]] = true;
     }
 }
 

@@ -910,6 +910,53 @@ fn mass_matrix_small_is_right() {
     assert_eq!(show(&lin[1]), "3/8*l^2*m + 1/2*l^2*mc");
 }
 
+/// The correctness checks of `bench_mass_matrix` (ignored: it is a timing), at its sizes, in
+/// CI (about 4 s in debug on the 2-core machine): the compiled tape of the 100-part chain's
+/// mass matrix equals the expression tree on every entry (the bench samples every 97th),
+/// dM/dq vanishes at rest, and the mass matrix as second rate derivatives of the Cartesian
+/// kinetic energy equals the one written directly.
+#[test]
+fn chain_mass_matrix_tape_derivatives_and_lagrangian_agree() {
+    let parts = 100;
+    let mm = chain_mass_matrix(parts);
+    let tape = compile(&mm);
+    let qs: Vec<f64> = (0..parts).map(|i| 0.07 * f64::from(i)).collect();
+    let env = Env {
+        params: &[0.7, 1.3, 0.2],
+        q: &qs,
+        qd: &[],
+        t: 0.0,
+    };
+    let mut out = vec![0.0; mm.len()];
+    tape.eval(&env, &mut out);
+    for (k, e) in mm.iter().enumerate() {
+        assert!(
+            (e.eval(&env) - out[k]).abs() < 1e-12 * (1.0 + out[k].abs()),
+            "entry {k}"
+        );
+    }
+    let p10 = 10;
+    let mm10 = chain_mass_matrix(p10);
+    let rest = |v: Var| matches!(v, Var::Coord(_) | Var::Rate(_)).then(Expr::zero);
+    for e in &mm10 {
+        for k in 0..p10 {
+            let d = e.diff(Var::Coord(k));
+            assert!(d.subs_all(&rest).is_zero(), "dM/dq{k} at rest");
+        }
+    }
+    for links in [10u32, 20] {
+        let ke = chain_kinetic_energy(links);
+        let mut m = Vec::new();
+        for i in 0..links {
+            let di = ke.diff(Var::Rate(i));
+            for j in i..links {
+                m.push(di.diff(Var::Rate(j)));
+            }
+        }
+        assert_eq!(m, chain_mass_matrix_plain(links), "{links} links");
+    }
+}
+
 #[test]
 #[ignore = "timing; run with --release -- --ignored --nocapture"]
 fn bench_mass_matrix() {

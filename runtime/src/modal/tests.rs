@@ -53,18 +53,95 @@ pub(crate) fn damped_modes(
     out
 }
 
-#[test]
-fn assumed_mode_frequencies_are_the_exact_poles() {
-    let beam = ExactBeam::new(IR, RHO, L, EI, MC).unwrap();
-    for n in [1, 2, 3, 5, 10, 20] {
-        let am = assumed_modes(&seed(2.56), n).unwrap();
-        let w = natural_frequencies(&am.mass, &am.stiffness).unwrap();
-        assert_eq!(w.len(), n + 1);
-        assert_eq!(w[0], 0.0, "the rigid mode");
-        let exact = beam.pole_frequencies(n).unwrap();
-        for (k, (a, b)) in w[1..].iter().zip(&exact).enumerate() {
-            assert!(rel(*a, *b) < 1e-9, "N={n} mode {}: {a} vs {b}", k + 1);
+/// The hub–beam–payload free frequencies from the 4×4 boundary-condition determinant,
+/// written out here and sharing no code with `exact` (which built the assumed modes):
+/// y = A cos βx + B sin βx + C e^{−βx} + D e^{β(x−l)} (every entry O(1) at large βl), rows
+/// y(0) = 0, Ir ω² y'(0) + EI y''(0) = 0, EI y''(l) − Jc ω² y'(l) = 0,
+/// EI y'''(l) + mc ω² y(l) = 0, each divided by EI βᵏ and by its largest coefficient;
+/// ω² = EI β⁴/ρ. Roots by a sign-change scan in λ = βl from 0.3 (above the rigid root at 0)
+/// with step π/40 — far below the spacing ≈ π of the roots — and bisection to rounding.
+fn determinant_frequencies(p: &BeamParams, n: usize) -> Vec<f64> {
+    let det = |lambda: f64| {
+        let b = lambda / p.l;
+        let e = (-lambda).exp();
+        let (s, c) = lambda.sin_cos();
+        let hub = p.ir * b.powi(3) / p.rho;
+        let rot = p.jc * b.powi(3) / p.rho;
+        let mass = p.mc * b / p.rho;
+        #[rustfmt::skip]
+        let m = nalgebra::Matrix4::new(
+            1.0, 0.0, 1.0, e,
+            -1.0 / (1.0 + hub), hub / (1.0 + hub), (1.0 - hub) / (1.0 + hub), e,
+            (-c + rot * s) / (1.0 + rot), (-s - rot * c) / (1.0 + rot), e, (1.0 - rot) / (1.0 + rot),
+            (s + mass * c) / (1.0 + mass), (-c + mass * s) / (1.0 + mass),
+            e * (mass - 1.0) / (1.0 + mass), 1.0,
+        );
+        m.determinant()
+    };
+    let step = std::f64::consts::PI / 40.0;
+    let mut out = Vec::new();
+    let (mut a, mut fa) = (0.3, det(0.3));
+    while out.len() < n {
+        let b = a + step;
+        let fb = det(b);
+        if fa * fb <= 0.0 {
+            let (mut lo, mut hi, mut flo) = (a, b, fa);
+            while hi - lo > 4.0 * f64::EPSILON * hi {
+                let mid = 0.5 * (lo + hi);
+                let fm = det(mid);
+                if fm * flo > 0.0 {
+                    (lo, flo) = (mid, fm);
+                } else {
+                    hi = mid;
+                }
+            }
+            let beta = 0.5 * (lo + hi) / p.l;
+            out.push(beta * beta * (p.ei / p.rho).sqrt());
         }
+        (a, fa) = (b, fb);
+    }
+    out
+}
+
+#[test]
+fn assumed_mode_frequencies_are_the_determinant_roots() {
+    let with_jc = BeamParams {
+        jc: 0.05,
+        ..seed(2.56)
+    };
+    for params in [seed(2.56), with_jc] {
+        let reference = determinant_frequencies(&params, 20);
+        for n in [1, 2, 3, 5, 10, 20] {
+            let am = assumed_modes(&params, n).unwrap();
+            let w = natural_frequencies(&am.mass, &am.stiffness).unwrap();
+            assert_eq!(w.len(), n + 1);
+            assert_eq!(w[0], 0.0, "the rigid mode");
+            for (k, (a, b)) in w[1..].iter().zip(&reference).enumerate() {
+                assert!(
+                    rel(*a, *b) < 1e-9,
+                    "jc={} N={n} mode {}: {a} vs {b}",
+                    params.jc,
+                    k + 1
+                );
+            }
+        }
+    }
+    // The determinant itself, against the mpmath roots of tests/reference (40 digits, the
+    // cosh/sinh form): the seed's arm with Jc = 0.05 kg·m².
+    let with_jc = determinant_frequencies(
+        &BeamParams {
+            jc: 0.05,
+            ..seed(0.0)
+        },
+        4,
+    );
+    for (a, b) in with_jc.iter().zip([
+        17.114_939_473_716_5,
+        44.286_037_297_714,
+        97.238_168_362_213_8,
+        194.692_683_627_913,
+    ]) {
+        assert!(rel(*a, b) < 1e-12, "{a} vs mpmath {b}");
     }
     // The seed's chapter IV values (its bisection limits them to ~2e-6, reference-values.md).
     let am = assumed_modes(&seed(0.0), 3).unwrap();
