@@ -1441,6 +1441,14 @@ impl Checker {
                         ok = false;
                     }
                 },
+                ("degree" | "moment_free_tip", v) => {
+                    self.err(
+                        v.span(),
+                        format!("`{}` takes a single value", n.name),
+                        "expected `degree = D` or `moment_free_tip = true`",
+                    );
+                    ok = false;
+                }
                 _ => {
                     self.err(
                         n.span,

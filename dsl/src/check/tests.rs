@@ -246,6 +246,10 @@ fn ritz_degree_arguments() {
         ["unknown argument `tip` of `ritz(degree = D, ...)`"]
     );
     assert_eq!(ritz("degree = 5, degree = 6"), ["`degree` given twice"]);
+    assert_eq!(
+        ritz("degree = 5, moment_free_tip = [true]"),
+        ["`moment_free_tip` takes a single value"]
+    );
     // Every error at once.
     assert_eq!(ritz("degree = 1, moment_free_tip = 2").len(), 2);
     assert_eq!(
