@@ -71,7 +71,24 @@ pub fn schedule() -> Vec<(&'static str, Discretization)> {
     };
     let mut v: Vec<(&str, Discretization)> = (1..=6).map(|n| ("lumped", lumped(n))).collect();
     v.extend([1, 2, 3, 4, 6, 8].map(|n| ("modes", Discretization::Modes(n))));
-    v.extend([3, 4, 5, 6, 8, 10].map(|d| ("ritz", Discretization::RitzDegree(d))));
+    v.extend([3, 4, 5, 6, 8, 10].map(|degree| {
+        (
+            "ritz",
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip: false,
+            },
+        )
+    }));
+    // The seed's chapter V basis (w''(l) = 0 imposed as well) done right: one row, beside
+    // the seed's printed figures for the same quintic.
+    v.push((
+        "ritz (moment-free tip)",
+        Discretization::RitzDegree {
+            degree: 5,
+            moment_free_tip: true,
+        },
+    ));
     v.extend([1, 2, 4, 8, 16].map(|n| ("elements", Discretization::Elements(n))));
     v
 }
@@ -118,8 +135,10 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             Ok(nm) => undamped(&nm),
             Err(Failure::Model(d)) => {
                 let why = d.0.first().map_or_else(String::new, |d| d.message.clone());
-                if !notes.iter().any(|n: &String| n.starts_with(family)) {
-                    notes.push(format!("{family}: {why}"));
+                // One note per method: the moment-free ritz row fails as the ritz family does.
+                let method_name = family.split(' ').next().unwrap_or(family);
+                if !notes.iter().any(|n: &String| n.starts_with(method_name)) {
+                    notes.push(format!("{method_name}: {why}"));
                 }
                 continue;
             }

@@ -24,9 +24,14 @@ pub fn text(c: &Comparison) -> String {
     let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
     let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
     let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
+    let width = c
+        .rows
+        .iter()
+        .map(|r| r.method.chars().count())
+        .fold(12, usize::max);
     let _ = writeln!(
         s,
-        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
+        "\n{:<width$} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
         "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
     );
     for r in &c.rows {
@@ -34,7 +39,7 @@ pub fn text(c: &Comparison) -> String {
         let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
         let _ = writeln!(
             s,
-            "{:<12} {:>4}  {}   {}  {:>7.2}ms",
+            "{:<width$} {:>4}  {}   {}  {:>7.2}ms",
             r.method,
             r.dof,
             fe.join(" "),
