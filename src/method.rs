@@ -70,7 +70,7 @@ impl FromStr for Method {
                 "the number of modes",
             )?)),
             "ritz" => Ok(Method::Ritz(bound(
-                3,
+                2,
                 limits::MAX_RITZ_DEGREE,
                 "the degree",
             )?)),

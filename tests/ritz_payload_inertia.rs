@@ -249,10 +249,12 @@ fn command_line_ritz_is_the_free_basis() {
             .map(|a| a.model.links[0].method.clone())
     };
     let seed = include_str!("../examples/seed_arm.flex");
-    let moment_free = seed.replace(
-        "lumped(joints = 3)",
-        "ritz(degree = 5, moment_free_tip = true)",
-    );
+    let moment_free = seed
+        .replace(
+            "lumped(joints = 3)",
+            "ritz(degree = 5, moment_free_tip = true)",
+        )
+        .replace("joint_damping = 0.005 * cr", "modal_damping = [0.01]");
     assert_eq!(method("ritz:10", seed).ok(), Some(ritz(10, false)));
     assert_eq!(method("ritz:2", seed).ok(), Some(ritz(2, false)));
     assert_eq!(method("ritz:8", &moment_free).ok(), Some(ritz(8, true)));
