@@ -56,17 +56,16 @@ pub struct TransferJson {
     pub input: String,
     pub output: String,
     pub zeros: Vec<[f64; 2]>,
+    /// Estimated relative error of each zero (same order as `zeros`; 0 for a structural
+    /// zero). Empty for the exact solution, whose zeros are certified roots.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub zero_errors: Vec<f64>,
     pub gain: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub numerator: Option<Vec<f64>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub denominator: Option<Vec<f64>>,
 }
-
-/// Largest model whose zeros are each cross-checked against the Rosenbrock matrix.
-pub const ZERO_CHECK_MAX_DOF: usize = 240;
-/// σ_min/σ_max of the second-order Rosenbrock matrix above which a computed zero is not one.
-pub const ZERO_CHECK_TOL: f64 = 1e-10;
 
 pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
@@ -103,53 +102,34 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
                     continue;
                 }
             };
-            let (mut zs, gain, expected) = match &zeros {
-                SisoZeros::NoTransfer => (Vec::new(), 0.0, 0),
-                SisoZeros::Zeros(z) => (
-                    z.zeros.clone(),
-                    z.gain,
-                    2 * nm.coords.len() - z.relative_degree,
-                ),
-            };
-            // Every zero must make the second-order Rosenbrock matrix singular (σ_min/σ_max
-            // ≤ 1e-14 for a true zero, ≥ 1e-9 a percent away); drop and report any that do
-            // not. Cost O(n³) per zero, so only up to ZERO_CHECK_MAX_DOF coordinates.
-            let mut trusted = true;
-            if nm.coords.len() <= ZERO_CHECK_MAX_DOF {
-                let before = zs.len();
-                zs.retain(|z| {
-                    flexdyn_runtime::linear::rosenbrock2_relative_sigma_min(an.system(), j, i, *z)
-                        .is_ok_and(|r| r <= ZERO_CHECK_TOL)
-                });
-                if zs.len() < before {
-                    trusted = false;
-                    notes.push(format!(
-                        "{input} → {output}: {} of {before} computed zeros failed the Rosenbrock \
-                         cross-check (σ_min/σ_max > {ZERO_CHECK_TOL:e}) and are left out",
-                        before - zs.len()
-                    ));
+            // The runtime refines every zero and estimates its error; none is dropped.
+            // Uncertain ones are named here, and the polynomials are always given.
+            let (zs, errors, gain) = match &zeros {
+                SisoZeros::NoTransfer => (Vec::new(), Vec::new(), 0.0),
+                SisoZeros::Zeros(z) => {
+                    for (zero, e) in z.uncertain() {
+                        notes.push(format!(
+                            "{input} → {output}: zero {} is uncertain (estimated relative \
+                             error {e:.1e})",
+                            complex_list(&[pair(&zero)]).join("")
+                        ));
+                    }
+                    (z.zeros.clone(), z.errors.clone(), z.gain)
                 }
-            }
-            if zs.len() < expected && trusted {
-                trusted = false;
-                notes.push(format!(
-                    "{input} → {output}: {} zeros found where {expected} are expected",
-                    zs.len()
-                ));
-            }
-            // Polynomials overflow f64 for very high degrees; then they are left out, and
-            // so they are when a zero is missing.
+            };
+            // Polynomials overflow f64 for very high degrees; then they are left out.
             let (numerator, denominator) = match an.siso(j, i) {
-                Ok(s) if trusted => (
+                Ok(s) => (
                     Some(s.transfer_function.numerator.coefficients().to_vec()),
                     Some(s.transfer_function.denominator.coefficients().to_vec()),
                 ),
-                _ => (None, None),
+                Err(_) => (None, None),
             };
             transfer.push(TransferJson {
                 input: input.clone(),
                 output: output.clone(),
                 zeros: zs.iter().map(pair).collect(),
+                zero_errors: errors,
                 gain,
                 numerator,
                 denominator,

@@ -33,6 +33,12 @@ pub struct Row {
     pub frequency_errors: Vec<Option<f64>>,
     pub zeros: Vec<f64>,
     pub zero_errors: Vec<Option<f64>>,
+    /// First two non-minimum-phase tip-position zeros σ (the zeros are ±σ, undamped),
+    /// 1/s; empty when the model has no tip-position output.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tip_zeros: Vec<f64>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tip_zero_errors: Vec<Option<f64>>,
     /// Derivation + analysis, seconds.
     pub seconds: f64,
     /// The undamped linear model analysed, kept for the plots (not in the JSON).
@@ -45,6 +51,9 @@ pub struct Comparison {
     pub model: String,
     pub exact_frequencies: Vec<f64>,
     pub exact_zeros: Vec<f64>,
+    /// Exact first two tip-position zeros σ (±σ), when computable and asked for.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub exact_tip_zeros: Vec<f64>,
     pub rows: Vec<Row>,
     /// What was left out (methods not available for this model) and why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -101,6 +110,14 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
     };
     let mut rows = Vec::new();
     let mut notes = Vec::new();
+    let tip = tip_output(model);
+    let exact_tip_zeros = match tip {
+        None => Vec::new(),
+        Some(_) => beam.tip_zeros(TIP_COMPARED).unwrap_or_else(|e| {
+            notes.push(format!("exact tip zeros: {e}"));
+            Vec::new()
+        }),
+    };
     for (family, method) in schedule() {
         let m = model.clone().with_method(&method);
         let start = Instant::now();
@@ -152,7 +169,23 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
                 )));
             }
         }
+        let tip_zeros: Vec<f64> = tip
+            .and_then(|o| {
+                report
+                    .transfer
+                    .iter()
+                    .find(|t| t.output == model.outputs[o].name)
+            })
+            .map(|t| first_right_half_plane_real(&t.zeros))
+            .unwrap_or_default();
+        let tip_zero_errors = if exact_tip_zeros.is_empty() {
+            Vec::new()
+        } else {
+            errs(&tip_zeros, &exact_tip_zeros)
+        };
         rows.push(Row {
+            tip_zeros,
+            tip_zero_errors,
             method: method.label(),
             family: family.to_string(),
             dof: nm.coords.len(),
@@ -168,9 +201,32 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
         model: model.name.clone(),
         exact_frequencies,
         exact_zeros,
+        exact_tip_zeros,
         rows,
         notes,
     })
+}
+
+/// How many tip-position zeros are compared: the first non-minimum-phase pair and the next.
+pub const TIP_COMPARED: usize = 2;
+
+fn tip_output(model: &Model) -> Option<usize> {
+    model
+        .outputs
+        .iter()
+        .position(|o| matches!(o.signal, Signal::TipPosition(_)) && !o.rate)
+}
+
+/// The first `TIP_COMPARED` real zeros σ > 0 (undamped, the tip zeros are ±σ pairs).
+fn first_right_half_plane_real(zeros: &[[f64; 2]]) -> Vec<f64> {
+    let mut v: Vec<f64> = zeros
+        .iter()
+        .filter(|z| z[1] == 0.0 && z[0] > 0.0)
+        .map(|z| z[0])
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.truncate(TIP_COMPARED);
+    v
 }
 
 fn pct(e: &Option<f64>) -> String {
@@ -256,6 +312,15 @@ pub fn text(c: &Comparison) -> String {
     let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
     let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
     let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
+    let tips = c.rows.iter().any(|r| !r.tip_zeros.is_empty());
+    if !c.exact_tip_zeros.is_empty() {
+        let t: Vec<String> = c
+            .exact_tip_zeros
+            .iter()
+            .map(|w| format!("±{w:.6}"))
+            .collect();
+        let _ = writeln!(s, "exact tip zeros        (1/s):   {}", t.join(", "));
+    }
     let _ = writeln!(
         s,
         "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
@@ -273,6 +338,32 @@ pub fn text(c: &Comparison) -> String {
             ze.join(" "),
             r.seconds * 1e3
         );
+    }
+    if tips {
+        // Tip zeros in their own table: the first non-minimum-phase pair ±σ1 and the next.
+        let exact = !c.exact_tip_zeros.is_empty();
+        let _ = writeln!(
+            s,
+            "\ntip-position zeros ±σ (1/s){}\n{:<12} {:>12} {:>12}",
+            if exact {
+                ", relative error against exact"
+            } else {
+                ""
+            },
+            "method",
+            "σ1",
+            "σ2"
+        );
+        for r in &c.rows {
+            let cells: Vec<String> = (0..TIP_COMPARED)
+                .map(|k| match (r.tip_zeros.get(k), r.tip_zero_errors.get(k)) {
+                    (Some(_), Some(e)) if exact => format!("{:>12}", pct(e)),
+                    (Some(v), _) => format!("{v:>12.4}"),
+                    (None, _) => format!("{:>12}", "—"),
+                })
+                .collect();
+            let _ = writeln!(s, "{:<12} {}", r.method, cells.join(" "));
+        }
     }
     let _ = writeln!(
         s,

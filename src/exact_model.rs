@@ -100,7 +100,17 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                     )
                 }
                 (Signal::TipPosition(_), false) => {
-                    let z = num(beam.tip_zeros(k))?;
+                    // Not computable (payload rotary inertia): the rest is still reported.
+                    let z = match beam.tip_zeros(k) {
+                        Ok(z) => z,
+                        Err(e) => {
+                            notes.push(format!(
+                                "{} → {}: tip zeros not computed: {e}",
+                                input.name, o.name
+                            ));
+                            continue;
+                        }
+                    };
                     let l = model.links[0].length.value;
                     (
                         z.iter().flat_map(|z| [[-*z, 0.0], [*z, 0.0]]).collect(),
@@ -120,6 +130,7 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                 input: input.name.clone(),
                 output: o.name.clone(),
                 zeros,
+                zero_errors: Vec::new(),
                 gain,
                 numerator: None,
                 denominator: None,

@@ -13,8 +13,8 @@
 //!   of size `ω` rather than `ω²` (see [`poles`]), decoupled in closed form when the modal
 //!   damping is diagonal, otherwise by Schur and then polished on `M s² + D s + K`.
 //! * Zeros are computed by structured methods (constrained dynamics or state-space zero
-//!   dynamics, see [`zeros`]); polynomial coefficients are only ever *reported*, never
-//!   rooted.
+//!   dynamics, see [`zeros`]), each refined and given an error estimate (see
+//!   [`zero_check`]); polynomial coefficients are only ever *reported*, never rooted.
 //! * General (non-symmetric) eigenvalues go through [`eig`]: isolation of decoupled
 //!   eigenvalues, Parlett–Reinsch balancing and a Schur iteration with an iteration cap, so a
 //!   failure is an error and never a hang.
@@ -30,6 +30,7 @@
 //! | modal damping treated as diagonal | off-diagonal `≤ 64ε · max abs(Dm)` | [`poles::MODAL_DECOUPLING_REL_TOL`] |
 //! | Markov parameter / `c M⁻¹ b` treated as zero | `1e-10` × its rounding scale | [`zeros::RELATIVE_DEGREE_REL_TOL`] |
 //! | colocation `c ∥ b` | unit vectors equal to `64ε` | [`zeros::COLOCATION_TOL`] |
+//! | zero reported as uncertain | estimated relative error `> 1e-6` | [`zero_check::ZERO_UNCERTAIN_REL_ERR`] |
 //! | Schur / symmetric QR / SVD iteration cap | `30 · max(10, dim)` | [`eig::schur_max_iter`] |
 
 mod analysis;
@@ -40,6 +41,7 @@ pub mod modal;
 mod model;
 pub mod poles;
 mod poly;
+pub mod zero_check;
 pub mod zeros;
 
 #[cfg(test)]
@@ -52,6 +54,7 @@ pub use modal::{Modal, RIGID_MODE_REL_TOL, modal_analysis};
 pub use model::{MASS_PIVOT_REL_TOL, SYMMETRY_REL_TOL, SecondOrder, StateSpace};
 pub use poles::{Mode, modes_from_poles, sort_canonical};
 pub use poly::{Polynomial, TransferFunction};
+pub use zero_check::ZERO_UNCERTAIN_REL_ERR;
 pub use zeros::{
     Output, SisoZeros, ZeroMethod, ZeroSet, rosenbrock_relative_sigma_min,
     rosenbrock2_relative_sigma_min, siso_zeros,

@@ -11,9 +11,15 @@
 //!   - *Colocated* (`c ∥ b`): take `W = T`; the constrained pencil is symmetric with
 //!     `M̂ ≻ 0`, so its eigenvalues are poles of a constrained mechanical system and use the
 //!     accurate modal path of [`super::poles`] (undamped zeros then interlace the poles).
-//!   - Otherwise: linearise `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling
-//!     `s = γμ`, `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren), as the companion
-//!     `[[0, I], [−M̂⁻¹K̂/γ², −M̂⁻¹D̂/γ]]` (LU of `M̂`), then balance + Schur ([`super::eig`]).
+//!   - Otherwise: shift-and-invert on the companion linearisation of
+//!     `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling `s = γμ`,
+//!     `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren): `M̂` is never inverted, so a nearly
+//!     singular `M̂` (cubic elements: `c M⁻¹ b` small, some zeros very large) does not spoil
+//!     the low zeros ([`super::zero_check::ShiftInvert`]).
+//!   - Every zero is then refined on `Q` (two-sided Rayleigh functional with eigenvectors
+//!     from inverse iteration) and given an error estimate (backward error × condition);
+//!     zeros within rounding of the origin where `K̂` is singular are the structural zeros
+//!     at 0 and are set to exactly 0.
 //! * **Rate output** `y = c q'`: `G(s) = s · c P(s)⁻¹ b`, so a zero at `s = 0` plus the
 //!   position-output zeros of `c`; relative degree 1.
 //! * **Mixed output**, or `c M⁻¹ b ≈ 0` (`M̂` singular): state-space zero dynamics. With
@@ -21,7 +27,8 @@
 //!   `N` an orthonormal basis of `null([C; CA; …; CA^{r−1}])`, the zeros are
 //!   `eig(Nᵀ (A − B (CA^{r−1}B)⁻¹ C A^r) N)`, `2n − r` of them. This runs on the modal,
 //!   frequency-scaled realization of [`super::poles`] (similar to the physical one, so the
-//!   zeros are the same, but with `‖A‖ ≈ ω_max` instead of `ω_max²`).
+//!   zeros are the same, but with `‖A‖ ≈ ω_max` instead of `ω_max²`), then refines each
+//!   zero on the second-order Rosenbrock polynomial `[[P(s), b], [c_q + s c_v, 0]]`.
 //!
 //! The high-frequency gain is `C A^{r−1} B` (`c M⁻¹ b` for position and rate outputs): the
 //! leading numerator coefficient when the denominator is monic.
@@ -30,7 +37,11 @@ use nalgebra::{DMatrix, DVector, SVD};
 
 use super::modal::Modal;
 use super::poles::{modal_damping, modal_scale, scaled_first_order, second_order_poles};
-use super::{C64, LinearError, Result, SecondOrder, StateSpace, eig, sort_canonical};
+use super::zero_check::{
+    Quadratic, ShiftInvert, numerically_singular, origin_multiplicity_tolerance, refine_all,
+    sort_pairs,
+};
+use super::{C64, LinearError, Result, SecondOrder, StateSpace, eig};
 
 /// A Markov parameter `C A^k B` (and the gain `c M⁻¹ b` of the structured path) counts as
 /// zero when `|C A^k B| ≤ RELATIVE_DEGREE_REL_TOL · ‖C A^{k−1}‖ ‖A‖_F ‖B‖` (for `k = 0`:
@@ -78,6 +89,24 @@ pub struct ZeroSet {
     pub output: Output,
     /// Method used.
     pub method: ZeroMethod,
+    /// Estimated relative error of each zero (same order as `zeros`): relative backward
+    /// error × condition number on the structured polynomial, after refinement (see
+    /// [`super::zero_check`]). Exactly 0 for a structural zero at the origin.
+    pub errors: Vec<f64>,
+}
+
+impl ZeroSet {
+    /// The zeros whose estimated relative error exceeds
+    /// [`super::zero_check::ZERO_UNCERTAIN_REL_ERR`], with their estimates. They are kept
+    /// in `zeros` (never dropped); callers should report them.
+    pub fn uncertain(&self) -> Vec<(C64, f64)> {
+        self.zeros
+            .iter()
+            .zip(&self.errors)
+            .filter(|(_, e)| e.is_nan() || **e > super::zero_check::ZERO_UNCERTAIN_REL_ERR)
+            .map(|(z, e)| (*z, *e))
+            .collect()
+    }
 }
 
 /// Zeros of a SISO pair, or the explicit statement that the output does not depend on the
@@ -130,31 +159,41 @@ pub(crate) fn siso_zeros_with(
     let structured = match kind {
         Output::Position => constrained(sys, &b, &cq)?,
         Output::Rate => constrained(sys, &b, &cv)?.map(|(mut zs, g, method)| {
-            zs.push(C64::new(0.0, 0.0));
-            sort_canonical(&mut zs);
+            // G(s) = s·c_v P(s)⁻¹ b: the factor s is an exact zero.
+            zs.push((C64::new(0.0, 0.0), 0.0));
+            sort_pairs(&mut zs);
             (zs, g, method)
         }),
         Output::Mixed => None,
     };
     let result = match structured {
-        Some((zeros, gain, method)) => SisoZeros::Zeros(ZeroSet {
-            zeros,
-            gain,
-            relative_degree: if kind == Output::Rate { 1 } else { 2 },
-            output: kind,
-            method,
-        }),
+        Some((checked, gain, method)) => {
+            let (zeros, errors) = checked.into_iter().unzip();
+            SisoZeros::Zeros(ZeroSet {
+                zeros,
+                gain,
+                relative_degree: if kind == Output::Rate { 1 } else { 2 },
+                output: kind,
+                method,
+                errors,
+            })
+        }
         None => {
             let (a, bs, cs) = modal_realization(sys, modal, dm, &b, &cq, &cv);
             match zero_dynamics(&a, &bs, &cs)? {
                 None => SisoZeros::NoTransfer,
-                Some((zeros, gain, relative_degree)) => SisoZeros::Zeros(ZeroSet {
-                    zeros,
-                    gain,
-                    relative_degree,
-                    output: kind,
-                    method: ZeroMethod::ZeroDynamics,
-                }),
+                Some((zeros, gain, relative_degree)) => {
+                    let checked = refine_on_rosenbrock(sys, &b, &cq, &cv, &zeros)?;
+                    let (zeros, errors) = checked.into_iter().unzip();
+                    SisoZeros::Zeros(ZeroSet {
+                        zeros,
+                        gain,
+                        relative_degree,
+                        output: kind,
+                        method: ZeroMethod::ZeroDynamics,
+                        errors,
+                    })
+                }
             }
         }
     };
@@ -210,18 +249,45 @@ fn modal_realization(
     (a, bs, cs)
 }
 
+/// Zeros with their estimated relative errors (see [`super::zero_check`]).
+type Checked = Vec<(C64, f64)>;
+
+/// Eigenvalue scaling `γ = sqrt(‖K‖_F/‖M‖_F)` (or `‖D‖_F/‖M‖_F` if `K = 0`, else 1)
+/// (Fan–Lin–Van Dooren): in `s = γμ` the three coefficients have comparable norms.
+fn eigenvalue_scale(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> f64 {
+    let (nm, nd, nk) = (m.norm(), d.norm(), k.norm());
+    let g = if nk > 0.0 {
+        (nk / nm).sqrt()
+    } else if nd > 0.0 {
+        nd / nm
+    } else {
+        1.0
+    };
+    if g.is_finite() && g > 0.0 { g } else { 1.0 }
+}
+
 /// Structured zeros of `c P(s)⁻¹ b`, `P(s) = M s² + D s + K`. `None` if `c M⁻¹ b ≈ 0`
 /// (then `WᵀMT` is singular and the caller falls back to the zero dynamics).
+///
+/// With orthogonal `Q_R = [T, ĉ]`, `Q_L = [W, b̂]` the Rosenbrock matrix
+/// `[[P, b], [cᵀ, 0]]` becomes block triangular and `det = ±‖b‖‖c‖ det(WᵀPT)`: the
+/// deflation of the two infinite zeros is exact and orthogonal (backward stable), leaving
+/// the square quadratic `Q(s) = WᵀP(s)T`. Its eigenvalues come from shift-and-invert
+/// ([`super::zero_check::ShiftInvert`], no `(WᵀMT)⁻¹`), colocated ones from the symmetric
+/// modal path; every one is then refined and error-estimated on `Q`.
 fn constrained(
     sys: &SecondOrder,
     b: &DVector<f64>,
     c: &DVector<f64>,
-) -> Result<Option<(Vec<C64>, f64, ZeroMethod)>> {
+) -> Result<Option<(Checked, f64, ZeroMethod)>> {
     let n = sys.dof();
     let x = sys.solve_mass(&DMatrix::from_column_slice(n, 1, b.as_slice()))?;
     let x = x.column(0);
     let gain = c.dot(&x);
-    if gain.abs() <= RELATIVE_DEGREE_REL_TOL * c.norm() * x.norm() {
+    // Rounding of c·M⁻¹b is ≈ n·ε relative; cubic elements have genuine values down to
+    // ~1e-11 (tip outputs), which the shift-and-invert path handles, so only a value at
+    // rounding level counts as the structural zero of relative degree > 2.
+    if gain.abs() <= 16.0 * n as f64 * f64::EPSILON * c.norm() * x.norm() {
         return Ok(None);
     }
     if n == 1 {
@@ -231,61 +297,85 @@ fn constrained(
     let cu = c / c.norm();
     let bu = b / b.norm();
     let colocated = (&cu - &bu).amax() <= COLOCATION_TOL || (&cu + &bu).amax() <= COLOCATION_TOL;
+    let w = if colocated {
+        t.clone()
+    } else {
+        householder_null(b)
+    };
+    let wt = w.transpose();
+    let mut mh = &wt * sys.m() * &t;
+    let mut dh = &wt * sys.d() * &t;
+    let mut kh = &wt * sys.k() * &t;
     if colocated {
-        let mh = t.transpose() * sys.m() * &t;
-        let mh = 0.5 * (&mh + mh.transpose());
-        let dh = t.transpose() * sys.d() * &t;
-        let dh = 0.5 * (&dh + dh.transpose());
-        let kh = t.transpose() * sys.k() * &t;
-        let kh = 0.5 * (&kh + kh.transpose());
+        mh = 0.5 * (&mh + mh.transpose());
+        dh = 0.5 * (&dh + dh.transpose());
+        kh = 0.5 * (&kh + kh.transpose());
+    }
+    let gamma = eigenvalue_scale(&mh, &dh, &kh);
+    let (initial, method) = if colocated {
         let lh = super::model::cholesky("constrained mass TᵀMT", &mh)?;
         let (_, _, zeros) = second_order_poles(&mh, &lh, &dh, &kh, "constrained stiffness TᵀKT")?;
-        Ok(Some((zeros, gain, ZeroMethod::ConstrainedColocated)))
+        (Some(zeros), ZeroMethod::ConstrainedColocated)
     } else {
-        let w = householder_null(b);
-        let wt = w.transpose();
-        let mh = &wt * sys.m() * &t;
-        let dh = &wt * sys.d() * &t;
-        let kh = &wt * sys.k() * &t;
-        let zeros = quadratic_eigenvalues(&mh, &dh, &kh)?;
-        Ok(Some((zeros, gain, ZeroMethod::ConstrainedQuadratic)))
-    }
+        (None, ZeroMethod::ConstrainedQuadratic)
+    };
+    let q = Quadratic::new(mh, dh / gamma, kh / (gamma * gamma));
+    let m = q.dim();
+    let si = ShiftInvert::new(q)?;
+    let mu: Vec<C64> = match initial {
+        Some(z) => z.iter().map(|s| s / gamma).collect(),
+        None => si.eigenvalues()?,
+    };
+    let even = si.quadratic().a1.iter().all(|&x| x == 0.0);
+    let checked = refine_all(
+        &mu,
+        even,
+        || numerically_singular(&si.quadratic().a0),
+        origin_multiplicity_tolerance(m),
+        |z, gap| si.refine(z, gap),
+    )?;
+    let zeros = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
+    Ok(Some((zeros, gain, method)))
 }
 
-/// Eigenvalues of `M̂ s² + D̂ s + K̂` (`M̂` invertible, general): with `s = γμ`,
-/// `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (or `‖D̂‖_F/‖M̂‖_F` if `K̂ = 0`, else 1), `μ` are the
-/// eigenvalues of `[[0, I], [−M̂⁻¹K̂/γ², −M̂⁻¹D̂/γ]]`.
-pub(crate) fn quadratic_eigenvalues(
-    mh: &DMatrix<f64>,
-    dh: &DMatrix<f64>,
-    kh: &DMatrix<f64>,
-) -> Result<Vec<C64>> {
-    let n = mh.nrows();
-    let (nm, nd, nk) = (mh.norm(), dh.norm(), kh.norm());
-    let gamma = if nk > 0.0 {
-        (nk / nm).sqrt()
-    } else if nd > 0.0 {
-        nd / nm
-    } else {
-        1.0
-    };
-    let mut rhs = DMatrix::zeros(n, 2 * n);
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(kh / (gamma * gamma)));
-    rhs.view_mut((0, n), (n, n)).copy_from(&(dh / gamma));
-    let x = mh.clone().lu().solve(&rhs).ok_or(LinearError::Singular {
-        what: "projected mass WᵀMT",
-    })?;
-    super::model::check_result_finite("projected M̂⁻¹[K̂ D̂]", &x)?;
-    let mut comp = DMatrix::zeros(2 * n, 2 * n);
-    comp.view_mut((0, n), (n, n)).fill_with_identity();
-    comp.view_mut((n, 0), (n, 2 * n)).copy_from(&(-x));
-    let mut mu = eig::eigenvalues(&comp, "constrained companion matrix")?;
-    for z in mu.iter_mut() {
-        *z *= gamma;
+/// Refines zero-dynamics zeros (computed on the modal realization) on the second-order
+/// Rosenbrock polynomial `R₂(s) = [[P(s), βb], [ρ(c_q + s c_v)ᵀ, 0]]` (`β`, `ρ` put `b` and
+/// the output row on the scale of `K`; zeros do not depend on them), in `s = γμ`.
+fn refine_on_rosenbrock(
+    sys: &SecondOrder,
+    b: &DVector<f64>,
+    cq: &DVector<f64>,
+    cv: &DVector<f64>,
+    zeros: &[C64],
+) -> Result<Checked> {
+    let n = sys.dof();
+    let gamma = eigenvalue_scale(sys.m(), sys.d(), sys.k());
+    let scale = (sys.k().norm()).max(sys.m().norm() * gamma * gamma);
+    let beta = scale / b.norm();
+    let rho = scale / (cq.norm() + gamma * cv.norm());
+    let mut a2 = DMatrix::zeros(n + 1, n + 1);
+    let mut a1 = DMatrix::zeros(n + 1, n + 1);
+    let mut a0 = DMatrix::zeros(n + 1, n + 1);
+    a2.view_mut((0, 0), (n, n))
+        .copy_from(&(sys.m() * (gamma * gamma)));
+    a1.view_mut((0, 0), (n, n)).copy_from(&(sys.d() * gamma));
+    a0.view_mut((0, 0), (n, n)).copy_from(sys.k());
+    for i in 0..n {
+        a0[(i, n)] = beta * b[i];
+        a0[(n, i)] = rho * cq[i];
+        a1[(n, i)] = rho * gamma * cv[i];
     }
-    sort_canonical(&mut mu);
-    Ok(mu)
+    let q = Quadratic::new(a2, a1, a0);
+    let mu: Vec<C64> = zeros.iter().map(|s| s / gamma).collect();
+    let even = q.a1.iter().all(|&x| x == 0.0);
+    let checked = refine_all(
+        &mu,
+        even,
+        || numerically_singular(&q.a0),
+        origin_multiplicity_tolerance(n + 1),
+        |z, gap| q.refine_dense(z, gap),
+    )?;
+    Ok(checked.into_iter().map(|(z, e)| (z * gamma, e)).collect())
 }
 
 /// Orthonormal basis `T` (`n×(n−1)`) of `{x : cᵀx = 0}`: columns 2…n of the Householder

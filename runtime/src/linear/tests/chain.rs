@@ -204,3 +204,86 @@ fn twelve_part_chain_tip_zeros_are_real_pairs() {
         }
     }
 }
+
+/// The error estimate discriminates where σ_min/σ_max does not (issue 10): at each computed
+/// of the 4 lowest tip zeros of a 6-part chain it is ≤ 1e-7; at the same value moved by 1e-6 relative it is
+/// at least 1e-6 (the error it then has), i.e. it bounds the error itself. (The tip zeros of
+/// longer chains are genuinely ill-conditioned: at 40 parts the lowest has an estimate of
+/// ≈ 5e-6, which the estimate then reports rather than hides.)
+#[test]
+fn zero_error_estimate_measures_the_error() {
+    use crate::linear::zero_check::Quadratic;
+    let sys = uniform_chain(6, true);
+    let an = Analysis::new(sys.clone()).unwrap();
+    let z = an.zeros(0, 2).unwrap();
+    let z = z.zero_set().unwrap();
+    assert_eq!(z.zeros.len(), 2 * sys.dof() - 2);
+    assert!(z.uncertain().is_empty(), "{:?}", z.uncertain());
+    // R₂(s) = [[P(s), b], [cᵀ, 0]] as a quadratic in μ = s/γ, γ = sqrt(‖K‖/‖M‖).
+    let n = sys.dof();
+    let g = (sys.k().norm() / sys.m().norm()).sqrt();
+    let (b, (cq, _)) = (sys.input_column(0).unwrap(), sys.output_rows(2).unwrap());
+    let mut a2 = DMatrix::zeros(n + 1, n + 1);
+    let mut a1 = DMatrix::zeros(n + 1, n + 1);
+    let mut a0 = DMatrix::zeros(n + 1, n + 1);
+    a2.view_mut((0, 0), (n, n)).copy_from(&(sys.m() * (g * g)));
+    a1.view_mut((0, 0), (n, n)).copy_from(&(sys.d() * g));
+    a0.view_mut((0, 0), (n, n)).copy_from(sys.k());
+    let scale = sys.k().norm();
+    for i in 0..n {
+        a0[(i, n)] = b[i] * scale / b.norm();
+        a0[(n, i)] = cq[i] * scale / cq.norm();
+    }
+    let q = Quadratic::new(a2, a1, a0);
+    for (zero, est) in z.zeros.iter().zip(&z.errors).take(4) {
+        assert!(*est <= 1e-7, "{zero}: {est:e}");
+        let (_, on) = q.refine_dense(*zero / g, 0.0);
+        assert!(on <= 1e-7, "{zero}: on {on:e}");
+        let off = *zero * (1.0 + 1e-6) / g;
+        let (_, e) = q.refine_dense(off, 0.0);
+        // An upper-bound-like estimate: never below the actual error, at most a few hundred
+        // times above it (the factor ‖R′x‖‖y‖/|yᴴR′x| of the non-normal Rosenbrock matrix).
+        assert!(
+            (1e-6..1e-3).contains(&e),
+            "{zero}: at 1e-6 off the estimate is {e:e}"
+        );
+        assert!(
+            e > 10.0 * on,
+            "{zero}: does not discriminate: {on:e} vs {e:e}"
+        );
+    }
+}
+
+/// A deflection output (the relative angle of the first joint) does not see the rigid
+/// mode: the zero at the origin that implies is exactly 0, double (undamped rigid mode), not
+/// a ±1e-6 pair.
+#[test]
+fn structural_zeros_at_the_origin_are_exact() {
+    let sys = uniform_chain(6, false);
+    let n = sys.dof();
+    // Output: q₁ − q₀ (a joint deflection); the chain's first coordinate is the hub angle.
+    let mut cq = DMatrix::zeros(1, n);
+    cq[(0, 0)] = -1.0;
+    cq[(0, 1)] = 1.0;
+    let sys = SecondOrder::new(
+        sys.m().clone(),
+        sys.d().clone(),
+        sys.k().clone(),
+        sys.b().clone(),
+        cq,
+        DMatrix::zeros(1, n),
+    )
+    .unwrap();
+    let an = Analysis::new(sys).unwrap();
+    let z = an.zeros(0, 0).unwrap();
+    let z = z.zero_set().unwrap();
+    let at_origin = z
+        .zeros
+        .iter()
+        .filter(|z| z.re == 0.0 && z.im == 0.0)
+        .count();
+    let near = z.zeros.iter().filter(|z| z.norm() < 1e-3).count();
+    assert_eq!(at_origin, near, "{:?}", z.zeros);
+    assert!(at_origin >= 2, "{:?}", &z.zeros[..4]);
+    assert_eq!(z.zeros.len(), 2 * n - 2);
+}

@@ -1,0 +1,32 @@
+# The seed's arm by eight cubic Hermite beam elements with consistent mass.
+model other_elements
+param l   = 1.61 [m]
+param e   = 0.005 [m]
+param h   = 0.1 [m]
+param rho = 2700 [kg/m^3]
+param EI  = 150 [N*m^2]
+param Ir  = 0.37568 [kg*m^2]
+param mc  = 1.5 [kg]
+param cr  = 2.56 [N*m*s/rad]
+
+link blade {
+    length = l
+    mass = rho * h * e * l
+    EI = EI
+    discretize = elements(12)
+    modal_damping = [0.01]
+}
+actuator motor { inertia = Ir; viscous = cr }
+payload load { mass = mc; inertia = 0.02 }
+chain = ground, motor, blade, load
+
+input  torque = motor.torque
+output rotor  = motor.angle
+output tip    = blade.tip.position
+output load_angle = blade.tip.slope
+
+experiment bang_bang {
+    duration = 2 [s]
+    sample = 0.001 [s]
+    torque = if t < 0.2 then 8 else if t < 0.4 then -8 else 0
+}
