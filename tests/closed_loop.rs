@@ -34,7 +34,11 @@ fn reference(model: &flexdyn::Model, kp: f64, kd: f64, times: &[f64]) -> Vec<DVe
     f[(0, speed)] = -kd;
     let a = &ss.a + &ss.b * &f * &ss.c;
     let u0 = DVector::from_element(1, kp * 0.3);
-    let xss = -a.clone().lu().solve(&(&ss.b * u0)).expect("A_cl invertible");
+    let xss = -a
+        .clone()
+        .lu()
+        .solve(&(&ss.b * u0))
+        .expect("A_cl invertible");
     times
         .iter()
         .map(|&t| {
@@ -49,7 +53,10 @@ fn check_pd(src: &str, what: &str) {
     let p = |n: &str| model.params[model.param_index(n).expect(n)].value;
     let r = run(&model, "hold", Settings::default());
     assert_eq!(r.mode, Mode::Linear);
-    let times: Vec<f64> = (0..r.record.t.len()).step_by(50).map(|k| r.record.t[k]).collect();
+    let times: Vec<f64> = (0..r.record.t.len())
+        .step_by(50)
+        .map(|k| r.record.t[k])
+        .collect();
     let want = reference(&model, p("kp"), p("kd"), &times);
     for (i, name) in r.outputs.iter().enumerate() {
         let peak = r.record.y[i].iter().fold(0.0f64, |a, x| a.max(x.abs()));
@@ -67,7 +74,10 @@ fn check_pd(src: &str, what: &str) {
     // The recorded input is the law at the recorded outputs.
     for k in (0..r.record.t.len()).step_by(100) {
         let u = p("kp") * (0.3 - r.record.y[0][k]) - p("kd") * r.record.y[1][k];
-        assert!((r.record.u[0][k] - u).abs() <= 1e-9 * (1.0 + u.abs()), "{what}: u at {k}");
+        assert!(
+            (r.record.u[0][k] - u).abs() <= 1e-9 * (1.0 + u.abs()),
+            "{what}: u at {k}"
+        );
     }
 }
 
@@ -103,11 +113,17 @@ fn saturated_law_is_integrated_to_its_tolerance() {
             .iter()
             .zip(&b.record.y[i])
             .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-        assert!(worst <= 1e-6 * peak, "{}: {worst:e} of {peak}", a.outputs[i]);
+        assert!(
+            worst <= 1e-6 * peak,
+            "{}: {worst:e} of {peak}",
+            a.outputs[i]
+        );
     }
     // With limits it never reaches, the same law (integrated at rtol 1e-11) is the affine
     // one (propagated exactly), to 1e-8 of each peak.
-    let wide = PD.replace("-8 [N*m]", "-1e6 [N*m]").replace("8 [N*m], kp", "1e6 [N*m], kp");
+    let wide = PD
+        .replace("-8 [N*m]", "-1e6 [N*m]")
+        .replace("8 [N*m], kp", "1e6 [N*m], kp");
     let model = load(&wide);
     let c = run(&model, "hold_saturated", tight);
     let exact = run(&model, "hold", Settings::default());
@@ -117,7 +133,11 @@ fn saturated_law_is_integrated_to_its_tolerance() {
             .iter()
             .zip(&exact.record.y[i])
             .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-        assert!(worst <= 1e-8 * peak, "{}: {worst:e} of {peak}", c.outputs[i]);
+        assert!(
+            worst <= 1e-8 * peak,
+            "{}: {worst:e} of {peak}",
+            c.outputs[i]
+        );
     }
 }
 
@@ -134,10 +154,15 @@ fn pd_law_runs_on_the_nonlinear_equations_too() {
         },
     );
     // A 0.3 rad swing of a stiff blade: the two agree to the elastic nonlinearity (small).
-    let peak = linear.record.y[0].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let peak = linear.record.y[0]
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
     let worst = linear.record.y[0]
         .iter()
         .zip(&nonlinear.record.y[0])
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-    assert!(worst < 0.05 * peak, "rotor: linear and nonlinear differ by {worst}");
+    assert!(
+        worst < 0.05 * peak,
+        "rotor: linear and nonlinear differ by {worst}"
+    );
 }

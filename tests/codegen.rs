@@ -685,7 +685,10 @@ fn record_difference(a: &flexdyn::runtime::sim::Record, b: &flexdyn::runtime::si
     let mut worst = 0.0f64;
     for (x, y) in a.y.iter().chain(&a.u).zip(b.y.iter().chain(&b.u)) {
         let peak = y.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
-        let d = x.iter().zip(y).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        let d = x
+            .iter()
+            .zip(y)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
         worst = worst.max(d / peak);
     }
     worst
@@ -697,8 +700,8 @@ fn record_difference(a: &flexdyn::runtime::sim::Record, b: &flexdyn::runtime::si
 /// the file's run (the affine law, propagated exactly as A + B F C).
 #[test]
 fn generated_experiments_run_as_the_file_does() {
-    use flexdyn::simulate::{self, Mode};
     use flexdyn::runtime::sim::experiment::Experiment;
+    use flexdyn::simulate::{self, Mode};
     let file = |path: &str| load_text(path, &file_text(path));
     assert!(seed_arm::LINEAR_BY_DEFAULT && seed_arm_pd::LINEAR_BY_DEFAULT);
     assert!(!two_link::LINEAR_BY_DEFAULT && !harmonic_drive::LINEAR_BY_DEFAULT);
@@ -707,8 +710,13 @@ fn generated_experiments_run_as_the_file_does() {
     let bang = seed_arm::experiments::BangBang(p);
     assert_eq!((bang.name(), bang.grid().count), ("bang_bang", 2001));
     let generated = simulate::run_generated(&p, &bang, Mode::Linear).expect("generated run");
-    let cli = simulate::run(&file("examples/seed_arm.flex"), &Default::default(), &mut |_| {}, None)
-        .expect("file run");
+    let cli = simulate::run(
+        &file("examples/seed_arm.flex"),
+        &Default::default(),
+        &mut |_| {},
+        None,
+    )
+    .expect("file run");
     let d = record_difference(&generated, &cli.record);
     assert!(d <= 1e-9, "bang-bang differs by {d:e}");
 
@@ -734,8 +742,13 @@ fn generated_experiments_run_as_the_file_does() {
         experiment: Some("hold".into()),
         ..Default::default()
     };
-    let cli = simulate::run(&file("examples/seed_arm_pd.flex"), &settings, &mut |_| {}, None)
-        .expect("file run");
+    let cli = simulate::run(
+        &file("examples/seed_arm_pd.flex"),
+        &settings,
+        &mut |_| {},
+        None,
+    )
+    .expect("file run");
     let d = record_difference(&generated, &cli.record);
     assert!(d <= 1e-6, "PD loop differs by {d:e}");
 }
