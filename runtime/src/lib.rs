@@ -2,6 +2,7 @@
 //! the exact transcendental solution out. The runtime never parses text.
 
 pub mod exact;
+pub mod fit;
 pub mod linear;
 pub mod modal;
 pub mod model;
