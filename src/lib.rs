@@ -9,6 +9,8 @@ pub use nalgebra;
 pub mod analyze;
 pub mod compare;
 pub mod exact_model;
+pub mod fit;
+pub mod fit_plot;
 pub mod output;
 pub mod pipeline;
 pub mod plot;

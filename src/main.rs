@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod codegen_cmd;
+mod fit_cli;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -101,13 +102,33 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
-    /// Fit modal damping ratios to measured data. [not built yet]
+    /// Fit modal damping ratios (one per flexible mode inside the measured band) to a
+    /// measured frequency response (CSV omega,re,im) or time record (CSV t,INPUT,OUTPUT).
     Fit {
         file: PathBuf,
+        /// The measurements: `omega,re,im` (rad/s; output/input) or `t` and the pair's
+        /// input and output columns by name.
         #[arg(long)]
         data: PathBuf,
+        /// The input/output pair measured (default: the first input and output).
+        #[arg(long)]
+        pair: Option<String>,
+        /// Override the discretisation of every flexible link: lumped:N, modes:N, ritz:D,
+        /// elements:N.
+        #[arg(long)]
+        method: Option<String>,
+        /// Print {"frequencies": [...], "damping_ratios": [...], "residual": r, ...}.
         #[arg(long)]
         json: bool,
+        /// Write measured against fitted response (SVG) into this directory.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Write a copy of the model file with the fitted damping (layout and comments kept).
+        #[arg(long)]
+        write: Option<PathBuf>,
+        /// Also fit each mode's frequency (within ±20 % of the model's).
+        #[arg(long)]
+        refine_frequencies: bool,
     },
     /// Print the Rust code that `flexdyn::model!` generates for the model.
     Codegen {
@@ -162,7 +183,25 @@ fn main() -> ExitCode {
         }
         Command::Compare { file, json, plot } => compare(&file, json, plot.as_deref()),
         Command::Sweep { .. } => not_built("sweep"),
-        Command::Fit { .. } => not_built("fit"),
+        Command::Fit {
+            file,
+            data,
+            pair,
+            method,
+            json,
+            plot,
+            write,
+            refine_frequencies,
+        } => fit_cli::run(&fit_cli::Args {
+            file,
+            data,
+            pair,
+            method,
+            json,
+            plot,
+            write,
+            refine_frequencies,
+        }),
         Command::Codegen { file, stats } => codegen_cmd::codegen(&file, stats),
     }
 }
