@@ -85,7 +85,7 @@ pub fn parse_pair(model: &Model, s: Option<&str>) -> Result<Pair, String> {
 
 /// Read a data file (module docs; the formats of `flex-language.md`): a header line, then
 /// comma-separated numbers; blank lines and lines starting with `#` are skipped. Every
-/// error is `name:line:column: what`, all of them at once (the first [`MAX_LISTED`]).
+/// error is `name:line:column: what`, all of them at once (the first 20, then a count).
 pub fn read_data(name: &str, text: &str, model: &Model, pair: Pair) -> Result<Data, String> {
     let mut errors: Vec<String> = Vec::new();
     let mut lines = text
@@ -94,7 +94,9 @@ pub fn read_data(name: &str, text: &str, model: &Model, pair: Pair) -> Result<Da
         .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((hline, header)) = lines.next() else {
-        return Err(format!("{name}: the file is empty (expected a header line)"));
+        return Err(format!(
+            "{name}: the file is empty (expected a header line)"
+        ));
     };
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
     let find = |n: &str| cols.iter().position(|c| c == n);
@@ -264,10 +266,7 @@ pub fn read_data(name: &str, text: &str, model: &Model, pair: Pair) -> Result<Da
     } else {
         Data::Frequency(FrequencyData {
             omega: rows.iter().map(|r| r.1[0]).collect(),
-            h: rows
-                .iter()
-                .map(|r| Complex::new(r.1[1], r.1[2]))
-                .collect(),
+            h: rows.iter().map(|r| Complex::new(r.1[1], r.1[2])).collect(),
         })
     })
 }
@@ -624,7 +623,12 @@ pub fn written_ratios(o: &Outcome) -> Vec<f64> {
 /// [..]` in the continuous link, or `joint_damping = c [N*m*s/rad]` in every lumped link;
 /// an existing field's value is replaced in place, a missing one is added after the link's
 /// last field. The result is checked to load before it is returned.
-pub fn edited_source(name: &str, source: &str, model: &Model, o: &Outcome) -> Result<String, Failure> {
+pub fn edited_source(
+    name: &str,
+    source: &str,
+    model: &Model,
+    o: &Outcome,
+) -> Result<String, Failure> {
     let (file, diags) = flexdyn_dsl::parse::parse(source);
     if diags.has_errors() {
         return Err(Failure::Numeric(format!(
@@ -681,14 +685,14 @@ pub fn edited_source(name: &str, source: &str, model: &Model, o: &Outcome) -> Re
                 let eol = source[last.span.end..]
                     .find('\n')
                     .map_or(source.len(), |i| last.span.end + i);
-                let eol = if source[..eol].ends_with('\r') { eol - 1 } else { eol };
+                let eol = if source[..eol].ends_with('\r') {
+                    eol - 1
+                } else {
+                    eol
+                };
                 edits.push((eol, eol, format!("\n{before}{field} = {value}")));
             } else {
-                edits.push((
-                    last.span.end,
-                    last.span.end,
-                    format!("; {field} = {value}"),
-                ));
+                edits.push((last.span.end, last.span.end, format!("; {field} = {value}")));
             }
         }
     }
@@ -714,7 +718,8 @@ pub fn edited_source(name: &str, source: &str, model: &Model, o: &Outcome) -> Re
 /// Whether `--write` can express a fit made with `--method`: the file's links must be of
 /// the same family (continuous: `modal_damping`; lumped: `joint_damping`).
 pub fn writable(file_model: &Model, fitted: &Model) -> Result<(), String> {
-    if is_lumped(file_model) != is_lumped(fitted) || is_continuous(file_model) != is_continuous(fitted)
+    if is_lumped(file_model) != is_lumped(fitted)
+        || is_continuous(file_model) != is_continuous(fitted)
     {
         return Err(
             "--write with a --method of another family than the file's (lumped against modes, \
@@ -835,7 +840,9 @@ pub fn report(model: &Model, method: &str, pair: Pair, data: &Data, o: &Outcome)
 /// the output against time of a time record. SVG.
 pub fn plot(title: &str, data: &Data, o: &Outcome) -> Result<String, String> {
     match data {
-        Data::Frequency(d) => crate::fit_plot::response_svg(title, &d.omega, &d.h, &o.fit.fitted_response),
+        Data::Frequency(d) => {
+            crate::fit_plot::response_svg(title, &d.omega, &d.h, &o.fit.fitted_response)
+        }
         Data::Time(d) => {
             let t: Vec<f64> = (0..d.y.len()).map(|i| i as f64 * d.dt).collect();
             crate::fit_plot::time_svg(title, &t, &d.y, &o.fit.fitted_output)

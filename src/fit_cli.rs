@@ -60,7 +60,13 @@ pub fn run(a: &Args) -> ExitCode {
     let data = match fit::read_data(&data_name, &text, &model, pair) {
         Ok(d) => d,
         Err(e) => {
-            eprintln!("{}", e.lines().map(|l| format!("error: {l}")).collect::<Vec<_>>().join("\n"));
+            eprintln!(
+                "{}",
+                e.lines()
+                    .map(|l| format!("error: {l}"))
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            );
             return ExitCode::from(2);
         }
     };
@@ -73,7 +79,10 @@ pub fn run(a: &Args) -> ExitCode {
             eprintln!("warning: {w}");
         }
         if let Some(dir) = &a.plot {
-            let title = format!("{}: {} → {}, measured and fitted", r.model, r.input, r.output);
+            let title = format!(
+                "{}: {} → {}, measured and fitted",
+                r.model, r.input, r.output
+            );
             let svg = fit::plot(&title, &data, &o).map_err(Failure::Numeric)?;
             let p = flexdyn::output::write_file(
                 dir,
@@ -86,8 +95,8 @@ pub fn run(a: &Args) -> ExitCode {
             write(out, &l.source.name, &l.source.text, &l.model, &o)?;
         }
         if a.json {
-            let s = serde_json::to_string_pretty(&r)
-                .map_err(|e| Failure::Numeric(e.to_string()))?;
+            let s =
+                serde_json::to_string_pretty(&r).map_err(|e| Failure::Numeric(e.to_string()))?;
             flexdyn::output::stdout(&format!("{s}\n"));
         } else {
             flexdyn::output::stdout(&text_report(&r, &data, &o));
@@ -136,7 +145,11 @@ fn text_report(r: &Report, data: &Data, o: &Outcome) -> String {
             fit_num(d.dt)
         ),
     };
-    let _ = writeln!(s, "model {} ({}), {} → {}", r.model, r.method, r.input, r.output);
+    let _ = writeln!(
+        s,
+        "model {} ({}), {} → {}",
+        r.model, r.method, r.input, r.output
+    );
     let _ = writeln!(s, "data: {what}");
     let _ = writeln!(s, "estimator: {}", r.estimator);
     let _ = writeln!(s);
@@ -153,9 +166,7 @@ fn text_report(r: &Report, data: &Data, o: &Outcome) -> String {
             "NOT identified"
         };
         let sig = m.uncertainty.map_or("-".into(), |x| format!("{x:.2e}"));
-        let pole = m
-            .pole
-            .map_or("-".into(), |p| fit_num(p.damping_ratio));
+        let pole = m.pole.map_or("-".into(), |p| fit_num(p.damping_ratio));
         let _ = writeln!(
             s,
             "{:>4}  {:<15}  {:<10}  {:<10}  {:<10}  {:<10}  {verdict}",

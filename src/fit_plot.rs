@@ -53,7 +53,11 @@ pub fn response_svg(
             let root = root.titled(title, ("sans-serif", 20))?;
             let (upper, lower) = root.split_vertically(380);
             let (w0, w1) = (omega[0], omega[omega.len() - 1]);
-            let db = |h: &[C64]| h.iter().map(|z| 20.0 * z.norm().log10()).collect::<Vec<_>>();
+            let db = |h: &[C64]| {
+                h.iter()
+                    .map(|z| 20.0 * z.norm().log10())
+                    .collect::<Vec<_>>()
+            };
             let (md, fd) = (db(measured), db(fitted));
             let (lo, hi) = range(md.iter().chain(&fd).copied());
             let mut mag = ChartBuilder::on(&upper)
@@ -111,7 +115,12 @@ pub fn response_svg(
 
 /// The recorded output (grey) and the fitted model's response to the recorded input (blue)
 /// against time.
-pub fn time_svg(title: &str, t: &[f64], measured: &[f64], fitted: &[f64]) -> Result<String, String> {
+pub fn time_svg(
+    title: &str,
+    t: &[f64],
+    measured: &[f64],
+    fitted: &[f64],
+) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 500)).into_drawing_area();
@@ -125,7 +134,11 @@ pub fn time_svg(title: &str, t: &[f64], measured: &[f64], fitted: &[f64]) -> Res
                 .x_label_area_size(35)
                 .y_label_area_size(70)
                 .build_cartesian_2d(t0..t1, lo..hi)?;
-            chart.configure_mesh().x_desc("t (s)").y_desc("output").draw()?;
+            chart
+                .configure_mesh()
+                .x_desc("t (s)")
+                .y_desc("output")
+                .draw()?;
             let grey = RGBColor(150, 150, 150);
             chart
                 .draw_series(LineSeries::new(

@@ -69,7 +69,14 @@ fn json(out: &std::process::Output) -> serde_json::Value {
 }
 
 fn modes_of(file: &Path) -> Vec<(f64, f64)> {
-    let a = json(&bin().arg("analyze").arg(file).arg("--json").output().unwrap());
+    let a = json(
+        &bin()
+            .arg("analyze")
+            .arg(file)
+            .arg("--json")
+            .output()
+            .unwrap(),
+    );
     a["modes"]
         .as_array()
         .unwrap()
@@ -103,8 +110,19 @@ fn fit_write_analyze_round_trip_on_assumed_modes() {
     frf_csv(&truth_modes(), 1, 8.0, 400.0, 3000, 0.01, &data);
     let r = json(
         &bin()
-            .args(["fit", model.to_str().unwrap(), "--data", data.to_str().unwrap()])
-            .args(["--pair", "torque:tip", "--json", "--write", out.to_str().unwrap()])
+            .args([
+                "fit",
+                model.to_str().unwrap(),
+                "--data",
+                data.to_str().unwrap(),
+            ])
+            .args([
+                "--pair",
+                "torque:tip",
+                "--json",
+                "--write",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap(),
     );
@@ -140,8 +158,14 @@ fn fit_write_analyze_round_trip_on_assumed_modes() {
     std::fs::write(&truth_file, truth_modes()).unwrap();
     let truth = modes_of(&truth_file);
     for k in 0..3 {
-        assert!((got[k].1 - fitted[k]).abs() < 1e-4 * fitted[k], "{got:?} vs {fitted:?}");
-        assert!((got[k].1 - truth[k].1).abs() < 0.02 * truth[k].1, "{got:?} vs {truth:?}");
+        assert!(
+            (got[k].1 - fitted[k]).abs() < 1e-4 * fitted[k],
+            "{got:?} vs {fitted:?}"
+        );
+        assert!(
+            (got[k].1 - truth[k].1).abs() < 0.02 * truth[k].1,
+            "{got:?} vs {truth:?}"
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -162,8 +186,19 @@ fn lumped_fit_writes_an_equivalent_joint_damping() {
     frf_csv(SEED, 1, 8.0, 500.0, 3000, 0.01, &data);
     let r = json(
         &bin()
-            .args(["fit", model.to_str().unwrap(), "--data", data.to_str().unwrap()])
-            .args(["--pair", "torque:load_angle", "--json", "--write", out.to_str().unwrap()])
+            .args([
+                "fit",
+                model.to_str().unwrap(),
+                "--data",
+                data.to_str().unwrap(),
+            ])
+            .args([
+                "--pair",
+                "torque:load_angle",
+                "--json",
+                "--write",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap(),
     );
@@ -178,7 +213,10 @@ fn lumped_fit_writes_an_equivalent_joint_damping() {
     std::fs::write(&seed_file, SEED).unwrap();
     let truth = modes_of(&seed_file);
     for k in 0..3 {
-        assert!((got[k].1 - truth[k].1).abs() < 0.03 * truth[k].1, "{got:?} vs {truth:?}");
+        assert!(
+            (got[k].1 - truth[k].1).abs() < 0.03 * truth[k].1,
+            "{got:?} vs {truth:?}"
+        );
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -197,7 +235,13 @@ fn a_noisy_bang_bang_record_from_simulate() {
     std::fs::write(&truth, truth_modes()).unwrap();
     std::fs::write(&model, MODES).unwrap();
     let st = bin()
-        .args(["simulate", truth.to_str().unwrap(), "--linear", "--csv", csv.to_str().unwrap()])
+        .args([
+            "simulate",
+            truth.to_str().unwrap(),
+            "--linear",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(st.status.success());
@@ -216,7 +260,11 @@ fn a_noisy_bang_bang_record_from_simulate() {
             .iter()
             .enumerate()
             .map(|(j, x)| {
-                let x = if j == col { x + 0.01 * rms * rng.normal() } else { *x };
+                let x = if j == col {
+                    x + 0.01 * rms * rng.normal()
+                } else {
+                    *x
+                };
                 format!("{x:e}")
             })
             .collect();
@@ -226,7 +274,12 @@ fn a_noisy_bang_bang_record_from_simulate() {
     std::fs::write(&noisy, s).unwrap();
     let r = json(
         &bin()
-            .args(["fit", model.to_str().unwrap(), "--data", noisy.to_str().unwrap()])
+            .args([
+                "fit",
+                model.to_str().unwrap(),
+                "--data",
+                noisy.to_str().unwrap(),
+            ])
             .args(["--pair", "torque:load_angle", "--json"])
             .output()
             .unwrap(),
@@ -269,9 +322,18 @@ fn bad_data_is_located_and_exits_2() {
     let bad = format!("omega,re,im\n{}20.5,abc,1\n30,1,nan\n5,1,1\n", rows(1));
     let (code, err) = fit_stderr(&bad, "bad");
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("data.csv:3:6: `abc` in column `re` is not a number"), "{err}");
-    assert!(err.contains("data.csv:4:6: `nan` in column `im` is not a finite number"), "{err}");
-    assert!(err.contains("data.csv:5:1: `omega` = 5 does not increase"), "{err}");
+    assert!(
+        err.contains("data.csv:3:6: `abc` in column `re` is not a number"),
+        "{err}"
+    );
+    assert!(
+        err.contains("data.csv:4:6: `nan` in column `im` is not a finite number"),
+        "{err}"
+    );
+    assert!(
+        err.contains("data.csv:5:1: `omega` = 5 does not increase"),
+        "{err}"
+    );
 
     let (code, err) = fit_stderr("omega,re\n1,2\n", "missing");
     assert_eq!(code, 2);
@@ -304,11 +366,21 @@ fn pure_noise_warns_and_writes_nothing() {
     let mut s = String::from("omega,re,im\n");
     for i in 0..500 {
         let w = 10.0 * 1.01f64.powi(i);
-        s.push_str(&format!("{w},{:e},{:e}\n", 1e-3 * rng.normal(), 1e-3 * rng.normal()));
+        s.push_str(&format!(
+            "{w},{:e},{:e}\n",
+            1e-3 * rng.normal(),
+            1e-3 * rng.normal()
+        ));
     }
     std::fs::write(&data, s).unwrap();
     let o = bin()
-        .args(["fit", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--json"])
+        .args([
+            "fit",
+            model.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+            "--json",
+        ])
         .output()
         .unwrap();
     let r = json(&o);
@@ -316,9 +388,20 @@ fn pure_noise_warns_and_writes_nothing() {
     for k in 1..=3 {
         assert!(err.contains(&format!("warning: mode {k} (")), "{err}");
     }
-    assert!(r["damping_ratios"].as_array().unwrap().iter().all(|v| v.is_null()));
+    assert!(
+        r["damping_ratios"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v.is_null())
+    );
     let o = bin()
-        .args(["fit", model.to_str().unwrap(), "--data", data.to_str().unwrap()])
+        .args([
+            "fit",
+            model.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+        ])
         .args(["--write", out.to_str().unwrap()])
         .output()
         .unwrap();
@@ -336,24 +419,39 @@ fn out_of_band_mode_and_layout_of_an_added_field() {
     let (data, out, model) = (d.join("frf.csv"), d.join("out.flex"), d.join("m.flex"));
     let src = MODES
         .replace("    modal_damping = [0.01, 0.01, 0.01]\n", "")
-        .replace("discretize = modes(3)", "discretize = modes(3)   # three modes");
+        .replace(
+            "discretize = modes(3)",
+            "discretize = modes(3)   # three modes",
+        );
     std::fs::write(&model, &src).unwrap();
     frf_csv(&truth_modes(), 1, 8.0, 100.0, 2000, 0.01, &data);
     let o = bin()
-        .args(["fit", model.to_str().unwrap(), "--data", data.to_str().unwrap()])
+        .args([
+            "fit",
+            model.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+        ])
         .args(["--pair", "torque:tip", "--write", out.to_str().unwrap()])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("warning: mode 3 (148.") && err.contains("outside the measured band"), "{err}");
+    assert!(
+        err.contains("warning: mode 3 (148.") && err.contains("outside the measured band"),
+        "{err}"
+    );
     let written = std::fs::read_to_string(&out).unwrap();
     let line = written
         .lines()
         .find(|l| l.contains("modal_damping"))
         .unwrap()
         .to_string();
-    let prev = written.lines().take_while(|l| !l.contains("modal_damping")).last().unwrap();
+    let prev = written
+        .lines()
+        .take_while(|l| !l.contains("modal_damping"))
+        .last()
+        .unwrap();
     assert_eq!(prev, "    discretize = modes(3)   # three modes");
     assert!(line.starts_with("    modal_damping = ["), "{line}");
     // Two fitted ratios, then mode 3's prior (0: the file had none).
@@ -371,4 +469,53 @@ fn out_of_band_mode_and_layout_of_an_added_field() {
     }
     assert_eq!(written.replace(&format!("\n{line}"), ""), src);
     let _ = std::fs::remove_dir_all(&d);
+}
+
+flexdyn::model!("examples/seed_ritz.flex");
+
+/// The same fit from Rust on the model `flexdyn::model!` generated: `FitModel::from_fixed`
+/// of its `linear_model` and `structural_damping_matrix` gives the matrices the file's
+/// pipeline gives, and the ratios of ritz(5) data with [0.02, 0.03, 0.015] within 2 %.
+#[test]
+fn a_generated_model_supplies_the_same_fit() {
+    use flexdyn::runtime::fit::{FitModel, FitOptions, FrequencyData, fit_frequency_response};
+    let p = seed_ritz::Params::default();
+    let lm = seed_ritz::linear_model(&p).unwrap();
+    let fm = FitModel::from_fixed(&lm, &seed_ritz::structural_damping_matrix(&p), 0, 1).unwrap();
+    let src = include_str!("../examples/seed_ritz.flex");
+    let pair = flexdyn::fit::Pair {
+        input: 0,
+        output: 1,
+    };
+    let prep = flexdyn::fit::prepare(&load(src), pair).unwrap();
+    let close = |a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>| {
+        assert!((a - b).amax() <= 1e-9 * b.amax(), "{a} vs {b}");
+    };
+    close(&fm.M, &prep.fit_model.M);
+    close(&fm.K, &prep.fit_model.K);
+    close(&fm.D, &prep.fit_model.D);
+    assert_eq!(fm.cq, prep.fit_model.cq);
+    let truth = [0.02, 0.03, 0.015];
+    let m = load(&src.replace(
+        "modal_damping = [0.01]",
+        "modal_damping = [0.02, 0.03, 0.015]",
+    ));
+    let nm = flexdyn::pipeline::linear_model(&m).unwrap();
+    let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv).unwrap();
+    let mut rng = Rng(3);
+    let omega: Vec<f64> = (0..2000).map(|i| 8.0 * 1.0025f64.powi(i)).collect();
+    let h = omega
+        .iter()
+        .map(|&w| {
+            frequency_response(&sys, 0, 1, w).unwrap()
+                * Complex::new(1.0 + 0.01 * rng.normal(), 0.01 * rng.normal())
+        })
+        .collect();
+    let data = FrequencyData { omega, h };
+    let fit = fit_frequency_response(&fm, &data, &FitOptions::default()).unwrap();
+    for m in fit.modes.iter().filter(|m| m.fitted) {
+        let z = truth[m.index - 1];
+        assert!(m.identified && (m.ratio - z).abs() < 0.02 * z, "{m:?}");
+    }
+    assert!(fit.modes.iter().filter(|m| m.identified).count() >= 2);
 }

@@ -226,9 +226,15 @@ impl<'a> FreqResidual<'a> {
 
 /// Solves C s = a, C t = b in place (Gaussian elimination with partial pivoting; r is the
 /// rank of the physical damping, 1 for a rotor's friction).
-fn solve2(c: &mut [C64], r: usize, mut a: Vec<C64>, mut b: Vec<C64>) -> Option<(Vec<C64>, Vec<C64>)> {
+fn solve2(
+    c: &mut [C64],
+    r: usize,
+    mut a: Vec<C64>,
+    mut b: Vec<C64>,
+) -> Option<(Vec<C64>, Vec<C64>)> {
     for col in 0..r {
-        let piv = (col..r).max_by(|&i, &j| c[i * r + col].norm().total_cmp(&c[j * r + col].norm()))?;
+        let piv =
+            (col..r).max_by(|&i, &j| c[i * r + col].norm().total_cmp(&c[j * r + col].norm()))?;
         if c[piv * r + col].norm() == 0.0 {
             return None;
         }
@@ -268,7 +274,11 @@ fn solve2(c: &mut [C64], r: usize, mut a: Vec<C64>, mut b: Vec<C64>) -> Option<(
 impl Residual for FreqResidual<'_> {
     /// eᵢ = wᵢ (H(iωᵢ; θ) − Hᵢ) as (Re, Im) rows; ∂H/∂ζₖ = −yₖ (2iωωₖ) xₖ and
     /// ∂H/∂ωₖ = −yₖ (2ωₖ + 2iωζₖ) xₖ (Z is complex symmetric, so gᵀZ⁻¹ = yᵀ).
-    fn eval(&mut self, p: &Params, jac: bool) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
+    fn eval(
+        &mut self,
+        p: &Params,
+        jac: bool,
+    ) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
         let n = self.omega.len();
         let np = p.count();
         let nf = p.fitted.len();

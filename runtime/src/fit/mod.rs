@@ -474,7 +474,8 @@ pub(crate) fn bounds(modal: &Modal, p: &Params, range: f64) -> (Vec<f64>, Vec<f6
 /// A residual function for Gauss–Newton: the real residuals e(θ) and, when asked, J = ∂e/∂θ
 /// (rows of e, one column per unknown).
 pub(crate) trait Residual {
-    fn eval(&mut self, p: &Params, jac: bool) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError>;
+    fn eval(&mut self, p: &Params, jac: bool)
+    -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError>;
 }
 
 fn cost(e: &[f64]) -> f64 {

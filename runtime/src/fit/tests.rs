@@ -123,10 +123,13 @@ impl Case {
         seed: u64,
         omega: &[f64; 3],
     ) -> FrequencyData {
-        let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ seed.wrapping_mul(0x1000_0001));
         let w: Vec<f64> = (0..points)
             .map(|i| lo * (hi / lo).powf(i as f64 / (points - 1) as f64))
             .collect();
+        self.data_on(w, noise, seed, omega)
+    }
+    fn data_on(&self, w: Vec<f64>, noise: f64, seed: u64, omega: &[f64; 3]) -> FrequencyData {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ seed.wrapping_mul(0x1000_0001));
         let h = w
             .iter()
             .map(|&x| self.h(x, omega) * C64::new(1.0 + noise * rng.normal(), noise * rng.normal()))
@@ -157,7 +160,12 @@ fn noisy_modal_sums_give_every_ratio_within_two_percent() {
                 assert!(rel(m.model_frequency, w) < 1e-9, "{m:?}");
                 let err = rel(m.ratio, z);
                 worst = worst.max(err);
-                assert!(err < 0.02, "set {set} seed {seed} mode {}: {} vs {z}", m.index, m.ratio);
+                assert!(
+                    err < 0.02,
+                    "set {set} seed {seed} mode {}: {} vs {z}",
+                    m.index,
+                    m.ratio
+                );
                 assert!(
                     (m.ratio - z).abs() < 5.0 * m.sigma,
                     "set {set} seed {seed}: error {} beyond 5σ = {}",
@@ -165,9 +173,38 @@ fn noisy_modal_sums_give_every_ratio_within_two_percent() {
                     5.0 * m.sigma
                 );
             }
-            assert!(fit.residual > 0.01 && fit.residual < 0.05, "{}", fit.residual);
+            assert!(
+                fit.residual > 0.01 && fit.residual < 0.05,
+                "{}",
+                fit.residual
+            );
         }
         eprintln!("set {set}: worst relative error of a ratio {worst:.2e}");
+    }
+}
+
+/// The data of `tests/yardstick/lscf.py` (the sets above, 2 % noise, 20 seeds, 1500 points
+/// linearly spaced from 0.5 ω₁ to 2 ω₃, as LSCF needs): flexdyn's worst relative error per
+/// set, for the comparison stored in `tests/yardstick/`. Run with `--ignored --nocapture`.
+#[test]
+#[ignore = "yardstick figures, run by hand"]
+fn yardstick_on_the_lscf_grid() {
+    for set in 0..2 {
+        let cs = case(set);
+        let (lo, hi) = (0.5 * cs.omega[0], 2.0 * cs.omega[2]);
+        let mut worst: f64 = 0.0;
+        for seed in 0..20 {
+            let w = (0..1500)
+                .map(|i| lo + (hi - lo) * i as f64 / 1499.0)
+                .collect();
+            let data = cs.data_on(w, 0.02, seed, &cs.omega);
+            let fit = fit_frequency_response(&cs.model(), &data, &FitOptions::default()).unwrap();
+            for (m, &z) in fit.modes.iter().zip(&cs.zeta) {
+                assert!(m.identified);
+                worst = worst.max(rel(m.ratio, z));
+            }
+        }
+        println!("set {set}: flexdyn worst relative error over 20 seeds {worst:.4}");
     }
 }
 
@@ -191,7 +228,14 @@ fn exact_modal_sums_give_the_ratios_to_solver_accuracy() {
 fn refined_frequencies_recover_shifted_resonances() {
     let cs = case(0);
     let shifted = [cs.omega[0] * 1.03, cs.omega[1] * 0.97, cs.omega[2] * 1.02];
-    let data = cs.data_at(1500, 0.5 * cs.omega[0], 2.0 * cs.omega[2], 0.01, 3, &shifted);
+    let data = cs.data_at(
+        1500,
+        0.5 * cs.omega[0],
+        2.0 * cs.omega[2],
+        0.01,
+        3,
+        &shifted,
+    );
     let opts = FitOptions {
         refine_frequencies: true,
         ..FitOptions::default()
@@ -219,7 +263,10 @@ fn a_mode_outside_the_band_is_named_and_keeps_its_prior() {
     assert!(!third.fitted && !third.identified);
     assert_eq!(third.ratio, 0.03);
     let w = third.warning.as_deref().unwrap();
-    assert!(w.contains("mode 3") && w.contains("outside the measured band"), "{w}");
+    assert!(
+        w.contains("mode 3") && w.contains("outside the measured band"),
+        "{w}"
+    );
     assert_eq!(fit.ratios(&opts.prior)[2], 0.03);
     for k in 0..2 {
         assert!(rel(fit.modes[k].ratio, cs.zeta[k]) < 0.02);
@@ -318,7 +365,11 @@ fn a_noisy_bang_bang_record_gives_every_ratio_within_five_percent() {
                 let t = i as f64 * dt;
                 let mut y = 0.0;
                 for k in 0..4 {
-                    let (w, z) = if k == 0 { (0.0, 0.0) } else { (cs.omega[k - 1], cs.zeta[k - 1]) };
+                    let (w, z) = if k == 0 {
+                        (0.0, 0.0)
+                    } else {
+                        (cs.omega[k - 1], cs.zeta[k - 1])
+                    };
                     y += r[k]
                         * 8.0
                         * (step_rate(w, z, t) - 2.0 * step_rate(w, z, t - 0.2)
@@ -328,7 +379,10 @@ fn a_noisy_bang_bang_record_gives_every_ratio_within_five_percent() {
             })
             .collect();
         let rms = (clean.iter().map(|y| y * y).sum::<f64>() / n as f64).sqrt();
-        let y = clean.iter().map(|y| y + 0.01 * rms * rng.normal()).collect();
+        let y = clean
+            .iter()
+            .map(|y| y + 0.01 * rms * rng.normal())
+            .collect();
         let data = TimeData { dt, u, y };
         let fit = fit_time_record(&cs.rate_model(), &data, &FitOptions::default()).unwrap();
         if set == 2 {
@@ -339,9 +393,18 @@ fn a_noisy_bang_bang_record_gives_every_ratio_within_five_percent() {
             continue;
         }
         for (m, &z) in fit.modes.iter().zip(&cs.zeta) {
-            eprintln!("time set {set} mode {}: error {:.2e}", m.index, rel(m.ratio, z));
+            eprintln!(
+                "time set {set} mode {}: error {:.2e}",
+                m.index,
+                rel(m.ratio, z)
+            );
             assert!(m.identified, "set {set}: {m:?}");
-            assert!(rel(m.ratio, z) < 0.05, "set {set} mode {}: {} vs {z}", m.index, m.ratio);
+            assert!(
+                rel(m.ratio, z) < 0.05,
+                "set {set} mode {}: {} vs {z}",
+                m.index,
+                m.ratio
+            );
         }
         assert!(fit.residual < 0.02, "{}", fit.residual);
     }

@@ -47,7 +47,10 @@ pub fn fit_time_record(
     }
     let modal = Modal::new(model)?;
     let duration = data.dt * (n - 1) as f64;
-    let (lo, hi) = (2.0 * std::f64::consts::PI / duration, std::f64::consts::PI / data.dt);
+    let (lo, hi) = (
+        2.0 * std::f64::consts::PI / duration,
+        std::f64::consts::PI / data.dt,
+    );
     let (mut p, mut modes) = setup(&modal, opts, lo, hi)?;
     let unknowns = p.count();
     let needed = 2 * MIN_POINTS_PER_UNKNOWN * unknowns;
@@ -70,7 +73,9 @@ pub fn fit_time_record(
         scale: 1.0 / (rms * (n as f64).sqrt()),
     };
     // Start: each mode's ratio from a log grid, the others held (one sweep, lowest first).
-    let grid: Vec<f64> = (0..15).map(|i| 10f64.powf(-3.5 + 0.25 * i as f64)).collect();
+    let grid: Vec<f64> = (0..15)
+        .map(|i| 10f64.powf(-3.5 + 0.25 * i as f64))
+        .collect();
     for &k in &p.fitted.clone() {
         let mut best = (f64::INFINITY, p.zeta[k]);
         for &z in &grid {
@@ -117,7 +122,11 @@ impl TimeResidual<'_> {
     /// State z = [η; η̇], z' = A z + B u with A = [[0, I], [−Λ, −(D̃₀ + diag(2ωζ))]],
     /// B = [0; β]; each sensitivity sₖ = ∂z/∂θₖ obeys sₖ' = A sₖ + (∂A/∂θₖ) z. All advance
     /// by X ← E X + G uᵢ with [E G] the top block row of exp([[Â h, B̂ h], [0, 0]]).
-    fn simulate(&self, p: &Params, jac: bool) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
+    fn simulate(
+        &self,
+        p: &Params,
+        jac: bool,
+    ) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
         let m = self.modal;
         let n = m.dof();
         let ns = 2 * n;
@@ -183,7 +192,11 @@ impl TimeResidual<'_> {
 }
 
 impl Residual for TimeResidual<'_> {
-    fn eval(&mut self, p: &Params, jac: bool) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
+    fn eval(
+        &mut self,
+        p: &Params,
+        jac: bool,
+    ) -> Result<(Vec<f64>, Option<DMatrix<f64>>), FitError> {
         let (y, j) = self.simulate(p, jac)?;
         let e = y
             .iter()
