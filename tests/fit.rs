@@ -2,6 +2,9 @@
 //! the fit's (the pipeline's full second-order response with the modal damping matrix, or
 //! `simulate --linear`), the written file read back by `analyze`, and bad data.
 
+// The helpers below are test code: a failed step should stop the test where it happened.
+#![allow(clippy::unwrap_used)]
+
 use flexdyn::runtime::linear::{SecondOrder, frequency_response};
 use nalgebra::Complex;
 use std::path::{Path, PathBuf};

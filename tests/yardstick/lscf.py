@@ -13,7 +13,7 @@ from the ignored test `yardstick_on_the_lscf_grid` (runtime/src/fit/tests.rs), s
 flexdyn_results.txt.
 
     pip install sdypy-EMA
-    python3 tests/yardstick/lscf.py > tests/yardstick/lscf_results.json 2> /dev/null
+    python3 tests/yardstick/lscf.py [SEEDS] > tests/yardstick/lscf_results.json 2> /dev/null
 """
 import json
 import math
@@ -24,6 +24,7 @@ import numpy as np
 from sdypy import EMA
 
 MASK = (1 << 64) - 1
+SCALE = 10.0
 
 CASES = [
     dict(
@@ -80,17 +81,19 @@ def lscf(w, h, omega):
     acc = -(w ** 2) * h
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        f = w / (2.0 * math.pi)
+        # Frequencies scaled by SCALE: sdypy's pole picker searches integer windows
+        # (f_window // i), too coarse for modes of 1-2 Hz; damping ratios are unaffected.
+        f = w * SCALE
         m = EMA.Model(frf=acc[None, :], freq=f, lower=f[0], upper=f[-1],
                       pol_order_high=60, frf_form="accelerance")
         m.get_poles(show_progress=False)
-        fn = [x / (2.0 * math.pi) for x in omega]
+        fn = [x * SCALE for x in omega]
         m.select_closest_poles(fn, f_window=0.3 * fn[0])
-    return [float(x) for x in m.nat_xi], [float(x) * 2.0 * math.pi for x in m.nat_freq]
+    return [float(x) for x in m.nat_xi], [float(x) / SCALE for x in m.nat_freq]
 
 
 def main():
-    seeds = range(20)
+    seeds = range(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
     out = {"method": "sdypy-EMA LSCF (accelerance, band 0.5 w1 .. end, pol_order_high 60, "
                      "closest stable poles)", "noise": 0.02, "points": 1500,
            "grid": "linear", "sets": []}
