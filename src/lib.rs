@@ -25,6 +25,7 @@ pub mod analyze;
 pub mod compare;
 pub mod error;
 pub mod exact_model;
+pub mod fit;
 pub mod method;
 pub mod pipeline;
 pub mod simulate;

@@ -4,6 +4,8 @@
 pub mod analyze;
 pub mod codegen;
 pub mod compare;
+pub mod fit;
+pub mod fit_plot;
 pub mod output;
 pub mod plot;
 pub mod sim_plot;
