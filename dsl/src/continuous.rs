@@ -97,8 +97,11 @@ pub struct Quadrature {
 /// The items of a chain `ground, ACTUATOR, LINK[, PAYLOAD]`, as indices into the model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SingleLink {
+    /// Index into `Model::actuators` of the driving actuator.
     pub actuator: usize,
+    /// Index into `Model::links` of the flexible link.
     pub link: usize,
+    /// Index into `Model::payloads` of the tip payload, if there is one.
     pub payload: Option<usize>,
 }
 
@@ -117,7 +120,9 @@ pub enum BeamSignal {
 /// (`modes(N)`, the exact solution) that do not go through the symbolic assembly.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BeamValues {
+    /// The actuator's name.
     pub actuator: String,
+    /// The link's name.
     pub link: String,
     /// Rotor inertia seen by θ: n²·Ir (kg·m²).
     pub ir: f64,
@@ -125,7 +130,9 @@ pub struct BeamValues {
     pub cr: f64,
     /// Mass per unit length (kg/m).
     pub rho: f64,
+    /// Link length l (m).
     pub length: f64,
+    /// Bending stiffness EI (N·m²).
     pub ei: f64,
     /// Payload mass (kg), 0 without a payload.
     pub mc: f64,

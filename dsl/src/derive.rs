@@ -54,11 +54,17 @@ pub struct Derived {
 /// M q̈ + D q̇ + K q = B u,  y = Cq q + Cv q̇.
 #[derive(Clone, Debug)]
 pub struct Linear {
+    /// M, dof × dof, symmetric.
     pub mass: Vec<Vec<Expr>>,
+    /// D, dof × dof, the viscous damping matrix.
     pub damping: Vec<Vec<Expr>>,
+    /// K, dof × dof, symmetric.
     pub stiffness: Vec<Vec<Expr>>,
+    /// B, dof × inputs: generalised force per unit motor torque.
     pub input: Vec<Vec<Expr>>,
+    /// Cq, outputs × dof: the outputs' dependence on q.
     pub cq: Vec<Vec<Expr>>,
+    /// Cv, outputs × dof: the outputs' dependence on q̇.
     pub cv: Vec<Vec<Expr>>,
 }
 
@@ -495,6 +501,7 @@ fn cos_diff(i: usize, j: usize) -> Expr {
 }
 
 impl Derived {
+    /// Number of generalised coordinates.
     pub fn dof(&self) -> usize {
         self.coords.len()
     }

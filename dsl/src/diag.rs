@@ -7,9 +7,12 @@ use codespan_reporting::files::SimpleFile;
 use codespan_reporting::term::{self, Chars, Config};
 use std::fmt;
 
+/// How serious a diagnostic is; errors stop the pipeline, warnings do not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Severity {
+    /// The file cannot be used as written.
     Error,
+    /// The file is used, but something is suspect.
     Warning,
 }
 
@@ -45,18 +48,24 @@ impl Category {
 /// One message about the model file: what is wrong, where, and what was expected.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
+    /// Whether it is an error or a warning.
     pub severity: Severity,
+    /// What kind of problem it is.
     pub category: Category,
+    /// The headline, what is wrong.
     pub message: String,
+    /// Where in the source the caret goes.
     pub span: Span,
     /// Text under the caret; usually what was expected.
     pub label: String,
     /// Secondary locations (e.g. the first definition of a duplicate).
     pub related: Vec<(Span, String)>,
+    /// A hint on how to fix it, printed after the source excerpt.
     pub help: Option<String>,
 }
 
 impl Diagnostic {
+    /// An error at `span` with a message and the text under the caret, category `Model`.
     pub fn error(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Error,
@@ -68,24 +77,29 @@ impl Diagnostic {
             help: None,
         }
     }
+    /// A warning at `span` with a message and the text under the caret, category `Model`.
     pub fn warning(span: Span, message: impl Into<String>, label: impl Into<String>) -> Self {
         Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(span, message, label)
         }
     }
+    /// The same with this category.
     pub fn with_category(mut self, category: Category) -> Self {
         self.category = category;
         self
     }
+    /// The same with a help note.
     pub fn with_help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());
         self
     }
+    /// The same with a secondary location and its label.
     pub fn with_related(mut self, span: Span, label: impl Into<String>) -> Self {
         self.related.push((span, label.into()));
         self
     }
+    /// Whether its severity is `Error`.
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }
@@ -96,18 +110,23 @@ impl Diagnostic {
 pub struct Diagnostics(pub Vec<Diagnostic>);
 
 impl Diagnostics {
+    /// Add one diagnostic.
     pub fn push(&mut self, d: Diagnostic) {
         self.0.push(d);
     }
+    /// Whether any of them is an error.
     pub fn has_errors(&self) -> bool {
         self.0.iter().any(Diagnostic::is_error)
     }
+    /// The errors, in stored order.
     pub fn errors(&self) -> impl Iterator<Item = &Diagnostic> {
         self.0.iter().filter(|d| d.is_error())
     }
+    /// The warnings, in stored order.
     pub fn warnings(&self) -> impl Iterator<Item = &Diagnostic> {
         self.0.iter().filter(|d| !d.is_error())
     }
+    /// Append all of `other`.
     pub fn extend(&mut self, other: Diagnostics) {
         self.0.extend(other.0);
     }
@@ -117,9 +136,11 @@ impl Diagnostics {
             .sort_by_key(|d| (d.span.start, d.span.end, d.severity));
         self.0.dedup();
     }
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
+    /// How many there are, errors and warnings.
     pub fn len(&self) -> usize {
         self.0.len()
     }
@@ -128,11 +149,14 @@ impl Diagnostics {
 /// A source file as the diagnostics see it.
 #[derive(Clone, Debug)]
 pub struct SourceFile {
+    /// The file name shown after `-->`.
     pub name: String,
+    /// The whole file's text; spans are byte offsets into it.
     pub text: String,
 }
 
 impl SourceFile {
+    /// A source file from its display name and text.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Self {
         SourceFile {
             name: name.into(),

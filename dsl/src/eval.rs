@@ -34,25 +34,64 @@ use crate::units;
 /// Failure to compile an expression (only for expressions the check stage did not see).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EvalError {
+    /// A name that is not `t`, `pi`, a parameter or (in an input law) a signal.
     #[error("unknown name `{name}`")]
-    UnknownName { name: String, span: ast::Span },
-    #[error("unknown unit `{name}`")]
-    UnknownUnit { name: String, span: ast::Span },
-    #[error("unknown function `{name}` with {args} argument(s)")]
-    UnknownFunction {
+    UnknownName {
+        /// The name as written.
         name: String,
-        args: usize,
+        /// Where it is written.
         span: ast::Span,
     },
+    /// A unit the language's table does not have.
+    #[error("unknown unit `{name}`")]
+    UnknownUnit {
+        /// The unit as written.
+        name: String,
+        /// Where it is written.
+        span: ast::Span,
+    },
+    /// A function call with no built-in of that name and argument count.
+    #[error("unknown function `{name}` with {args} argument(s)")]
+    UnknownFunction {
+        /// The function name as written.
+        name: String,
+        /// How many arguments the call gives.
+        args: usize,
+        /// Where the call is written.
+        span: ast::Span,
+    },
+    /// A numeric literal that does not read as an `f64`.
     #[error("number `{text}` cannot be read")]
-    BadNumber { text: String, span: ast::Span },
+    BadNumber {
+        /// The literal as written.
+        text: String,
+        /// Where it is written.
+        span: ast::Span,
+    },
+    /// A name that is both a parameter and an input or output.
     #[error("`{name}` names both a parameter and a signal")]
-    Ambiguous { name: String, span: ast::Span },
+    Ambiguous {
+        /// The name as written.
+        name: String,
+        /// Where it is written.
+        span: ast::Span,
+    },
     /// An input law that reads itself through other inputs; `path` is `a → b → a`.
     #[error("algebraic loop: {path}")]
-    AlgebraicLoop { path: String, span: ast::Span },
+    AlgebraicLoop {
+        /// The names along the loop, `a → b → a`.
+        path: String,
+        /// Where a law on the loop is written.
+        span: ast::Span,
+    },
+    /// An experiment whose `inputs` list does not give one law per model input.
     #[error("the experiment gives {found} input expression(s) for {expected} input(s)")]
-    InputCount { expected: usize, found: usize },
+    InputCount {
+        /// Number of inputs the model declares.
+        expected: usize,
+        /// Number of expressions the experiment gives.
+        found: usize,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

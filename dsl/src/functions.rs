@@ -9,18 +9,31 @@ use crate::sym;
 /// A function of the language.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Function {
+    /// `sin(x)`, x in rad.
     Sin,
+    /// `cos(x)`, x in rad.
     Cos,
+    /// `tan(x)`, x in rad.
     Tan,
+    /// `sinh(x)`
     Sinh,
+    /// `cosh(x)`
     Cosh,
+    /// `tanh(x)`
     Tanh,
+    /// `exp(x)`
     Exp,
+    /// `log(x)`, the natural logarithm.
     Log,
+    /// `sqrt(x)`
     Sqrt,
+    /// `abs(x)`
     Abs,
+    /// `sign(x)`: 1, −1, or x itself at ±0.
     Sign,
+    /// `min(a, b)`
     Min,
+    /// `max(a, b)`
     Max,
 }
 
@@ -52,10 +65,13 @@ pub enum RustSpelling {
 /// One row of the table.
 #[derive(Clone, Copy, Debug)]
 pub struct FunctionDef {
+    /// Which function the row describes.
     pub function: Function,
     /// As written in a `.flex` file.
     pub name: &'static str,
+    /// Number of arguments, 1 or 2.
     pub arity: usize,
+    /// How the result's dimension follows from the arguments'.
     pub dim: DimRule,
     /// The value; unary functions ignore the second argument.
     pub eval: fn(f64, f64) -> f64,
@@ -65,6 +81,7 @@ pub struct FunctionDef {
     /// The symbolic function of one argument; `None` where it has no place in the
     /// equations of motion (`min`, `max`: refused with a located error).
     pub sym: Option<fn(&sym::Expr) -> sym::Expr>,
+    /// How generated Rust code spells it.
     pub rust: RustSpelling,
 }
 

@@ -6,6 +6,8 @@
 //! assert_eq!(model.model.dof(), 4);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod ast;
 pub mod check;
 pub mod codegen;
@@ -17,6 +19,9 @@ pub mod functions;
 mod graph;
 pub mod lower;
 pub mod model;
+// pest_derive generates `Rule` and `Rule::all_rules` without docs; the grammar is
+// described in grammar.pest and shared/spec/flex-language.md.
+#[allow(missing_docs)]
 pub mod parse;
 mod shape;
 pub mod sym;
@@ -28,15 +33,20 @@ pub use model::Model;
 /// A checked model together with its source (for later diagnostics) and its warnings.
 #[derive(Clone, Debug)]
 pub struct Loaded {
+    /// The resolved model, values in SI.
     pub model: Model,
+    /// The file it was read from, for diagnostics of later stages.
     pub source: SourceFile,
+    /// The warnings of parsing and checking (no errors).
     pub warnings: Diagnostics,
 }
 
 /// A model that failed to load: the source and every diagnostic.
 #[derive(Clone, Debug)]
 pub struct LoadError {
+    /// The file that was read.
     pub source: SourceFile,
+    /// Every error and warning found, in source order.
     pub diagnostics: Diagnostics,
 }
 

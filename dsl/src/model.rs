@@ -7,24 +7,32 @@ use crate::units::Dim;
 /// which the symbolic stage reads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Quantity {
+    /// The value in SI units.
     pub value: f64,
+    /// The expression as written, in terms of the parameters.
     pub expr: ast::Expr,
+    /// Where the value is written.
     pub span: Span,
 }
 
+/// A `param` of the file, resolved: its SI value and dimension.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Param {
+    /// The parameter's name.
     pub name: String,
     /// SI value.
     pub value: f64,
     /// `None` for a plain number, which is accepted wherever a value is (it is SI).
     pub dim: Option<Dim>,
+    /// The defining expression as written.
     pub expr: ast::Expr,
     /// Indices of the parameters its expression reads.
     pub deps: Vec<usize>,
+    /// Where the `param` statement is written.
     pub span: Span,
 }
 
+/// Where the fictitious joints of a `lumped` link sit along it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Layout {
     /// The seed's: the joints of N are the midpoints of the N parts of the N−1 layout.
@@ -35,6 +43,7 @@ pub enum Layout {
     Explicit,
 }
 
+/// How the spring constants of a `lumped` link's fictitious joints are set from EI.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StiffnessRule {
     /// k = N·EI/l for every joint.
@@ -43,28 +52,38 @@ pub enum StiffnessRule {
     Local,
 }
 
+/// How a flexible link is made finite (`discretize = ...`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Discretization {
+    /// `rigid`: no flexible coordinates, only the rotation of the whole link.
     Rigid,
+    /// `lumped(...)`: rigid parts joined by N fictitious elastic joints (the seed's model).
     Lumped {
+        /// Number of fictitious joints N.
         joints: usize,
+        /// Where the joints sit.
         layout: Layout,
         /// Joint positions from the root, for `Layout::Explicit`.
         positions: Vec<Quantity>,
+        /// How the joint spring constants are set.
         stiffness: StiffnessRule,
         /// Include each rigid part's own rotational inertia m·L²/12 (the seed neglects it).
         rotary_inertia: bool,
     },
+    /// `modes(N)`: N assumed modes, the exact eigenfunctions of the hub–beam–payload system.
     Modes(usize),
     /// `ritz(degree = D[, moment_free_tip = true])`: polynomials of degree ≤ D with
     /// w(0) = w'(0) = 0 (D − 1 shapes); with `moment_free_tip`, also w''(l) = 0 (D − 2
     /// shapes, the seed's chapter V basis).
     RitzDegree {
+        /// Highest polynomial degree D.
         degree: usize,
+        /// Also impose w''(l) = 0 (zero bending moment at the tip).
         moment_free_tip: bool,
     },
     /// User shape functions of `x`.
     RitzShapes(Vec<ast::Expr>),
+    /// `elements(N)`: N cubic Hermite beam finite elements (two coordinates per node).
     Elements(usize),
 }
 
@@ -109,24 +128,35 @@ impl Discretization {
     }
 }
 
+/// How a link's mass is given.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MassSpec {
+    /// `mass`: total mass, kg.
     Total(Quantity),
+    /// `density`: mass per unit length of a uniform link, kg/m.
     PerLength(Quantity),
 }
 
+/// A `link`: a uniform Euler–Bernoulli beam of the chain, values in SI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
+    /// The link's name.
     pub name: String,
+    /// Length of the neutral axis, m.
     pub length: Quantity,
+    /// Total mass or mass per unit length.
     pub mass: MassSpec,
     /// Absent for rigid links.
     pub ei: Option<Quantity>,
+    /// How the link is made finite.
     pub method: Discretization,
+    /// Viscous coefficient of every fictitious joint, N·m·s/rad (lumped only).
     pub joint_damping: Option<Quantity>,
+    /// Damping ratios, one per flexible mode (modes, ritz, elements).
     pub modal_damping: Vec<Quantity>,
     /// About the centre of mass; rigid links only (default m·l²/12).
     pub inertia: Option<Quantity>,
+    /// Where the `link` statement is written.
     pub span: Span,
 }
 
@@ -140,15 +170,24 @@ impl Link {
     }
 }
 
+/// An `actuator`: a motor driving the next link of the chain, values in SI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
+    /// The actuator's name.
     pub name: String,
+    /// Rotor inertia, kg·m² (motor side when `gear` is given).
     pub inertia: Quantity,
+    /// Viscous friction on the rotor, N·m·s/rad.
     pub viscous: Option<Quantity>,
+    /// Dry (Coulomb) friction level on the rotor, N·m.
     pub coulomb: Option<Quantity>,
+    /// Reduction ratio n (rotor angle = n × output angle), dimensionless.
     pub gear: Option<Quantity>,
+    /// Internal elasticity Ke of the reducer at the output, N·m/rad; `None`: rigid.
     pub stiffness: Option<Quantity>,
+    /// Mass of the motor housing at the joint, kg.
     pub mass: Option<Quantity>,
+    /// Where the `actuator` statement is written.
     pub span: Span,
 }
 
@@ -157,27 +196,37 @@ impl Actuator {
     pub fn has_rotor_coordinate(&self) -> bool {
         self.stiffness.is_some()
     }
+    /// Reduction ratio n, 1 when no `gear` is given.
     pub fn gear_ratio(&self) -> f64 {
         self.gear.as_ref().map_or(1.0, |q| q.value)
     }
 }
 
+/// A `payload`: a point mass with optional rotational inertia at its place in the chain, values in SI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Payload {
+    /// The payload's name.
     pub name: String,
+    /// Mass, kg.
     pub mass: Quantity,
+    /// Rotational inertia about its own centre, kg·m².
     pub inertia: Option<Quantity>,
+    /// Where the `payload` statement is written.
     pub span: Span,
 }
 
 /// One element of the serial chain, base first (the ground is implicit before the first).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ChainItem {
+    /// Index into `Model::actuators`.
     Actuator(usize),
+    /// Index into `Model::links`.
     Link(usize),
+    /// Index into `Model::payloads`.
     Payload(usize),
 }
 
+/// A quantity of the chain that an `output` or `initial` names, resolved to component indices.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Signal {
     /// Rotor angle seen at the output side (θ1, or θr/n with internal elasticity).
@@ -205,20 +254,29 @@ impl Signal {
     }
 }
 
+/// An `input`: the motor torque Tm of one actuator, N·m.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Input {
+    /// The input's name.
     pub name: String,
+    /// Index into `Model::actuators` of the actuator it drives.
     pub actuator: usize,
+    /// Where the `input` statement is written.
     pub span: Span,
 }
 
+/// An `output`: a measured signal of the chain or its rate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Output {
+    /// The output's name.
     pub name: String,
+    /// The quantity it measures.
     pub signal: Signal,
     /// `.rate`: the time derivative.
     pub rate: bool,
+    /// The path as written in the file, `blade.tip.position`.
     pub path: String,
+    /// Where the `output` statement is written.
     pub span: Span,
 }
 
@@ -245,25 +303,37 @@ impl Output {
     }
 }
 
+/// An `initial` line of an experiment: the starting value of a signal or its rate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Initial {
+    /// The quantity whose initial value is set.
     pub signal: Signal,
+    /// Whether it sets the rate (`.rate`) rather than the value.
     pub rate: bool,
+    /// The initial value in SI units (per second for a rate).
     pub value: Quantity,
+    /// The path as written in the file.
     pub path: String,
+    /// Where the `initial` line is written.
     pub span: Span,
 }
 
+/// An `experiment`: a simulation run with its input laws and initial conditions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Experiment {
+    /// The experiment's name.
     pub name: String,
+    /// Simulated time span from t = 0, s.
     pub duration: Quantity,
+    /// Output interval, s.
     pub sample: Quantity,
     /// One expression per input, in the order of `Model::inputs`: a function of `t`, or a
     /// feedback law that also reads the outputs and other inputs by name (closed loop;
     /// compile with [`crate::eval::InputLaws`]).
     pub inputs: Vec<ast::Expr>,
+    /// The `initial` lines in file order.
     pub initial: Vec<Initial>,
+    /// Where the `experiment` statement is written.
     pub span: Span,
 }
 
@@ -274,29 +344,43 @@ impl Experiment {
     }
 }
 
+/// A whole checked .flex model: the input of the symbolic stage.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
+    /// The `model` name.
     pub name: String,
+    /// The parameters in file order; other indices into parameters refer to this list.
     pub params: Vec<Param>,
     /// Parameter indices in an order where each comes after those it reads.
     pub param_order: Vec<usize>,
+    /// The links in file order.
     pub links: Vec<Link>,
+    /// The actuators in file order.
     pub actuators: Vec<Actuator>,
+    /// The payloads in file order.
     pub payloads: Vec<Payload>,
+    /// The serial chain, base first.
     pub chain: Vec<ChainItem>,
+    /// Gravitational acceleration, m/s²; `None` without a `gravity` statement.
     pub gravity: Option<Quantity>,
+    /// The inputs in file order; generated `u` vectors follow it.
     pub inputs: Vec<Input>,
+    /// The outputs in file order; generated `y` vectors follow it.
     pub outputs: Vec<Output>,
+    /// The experiments in file order.
     pub experiments: Vec<Experiment>,
 }
 
 impl Model {
+    /// Index of the parameter with this name, if any.
     pub fn param_index(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
     }
+    /// The SI values of all parameters, in the order of `params`.
     pub fn param_values(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.value).collect()
     }
+    /// Gravitational acceleration in m/s², 0 without a `gravity` statement.
     pub fn gravity_value(&self) -> f64 {
         self.gravity.as_ref().map_or(0.0, |q| q.value)
     }
@@ -318,6 +402,7 @@ impl Model {
         }
         self
     }
+    /// The experiment with this name, if any.
     pub fn experiment(&self, name: &str) -> Option<&Experiment> {
         self.experiments.iter().find(|e| e.name == name)
     }

@@ -5,6 +5,7 @@ use crate::diag::{Diagnostic, Diagnostics};
 use pest::Parser as _;
 use pest::iterators::Pair;
 
+/// The pest parser generated from `grammar.pest`; its rules are the variants of `Rule`.
 #[derive(Debug, pest_derive::Parser)]
 #[grammar = "grammar.pest"]
 pub struct FlexParser;

@@ -5,30 +5,45 @@ use std::fmt;
 /// Exponents of mass, length and time. Angles (rad) are dimensionless.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub struct Dim {
+    /// Exponent of mass (kg).
     pub mass: i32,
+    /// Exponent of length (m).
     pub length: i32,
+    /// Exponent of time (s).
     pub time: i32,
 }
 
 impl Dim {
+    /// Dimensionless (plain numbers and angles in rad).
     pub const NONE: Dim = Dim::new(0, 0, 0);
+    /// kg
     pub const MASS: Dim = Dim::new(1, 0, 0);
+    /// m
     pub const LENGTH: Dim = Dim::new(0, 1, 0);
+    /// s
     pub const TIME: Dim = Dim::new(0, 0, 1);
+    /// N = kg·m/s²
     pub const FORCE: Dim = Dim::new(1, 1, -2);
+    /// N·m = kg·m²/s² (also energy, J).
     pub const TORQUE: Dim = Dim::new(1, 2, -2);
+    /// kg·m²
     pub const INERTIA: Dim = Dim::new(1, 2, 0);
+    /// EI, N·m².
     pub const BENDING_STIFFNESS: Dim = Dim::new(1, 3, -2);
     /// N·m·s/rad
     pub const ROTARY_DAMPING: Dim = Dim::new(1, 2, -1);
     /// N·m/rad
     pub const ROTARY_STIFFNESS: Dim = Dim::new(1, 2, -2);
+    /// kg/m
     pub const LINEAR_DENSITY: Dim = Dim::new(1, -1, 0);
+    /// m/s²
     pub const ACCELERATION: Dim = Dim::new(0, 1, -2);
 
+    /// The dimension kg^mass · m^length · s^time.
     pub const fn new(mass: i32, length: i32, time: i32) -> Self {
         Dim { mass, length, time }
     }
+    /// The dimension of a product.
     pub fn times(self, o: Dim) -> Dim {
         Dim::new(
             self.mass + o.mass,
@@ -36,6 +51,7 @@ impl Dim {
             self.time + o.time,
         )
     }
+    /// The dimension of a quotient `self / o`.
     pub fn per(self, o: Dim) -> Dim {
         Dim::new(
             self.mass - o.mass,
@@ -43,6 +59,7 @@ impl Dim {
             self.time - o.time,
         )
     }
+    /// The dimension raised to the integer power `n`; `None` when an exponent overflows.
     pub fn pow(self, n: i32) -> Option<Dim> {
         Some(Dim::new(
             self.mass.checked_mul(n)?,
@@ -56,6 +73,7 @@ impl Dim {
         (even(self.mass) && even(self.length) && even(self.time))
             .then(|| Dim::new(self.mass / 2, self.length / 2, self.time / 2))
     }
+    /// Whether it is dimensionless.
     pub fn is_none(self) -> bool {
         self == Dim::NONE
     }
@@ -120,17 +138,22 @@ impl fmt::Display for Dim {
 /// An exact SI factor `num/den · π^pi`, so that the symbolic stage can keep units exact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Factor {
+    /// Numerator of the rational part.
     pub num: i64,
+    /// Denominator of the rational part, positive.
     pub den: i64,
+    /// Power of π (1 for `deg`: π/180).
     pub pi: i32,
 }
 
 impl Factor {
+    /// The factor of an SI unit, exactly 1.
     pub const ONE: Factor = Factor {
         num: 1,
         den: 1,
         pi: 0,
     };
+    /// The factor as a floating-point number.
     pub fn value(self) -> f64 {
         self.num as f64 / self.den as f64 * std::f64::consts::PI.powi(self.pi)
     }
@@ -139,8 +162,11 @@ impl Factor {
 /// One entry of the unit table.
 #[derive(Clone, Copy, Debug)]
 pub struct UnitDef {
+    /// The unit's spelling in `[...]`, `kg`, `mm`, `deg`.
     pub name: &'static str,
+    /// Its value in SI units: `mm` is 1/1000.
     pub factor: Factor,
+    /// Its physical dimension.
     pub dim: Dim,
 }
 
@@ -173,10 +199,12 @@ pub const UNITS: &[UnitDef] = &[
     u("Hz", 1, 1, 0, Dim::new(0, 0, -1)),
 ];
 
+/// The unit with this spelling, if the language has it.
 pub fn lookup(name: &str) -> Option<&'static UnitDef> {
     UNITS.iter().find(|u| u.name == name)
 }
 
+/// All unit spellings, space-separated, for error messages.
 pub fn unit_names() -> String {
     UNITS.iter().map(|u| u.name).collect::<Vec<_>>().join(" ")
 }

@@ -44,6 +44,7 @@ use emit::{Load, Spelling, index, straight_line};
 /// The generated code and what it costs.
 #[derive(Clone, Debug)]
 pub struct Generated {
+    /// The generated module, to be spliced into the caller's crate.
     pub tokens: TokenStream,
     /// Operation count of every generated function, in the order they appear.
     pub stats: Vec<FunctionStats>,
@@ -52,7 +53,9 @@ pub struct Generated {
 /// Arithmetic operations and elementary-function calls in one generated function.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FunctionStats {
+    /// The generated function's name.
     pub name: String,
+    /// Its count of arithmetic operations and elementary-function calls.
     pub ops: usize,
 }
 

@@ -17,6 +17,7 @@ fn int(n: i64) -> BigRational {
 }
 
 impl Poly {
+    /// The zero polynomial (no coefficients).
     pub fn zero() -> Poly {
         Poly(Vec::new())
     }
@@ -33,6 +34,7 @@ impl Poly {
         self
     }
 
+    /// The sum `self + o`.
     pub fn add(&self, o: &Poly) -> Poly {
         let n = self.0.len().max(o.0.len());
         let z = BigRational::zero();
@@ -44,10 +46,12 @@ impl Poly {
         .trimmed()
     }
 
+    /// Every coefficient multiplied by `c`.
     pub fn scale(&self, c: &BigRational) -> Poly {
         Poly(self.0.iter().map(|a| a * c).collect()).trimmed()
     }
 
+    /// The product `self · o`.
     pub fn mul(&self, o: &Poly) -> Poly {
         if self.0.is_empty() || o.0.is_empty() {
             return Poly::zero();
@@ -61,6 +65,7 @@ impl Poly {
         Poly(c).trimmed()
     }
 
+    /// d/dξ.
     pub fn derivative(&self) -> Poly {
         Poly(
             self.0
@@ -149,6 +154,7 @@ pub struct Scaled {
 }
 
 impl Scaled {
+    /// The same polynomial over the least common denominator of its coefficients.
     pub fn new(p: &Poly) -> Scaled {
         let den = p.0.iter().fold(BigInt::one(), |d, c| {
             num_integer::Integer::lcm(&d, c.denom())

@@ -29,6 +29,7 @@ impl Expr {
         subs_rec(self, f, u64::MAX, &mut memo)
     }
 
+    /// Every variable the expression reads.
     pub fn free_vars(&self) -> BTreeSet<Var> {
         let mut out = BTreeSet::new();
         let mut seen = HashSet::new();
@@ -36,6 +37,7 @@ impl Expr {
         out
     }
 
+    /// Whether the expression reads `v`.
     pub fn depends_on(&self, v: Var) -> bool {
         if !self.may_depend(v) {
             return false;

@@ -10,6 +10,7 @@ use super::rational::Rational;
 
 /// How variables are spelled.
 pub trait Names {
+    /// Write the name of `v` to `out`.
     fn write_var(&self, v: Var, out: &mut dyn Write) -> fmt::Result;
 }
 
@@ -59,6 +60,7 @@ impl<N: Names + ?Sized> fmt::Display for Displayed<'_, N> {
 }
 
 impl Expr {
+    /// The expression as text, with variables spelled by `names`.
     pub fn display<'a, N: Names + ?Sized>(&'a self, names: &'a N) -> Displayed<'a, N> {
         Displayed { expr: self, names }
     }

@@ -5,9 +5,13 @@ use super::expr::{Atom, Expr, Kind, Var};
 /// Values for every variable kind.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Env<'a> {
+    /// Parameter values in SI, indexed like `Model::params`.
     pub params: &'a [f64],
+    /// Generalised coordinates q.
     pub q: &'a [f64],
+    /// Generalised rates q̇.
     pub qd: &'a [f64],
+    /// Time t, s.
     pub t: f64,
 }
 

@@ -20,13 +20,16 @@ pub enum Var {
     Coord(u32),
     /// A generalised rate `qd_i`.
     Rate(u32),
+    /// Time `t`, s.
     Time,
 }
 
 /// A leaf that is not a number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Atom {
+    /// π, kept exact.
     Pi,
+    /// A parameter, coordinate, rate or time.
     Var(Var),
 }
 
@@ -34,19 +37,30 @@ pub enum Atom {
 /// combine with other powers of the same base.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Func {
+    /// `sin`
     Sin,
+    /// `cos`
     Cos,
+    /// `tan`
     Tan,
+    /// `sinh`
     Sinh,
+    /// `cosh`
     Cosh,
+    /// `tanh`
     Tanh,
+    /// `exp`
     Exp,
+    /// `log`, the natural logarithm.
     Log,
+    /// `abs`
     Abs,
+    /// `sign`: −1, 0 or 1.
     Sign,
 }
 
 impl Func {
+    /// Every function, in declaration order.
     pub const ALL: [Func; 10] = [
         Func::Sin,
         Func::Cos,
@@ -60,6 +74,7 @@ impl Func {
         Func::Sign,
     ];
 
+    /// The function's .flex (and Rust method) spelling, `"sin"`.
     pub fn name(self) -> &'static str {
         match self {
             Func::Sin => "sin",
@@ -75,6 +90,7 @@ impl Func {
         }
     }
 
+    /// The function evaluated in floating point, `sign(0) = 0`.
     pub fn apply_f64(self, x: f64) -> f64 {
         match self {
             Func::Sin => x.sin(),
@@ -134,22 +150,32 @@ pub(crate) enum Kind {
 /// Read-only structural view for code generators and other walkers.
 #[derive(Clone, Copy, Debug)]
 pub enum View<'a> {
+    /// An exact rational number.
     Const(&'a Rational),
+    /// π or a variable.
     Atom(Atom),
     /// `constant + Σ terms`; `constant` may be zero.
     Sum {
+        /// The exact constant term.
         constant: &'a Rational,
+        /// The non-constant terms, in canonical order.
         terms: &'a [Expr],
     },
     /// `coeff · Π factors`.
     Product {
+        /// The exact rational coefficient.
         coeff: &'a Rational,
+        /// The non-numeric factors, in canonical order.
         factors: &'a [Expr],
     },
+    /// `base ^ exp`
     Pow {
+        /// The base.
         base: &'a Expr,
+        /// The exponent, a number or a symbolic expression.
         exp: &'a Expr,
     },
+    /// An elementary function of one argument.
     Func(Func, &'a Expr),
 }
 
@@ -268,10 +294,12 @@ impl Expr {
 
     // ---------------------------------------------------------------- leaves
 
+    /// The exact rational number `r`.
     pub fn num(r: Rational) -> Expr {
         Expr::make(Kind::Num(r))
     }
 
+    /// The integer `n`.
     pub fn integer(n: i64) -> Expr {
         Expr::num(Rational::integer(n))
     }
@@ -292,40 +320,49 @@ impl Expr {
         Rational::from_decimal(s).map(Expr::num)
     }
 
+    /// The number 0.
     pub fn zero() -> Expr {
         ZERO.clone()
     }
 
+    /// The number 1.
     pub fn one() -> Expr {
         ONE.clone()
     }
 
+    /// π.
     pub fn pi() -> Expr {
         Expr::make(Kind::Atom(Atom::Pi))
     }
 
+    /// The variable `v`.
     pub fn var(v: Var) -> Expr {
         Expr::make(Kind::Atom(Atom::Var(v)))
     }
 
+    /// Model parameter number `i` (index into `Model::params`).
     pub fn param(i: u32) -> Expr {
         Expr::var(Var::Param(i))
     }
 
+    /// Generalised coordinate `q_i`.
     pub fn coord(i: u32) -> Expr {
         Expr::var(Var::Coord(i))
     }
 
+    /// Generalised rate `qd_i`.
     pub fn rate(i: u32) -> Expr {
         Expr::var(Var::Rate(i))
     }
 
+    /// Time `t`.
     pub fn time() -> Expr {
         Expr::var(Var::Time)
     }
 
     // --------------------------------------------------------------- queries
 
+    /// The expression's top-level form, for walkers outside this module.
     pub fn view(&self) -> View<'_> {
         match self.kind() {
             Kind::Num(r) => View::Const(r),
@@ -343,14 +380,17 @@ impl Expr {
         }
     }
 
+    /// Whether it is exactly the number 0.
     pub fn is_zero(&self) -> bool {
         matches!(self.kind(), Kind::Num(r) if r.is_zero())
     }
 
+    /// Whether it is exactly the number 1.
     pub fn is_one(&self) -> bool {
         matches!(self.kind(), Kind::Num(r) if r.is_one())
     }
 
+    /// The exact value, when the expression is a number.
     pub fn as_rational(&self) -> Option<&Rational> {
         match self.kind() {
             Kind::Num(r) => Some(r),
@@ -358,6 +398,7 @@ impl Expr {
         }
     }
 
+    /// The variable, when the expression is a single variable.
     pub fn as_var(&self) -> Option<Var> {
         match self.kind() {
             Kind::Atom(Atom::Var(v)) => Some(*v),
@@ -458,10 +499,12 @@ impl Expr {
 
     // ---------------------------------------------------------------- powers
 
+    /// `self ^ n` for an integer `n`, simplified.
     pub fn powi(&self, n: i64) -> Expr {
         self.pow_rational(&Rational::integer(n))
     }
 
+    /// `self ^ e`, simplified; a numeric exponent is taken exactly.
     pub fn pow(&self, e: &Expr) -> Expr {
         match e.kind() {
             Kind::Num(r) => self.pow_rational(r),
@@ -475,6 +518,7 @@ impl Expr {
         }
     }
 
+    /// `self ^ (1/2)`, simplified.
     pub fn sqrt(&self) -> Expr {
         match Rational::new(1, 2) {
             Some(half) => self.pow_rational(&half),
@@ -486,6 +530,7 @@ impl Expr {
         Expr::make(Kind::Pow(self.clone(), Expr::num(r)))
     }
 
+    /// `self ^ r` for an exact rational `r`, simplified.
     pub fn pow_rational(&self, r: &Rational) -> Expr {
         if r.is_zero() {
             return Expr::one();
@@ -546,6 +591,7 @@ impl Expr {
 
     // ------------------------------------------------------------- functions
 
+    /// `f(u)`, simplified (odd functions take out a leading minus sign, `f(0)` folds where exact).
     pub fn func(f: Func, u: &Expr) -> Expr {
         let raw = |u: Expr| Expr::make(Kind::Func(f, u));
         match f {
@@ -607,33 +653,43 @@ impl Expr {
         }
     }
 
+    /// `sin(self)`
     pub fn sin(&self) -> Expr {
         Expr::func(Func::Sin, self)
     }
+    /// `cos(self)`
     pub fn cos(&self) -> Expr {
         Expr::func(Func::Cos, self)
     }
+    /// `tan(self)`
     pub fn tan(&self) -> Expr {
         Expr::func(Func::Tan, self)
     }
+    /// `sinh(self)`
     pub fn sinh(&self) -> Expr {
         Expr::func(Func::Sinh, self)
     }
+    /// `cosh(self)`
     pub fn cosh(&self) -> Expr {
         Expr::func(Func::Cosh, self)
     }
+    /// `tanh(self)`
     pub fn tanh(&self) -> Expr {
         Expr::func(Func::Tanh, self)
     }
+    /// `exp(self)`
     pub fn exp(&self) -> Expr {
         Expr::func(Func::Exp, self)
     }
+    /// `log(self)`, the natural logarithm.
     pub fn log(&self) -> Expr {
         Expr::func(Func::Log, self)
     }
+    /// `abs(self)`
     pub fn abs(&self) -> Expr {
         Expr::func(Func::Abs, self)
     }
+    /// `sign(self)`
     pub fn sign(&self) -> Expr {
         Expr::func(Func::Sign, self)
     }

@@ -28,12 +28,16 @@ enum Repr {
 /// Why a decimal literal was rejected.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ParseDecimalError {
+    /// The literal is empty.
     #[error("empty decimal literal")]
     Empty,
+    /// A character out of place: not a digit, or a second `.` as in `1.2.3`.
     #[error("invalid character {0:?} in decimal literal")]
     InvalidChar(char),
+    /// No digits in the mantissa.
     #[error("decimal literal has no digits")]
     NoDigits,
+    /// `e` without an exponent, or one beyond ±100 000.
     #[error("decimal exponent is missing or out of range")]
     BadExponent,
 }
@@ -43,8 +47,11 @@ pub enum ParseDecimalError {
 const MAX_DECIMAL_EXPONENT: i64 = 100_000;
 
 impl Rational {
+    /// 0
     pub const ZERO: Rational = Rational(Repr::Small(0, 1));
+    /// 1
     pub const ONE: Rational = Rational(Repr::Small(1, 1));
+    /// −1
     pub const MINUS_ONE: Rational = Rational(Repr::Small(-1, 1));
 
     /// `n / d`, or `None` when `d == 0`.
@@ -55,6 +62,7 @@ impl Rational {
         Some(Self::from_i128(i128::from(n), i128::from(d)))
     }
 
+    /// The integer `n`.
     pub fn integer(n: i64) -> Rational {
         Rational(Repr::Small(n, 1))
     }
@@ -81,6 +89,7 @@ impl Rational {
         }
     }
 
+    /// The value of an arbitrary-precision rational, stored small when it fits in `i64`.
     pub fn from_big(r: BigRational) -> Rational {
         match (r.numer().to_i64(), r.denom().to_i64()) {
             (Some(n), Some(d)) => Rational(Repr::Small(n, d)),
@@ -88,6 +97,7 @@ impl Rational {
         }
     }
 
+    /// The value as an arbitrary-precision rational.
     pub fn to_big(&self) -> BigRational {
         match &self.0 {
             Repr::Small(n, d) => BigRational::new_raw(BigInt::from(*n), BigInt::from(*d)),
@@ -130,14 +140,17 @@ impl Rational {
         }
     }
 
+    /// Whether it is 0.
     pub fn is_zero(&self) -> bool {
         matches!(self.0, Repr::Small(0, _))
     }
 
+    /// Whether it is 1.
     pub fn is_one(&self) -> bool {
         matches!(self.0, Repr::Small(1, 1))
     }
 
+    /// Whether the denominator is 1.
     pub fn is_integer(&self) -> bool {
         match &self.0 {
             Repr::Small(_, d) => *d == 1,
@@ -145,6 +158,7 @@ impl Rational {
         }
     }
 
+    /// Whether it is below 0.
     pub fn is_negative(&self) -> bool {
         match &self.0 {
             Repr::Small(n, _) => *n < 0,
@@ -152,6 +166,7 @@ impl Rational {
         }
     }
 
+    /// Whether it is above 0.
     pub fn is_positive(&self) -> bool {
         match &self.0 {
             Repr::Small(n, _) => *n > 0,
@@ -159,6 +174,7 @@ impl Rational {
         }
     }
 
+    /// The numerator in lowest terms, carrying the sign.
     pub fn numer(&self) -> BigInt {
         match &self.0 {
             Repr::Small(n, _) => BigInt::from(*n),
@@ -166,6 +182,7 @@ impl Rational {
         }
     }
 
+    /// The denominator in lowest terms, always positive.
     pub fn denom(&self) -> BigInt {
         match &self.0 {
             Repr::Small(_, d) => BigInt::from(*d),
@@ -229,6 +246,7 @@ impl Rational {
         }
     }
 
+    /// The absolute value.
     pub fn abs(&self) -> Rational {
         if self.is_negative() {
             self.neg_r()

@@ -13,19 +13,29 @@ use super::rational::Rational;
 /// are already in a valid evaluation order.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Op {
+    /// A numeric constant.
     Const(f64),
+    /// The value of a parameter, coordinate, rate or time from the `Env`.
     Load(Var),
+    /// `t_a + t_b`
     Add(u32, u32),
+    /// `t_a - t_b`
     Sub(u32, u32),
+    /// `t_a * t_b`
     Mul(u32, u32),
+    /// `t_a / t_b`
     Div(u32, u32),
+    /// `-t_a`
     Neg(u32),
     /// Only for exponents too large for a short multiplication chain.
     Powi(u32, i32),
+    /// `t_a ^ c` for a constant non-integer exponent `c`.
     Powf(u32, f64),
     /// `a^b` with a symbolic exponent.
     Pow(u32, u32),
+    /// `sqrt(t_a)`
     Sqrt(u32),
+    /// An elementary function of `t_a`.
     Func(Func, u32),
 }
 
