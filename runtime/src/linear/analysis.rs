@@ -13,7 +13,7 @@ use super::{C64, Modal, Mode, Result, SecondOrder, SisoZeros, TransferFunction, 
 pub struct Analysis {
     system: SecondOrder,
     modal: Modal,
-    modal_damping: DMatrix<f64>,
+    damping_in_modes: DMatrix<f64>,
     poles: Vec<C64>,
     modes: Vec<Mode>,
 }
@@ -30,7 +30,7 @@ pub struct SisoAnalysis {
 impl Analysis {
     /// Modal analysis (`Kφ = ω²Mφ`), poles and modes of `system`.
     pub fn new(system: SecondOrder) -> Result<Self> {
-        let (modal, modal_damping, poles) = second_order_poles(
+        let (modal, damping_in_modes, poles) = second_order_poles(
             system.m(),
             system.mass_cholesky(),
             system.d(),
@@ -41,7 +41,7 @@ impl Analysis {
         Ok(Self {
             system,
             modal,
-            modal_damping,
+            damping_in_modes,
             poles,
             modes,
         })
@@ -55,9 +55,10 @@ impl Analysis {
     pub fn modal(&self) -> &Modal {
         &self.modal
     }
-    /// Modal damping matrix `ΦᵀDΦ`.
-    pub fn modal_damping(&self) -> &DMatrix<f64> {
-        &self.modal_damping
+    /// The damping matrix in the coordinates of the undamped modes, `ΦᵀDΦ` (not the
+    /// modal damping a file adds: that is [`crate::modal::modal_damping`]).
+    pub fn damping_in_modes(&self) -> &DMatrix<f64> {
+        &self.damping_in_modes
     }
     /// Poles (eigenvalues of `A`), canonical order, pairs exactly conjugate.
     pub fn poles(&self) -> &[C64] {
@@ -73,7 +74,7 @@ impl Analysis {
         siso_zeros_with(
             &self.system,
             &self.modal,
-            &self.modal_damping,
+            &self.damping_in_modes,
             input,
             output,
         )

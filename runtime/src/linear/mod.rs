@@ -37,7 +37,7 @@ mod analysis;
 pub mod eig;
 mod error;
 mod freq;
-pub mod modal;
+mod modal;
 mod model;
 pub mod poles;
 mod poly;

@@ -70,7 +70,7 @@ pub fn modes_from_poles(poles: &[C64]) -> Vec<Mode> {
 }
 
 /// Modal damping `Dm = ΦᵀDΦ` (symmetrised).
-pub(crate) fn modal_damping(modal: &Modal, d: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn damping_in_modes(modal: &Modal, d: &DMatrix<f64>) -> DMatrix<f64> {
     let phi = &modal.shapes;
     let dm = phi.transpose() * d * phi;
     0.5 * (&dm + dm.transpose())
@@ -152,7 +152,7 @@ pub(crate) fn second_order_poles(
     name: &'static str,
 ) -> Result<(Modal, DMatrix<f64>, Vec<C64>)> {
     let modal = generalized_eigen(m, l, k, name)?;
-    let dm = modal_damping(&modal, d);
+    let dm = damping_in_modes(&modal, d);
     let mut poles = poles_from_modal(&modal, &dm, false)?;
     if !is_diagonal(&dm) {
         polish_poles(m, d, k, &mut poles);

@@ -36,7 +36,7 @@
 use nalgebra::{DMatrix, DVector, SVD};
 
 use super::modal::Modal;
-use super::poles::{modal_damping, modal_scale, scaled_first_order, second_order_poles};
+use super::poles::{damping_in_modes, modal_scale, scaled_first_order, second_order_poles};
 use super::zero_check::{
     Quadratic, ShiftInvert, numerically_singular, origin_multiplicity_tolerance, refine_all,
     sort_pairs,
@@ -132,7 +132,7 @@ impl SisoZeros {
 /// Zeros of the pair (input `input`, output `output`); performs its own modal analysis.
 pub fn siso_zeros(sys: &SecondOrder, input: usize, output: usize) -> Result<SisoZeros> {
     let modal = super::modal_analysis(sys)?;
-    let dm = modal_damping(&modal, sys.d());
+    let dm = damping_in_modes(&modal, sys.d());
     siso_zeros_with(sys, &modal, &dm, input, output)
 }
 

@@ -61,7 +61,7 @@ fn bench_parts() {
     let t = Instant::now();
     let modal = modal_analysis(&sys).unwrap();
     println!("modal {:?}", t.elapsed());
-    let dm = modal_damping(&modal, sys.d());
+    let dm = damping_in_modes(&modal, sys.d());
     let t = Instant::now();
     let mut p = poles_from_modal(&modal, &dm, false).unwrap();
     println!("schur {:?}", t.elapsed());

@@ -4,7 +4,7 @@
 use nalgebra::DMatrix;
 
 use super::models::uniform_chain;
-use crate::linear::poles::{modal_damping, poles_from_modal};
+use crate::linear::poles::{damping_in_modes, poles_from_modal};
 use crate::linear::zeros::rosenbrock2_relative_sigma_min;
 use crate::linear::*;
 
@@ -36,7 +36,7 @@ fn stiff_chain_undamped_poles_match_modal_frequencies() {
     assert_eq!(an.modal().rigid_modes, 1);
     assert!(omega[39] / omega[1] > 2e4);
     let modal = an.modal();
-    let dm = modal_damping(modal, sys.d());
+    let dm = damping_in_modes(modal, sys.d());
     for general in [false, true] {
         let poles = if general {
             poles_from_modal(modal, &dm, true).unwrap()

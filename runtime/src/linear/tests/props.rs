@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 
-use crate::linear::poles::modal_damping;
+use crate::linear::poles::damping_in_modes;
 use crate::linear::zeros::{rosenbrock2_relative_sigma_min, siso_zeros_via_zero_dynamics};
 use crate::linear::*;
 
@@ -111,7 +111,7 @@ proptest! {
     fn structured_zeros_agree_with_zero_dynamics((n, m, d, k, b, c) in system(true)) {
         let sys = model(m, d, k, &b, &c);
         let an = Analysis::new(sys.clone()).unwrap();
-        let dm = modal_damping(an.modal(), sys.d());
+        let dm = damping_in_modes(an.modal(), sys.d());
         for out in 0..3 {
             let z = an.zeros(0, out).unwrap();
             let z = z.zero_set().unwrap();
