@@ -328,6 +328,9 @@ pub fn findings(c: &Comparison) -> Vec<String> {
     out
 }
 
+/// One labelled frequency response: the method (or `exact`) and its values.
+pub type Curve = (String, Vec<C64>);
+
 /// The colocated frequency responses `compare --plot` overlays: the exact one from the
 /// closed form, and every family's orders from the models [`compare`] already derived.
 #[derive(Clone, Debug)]
@@ -338,7 +341,7 @@ pub struct Overlays {
     pub exact: Vec<C64>,
     /// Per family (`lumped`, `modes`, …): the exact curve first, then one curve per order,
     /// labelled with its method.
-    pub families: Vec<(String, Vec<(String, Vec<C64>)>)>,
+    pub families: Vec<(String, Vec<Curve>)>,
 }
 
 /// The overlays of a comparison; `None` when the model has no colocated output.

@@ -703,8 +703,30 @@ fn generated_experiments_run_as_the_file_does() {
     use flexdyn::runtime::sim::experiment::Experiment;
     use flexdyn::simulate::{self, Mode};
     let file = |path: &str| load_text(path, &file_text(path));
-    assert!(seed_arm::LINEAR_BY_DEFAULT && seed_arm_pd::LINEAR_BY_DEFAULT);
-    assert!(!two_link::LINEAR_BY_DEFAULT && !harmonic_drive::LINEAR_BY_DEFAULT);
+    // The generated default mode is the command's for the same file.
+    for (path, generated) in [
+        ("examples/seed_arm.flex", seed_arm::LINEAR_BY_DEFAULT),
+        ("examples/seed_arm_pd.flex", seed_arm_pd::LINEAR_BY_DEFAULT),
+        ("examples/two_link.flex", two_link::LINEAR_BY_DEFAULT),
+        (
+            "examples/harmonic_drive.flex",
+            harmonic_drive::LINEAR_BY_DEFAULT,
+        ),
+    ] {
+        let m = file(path);
+        assert_eq!(
+            generated,
+            simulate::default_mode(&m) == Mode::Linear,
+            "{path}"
+        );
+    }
+    assert_eq!(
+        (
+            simulate::default_mode(&file("examples/seed_arm.flex")),
+            simulate::default_mode(&file("examples/two_link.flex"))
+        ),
+        (Mode::Linear, Mode::Nonlinear)
+    );
 
     let p = seed_arm::Params::default();
     let bang = seed_arm::experiments::BangBang(p);
