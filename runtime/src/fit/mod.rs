@@ -204,13 +204,13 @@ pub struct TimeData {
 pub struct FitOptions {
     /// Ratios of the flexible modes, lowest first, the last repeated (as `modal_damping`):
     /// kept for the modes that are not fitted, and the starting point of the others
-    /// (a value below 1e-3 starts at 0.02 instead). [empty: 0]
+    /// (a value below 1e-3 starts at 0.02 instead). Default: empty (0).
     pub prior: Vec<f64>,
-    /// Also fit each fitted mode's frequency, within ±[`FitOptions::frequency_range`]. [false]
+    /// Also fit each fitted mode's frequency, within ±[`FitOptions::frequency_range`]. Default: false.
     pub refine_frequencies: bool,
-    /// Relative range of a refined frequency around the model's. [0.2]
+    /// Relative range of a refined frequency around the model's. Default: 0.2.
     pub frequency_range: f64,
-    /// Largest number of Gauss–Newton steps. [60]
+    /// Largest number of Gauss–Newton steps. Default: 60.
     pub max_iterations: usize,
 }
 

@@ -7,7 +7,7 @@
 //! * Nothing here forms `M⁻¹`; every solve with `M` goes through its Cholesky factor.
 //! * Undamped modes come from `L⁻¹KL⁻ᵀ` (symmetric QR) and each flexible eigenvalue is then
 //!   refined on the original pencil (inverse iteration + Rayleigh quotient, see
-//!   [`modal`]); the dense reduction alone loses `(ω_max/ω)²·ε` on low modes of stiff
+//!   `modal`); the dense reduction alone loses `(ω_max/ω)²·ε` on low modes of stiff
 //!   chains.
 //! * Poles are computed from a *modal, frequency-scaled* first-order form whose entries are
 //!   of size `ω` rather than `ω²` (see [`poles`]), decoupled in closed form when the modal

@@ -15,7 +15,7 @@
 //!     `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling `s = γμ`,
 //!     `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren): `M̂` is never inverted, so a nearly
 //!     singular `M̂` (cubic elements: `c M⁻¹ b` small, some zeros very large) does not spoil
-//!     the low zeros ([`super::zero_check::ShiftInvert`]).
+//!     the low zeros (`zero_check::ShiftInvert`).
 //!   - Every zero is then refined on `Q` (two-sided Rayleigh functional with eigenvectors
 //!     from inverse iteration) and given an error estimate (backward error × condition);
 //!     zeros within rounding of the origin where `K̂` is singular are the structural zeros
