@@ -28,6 +28,7 @@ pub mod exact_model;
 pub mod method;
 pub mod pipeline;
 pub mod simulate;
+pub mod sweep;
 
 pub use error::{Error, Result};
 pub use flexdyn_dsl::{Loaded, Model};

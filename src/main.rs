@@ -86,23 +86,38 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
-    /// Poles as one parameter varies (root locus). [not built yet]
+    /// Poles and every pair's zeros as one parameter varies, tracked into branches (root
+    /// loci): text, JSON, or SVG root loci and mode curves with --plot DIR.
     Sweep {
         file: PathBuf,
+        /// The parameter to vary (any `param` of the file; those reading it follow).
         #[arg(long)]
         param: String,
-        #[arg(long)]
+        /// First value: `200 [N*m/rad]`, a plain SI number, or `1x` (times the nominal).
+        #[arg(long, allow_hyphen_values = true)]
         from: String,
-        #[arg(long)]
+        /// Last value, as --from (`1e4x`).
+        #[arg(long, allow_hyphen_values = true)]
         to: String,
+        /// Number of values, ends included (default 101).
         #[arg(long)]
         points: Option<usize>,
+        /// Space the values geometrically.
         #[arg(long)]
         log: bool,
+        /// Override the discretisation of every flexible link: lumped:N, modes:N, ritz:D,
+        /// elements:N.
+        #[arg(long)]
+        method: Option<String>,
+        /// Print JSON: param, values, poles per value, branches, modes and zeros.
         #[arg(long)]
         json: bool,
+        /// Write root loci (one SVG per input/output pair) and mode curves into this directory.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Leave out values that make the model invalid (each is said) instead of stopping.
+        #[arg(long)]
+        skip_invalid: bool,
     },
     /// Fit modal damping ratios to measured data. [not built yet]
     Fit {
@@ -186,7 +201,32 @@ fn dispatch(command: Command) -> Result<(), Error> {
             let l = load(&file)?;
             compare(&l.model, json, plot.as_deref()).map_err(|e| e.located(&l.source))
         }
-        Command::Sweep { .. } => not_built("sweep"),
+        Command::Sweep {
+            file,
+            param,
+            from,
+            to,
+            points,
+            log,
+            method,
+            json,
+            plot,
+            skip_invalid,
+        } => {
+            let l = load(&file)?;
+            let args = cli::sweep::Args {
+                param,
+                from,
+                to,
+                points,
+                log,
+                method,
+                json,
+                plot,
+                skip_invalid,
+            };
+            cli::sweep::command(&l.model, &args).map_err(|e| e.located(&l.source))
+        }
         Command::Fit { .. } => not_built("fit"),
         Command::Codegen { file, stats } => {
             let l = load(&file)?;

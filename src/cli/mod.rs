@@ -9,3 +9,4 @@ pub mod plot;
 pub mod sim_plot;
 pub mod simulate;
 pub mod summary;
+pub mod sweep;
