@@ -639,7 +639,7 @@ impl Prepared {
                 if let Some(g) = gravity {
                     let mut g0 = vec![0.0; n];
                     g.eval_with(&env, scratch, &mut g0);
-                    if g0.iter().any(|x| !(x.abs() <= 1e-12)) {
+                    if g0.iter().any(|x| x.is_nan() || x.abs() > 1e-12) {
                         return Err(Failure::Invalid(
                             "with gravity, q = 0 is not an equilibrium".into(),
                         ));
@@ -769,7 +769,7 @@ pub fn values(from: f64, to: f64, points: usize, log: bool) -> Result<Vec<f64>> 
             "--points {points}: between 2 and {MAX_POINTS}"
         )));
     }
-    if log && !(from * to > 0.0) {
+    if log && (from * to).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(Error::Usage(format!(
             "--log needs both ends non-zero and of one sign (from {from} to {to})"
         )));
@@ -807,7 +807,7 @@ pub fn run(prep: &Prepared, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> R
         .map_init(Vec::new, |scratch, &v| {
             let r = prep.point(v, scratch);
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if k % 64 == 0 || k == spec.points {
+            if k.is_multiple_of(64) || k == spec.points {
                 progress(k);
             }
             r
@@ -861,17 +861,28 @@ pub fn run(prep: &Prepared, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> R
         Failure::Invalid(s) | Failure::Numeric(s) => Error::Numeric(s),
     })?;
     let poles: Vec<Vec<C64>> = points.iter().map(|p| p.poles.clone()).collect();
-    let branches = track(&poles);
+    // Each set is tracked on its own, in parallel: the poles and every pair's zeros.
+    let npairs = prep.inputs.len() * prep.outputs.len();
+    let zero_sets: Vec<Vec<Vec<C64>>> = (0..npairs)
+        .map(|idx| points.iter().map(|p| p.zeros[idx].clone()).collect())
+        .collect();
+    let (branches, zero_branches) = rayon::join(
+        || track(&poles),
+        || zero_sets.par_iter().map(|z| track(z)).collect::<Vec<_>>(),
+    );
     let modes = pair_modes(&branches);
     let mut pairs = Vec::new();
+    let mut sets = zero_sets.into_iter().zip(zero_branches);
     let mut idx = 0;
     for input in &prep.inputs {
         for output in &prep.outputs {
-            let zeros: Vec<Vec<C64>> = points.iter().map(|p| p.zeros[idx].clone()).collect();
+            let Some((zeros, branches)) = sets.next() else {
+                break;
+            };
             pairs.push(PairTrack {
                 input: input.clone(),
                 output: output.clone(),
-                branches: track(&zeros),
+                branches,
                 zeros,
                 nominal: nominal_point.zeros[idx].clone(),
             });
@@ -944,7 +955,7 @@ pub fn track(sets: &[Vec<C64>]) -> Vec<Branch> {
                 cost[i][j] = r * r;
             }
         }
-        let assign = hungarian(&cost);
+        let assign = greedy(&cost).unwrap_or_else(|| hungarian(&cost));
         let mut used = vec![false; np];
         for (i, b) in branches.iter_mut().enumerate() {
             let j = assign[i];
@@ -965,6 +976,28 @@ pub fn track(sets: &[Vec<C64>]) -> Vec<Branch> {
         }
     }
     branches
+}
+
+/// The assignment when it is evident: when the rows' cheapest columns are all distinct, each row
+/// at its own minimum is the minimum-cost assignment. `None` otherwise.
+fn greedy(cost: &[Vec<f64>]) -> Option<Vec<usize>> {
+    let n = cost.len();
+    let mut out = Vec::with_capacity(n);
+    let mut taken = vec![false; n];
+    for row in cost {
+        let (mut b, mut c1) = (usize::MAX, f64::INFINITY);
+        for (j, &c) in row.iter().enumerate() {
+            if c < c1 {
+                (c1, b) = (c, j);
+            }
+        }
+        if b == usize::MAX || taken[b] || c1 >= UNMATCHED {
+            return None;
+        }
+        taken[b] = true;
+        out.push(b);
+    }
+    Some(out)
 }
 
 /// Minimum-cost assignment of a square cost matrix (rows to columns), by shortest augmenting
@@ -1038,32 +1071,31 @@ fn hungarian(cost: &[Vec<f64>]) -> Vec<usize> {
 }
 
 /// Group pole branches into modes: two branches are one mode when, at a value where one is
-/// complex, the other is its conjugate.
+/// complex, the other is its conjugate; pairs found at earlier values take precedence (a
+/// branch that later meets another on the real axis and leaves with it keeps its first mode).
 fn pair_modes(branches: &[Branch]) -> Vec<ModeTrack> {
-    let mut partner = vec![None; branches.len()];
-    for (i, b) in branches.iter().enumerate() {
-        if partner[i].is_some() {
-            continue;
-        }
-        let Some((k, z)) = b
-            .iter()
-            .enumerate()
-            .find_map(|(k, z)| z.filter(|z| z.im.abs() > 1e-9 * z.norm()).map(|z| (k, z)))
-        else {
-            continue;
-        };
-        let conj = z.conj();
-        let best = branches
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i && partner[*j].is_none())
-            .filter_map(|(j, o)| o[k].map(|w| (j, (w - conj).norm())))
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((j, d)) = best
-            && d <= 1e-6 * z.norm()
-        {
-            partner[i] = Some(j);
-            partner[j] = Some(i);
+    let mut partner: Vec<Option<usize>> = vec![None; branches.len()];
+    let count = branches.first().map_or(0, Vec::len);
+    let complex = |z: &C64| z.im.abs() > 1e-9 * z.norm();
+    for k in 0..count {
+        for i in 0..branches.len() {
+            if partner[i].is_some() {
+                continue;
+            }
+            let Some(z) = branches[i][k].filter(complex) else {
+                continue;
+            };
+            let conj = z.conj();
+            let best = (0..branches.len())
+                .filter(|&j| j != i && partner[j].is_none())
+                .filter_map(|j| branches[j][k].map(|w| (j, (w - conj).norm())))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((j, d)) = best
+                && d <= 1e-6 * z.norm()
+            {
+                partner[i] = Some(j);
+                partner[j] = Some(i);
+            }
         }
     }
     let mut modes = Vec::new();
@@ -1079,19 +1111,25 @@ fn pair_modes(branches: &[Branch]) -> Vec<ModeTrack> {
             .find(|z| z.im.abs() > 1e-9 * z.norm())
             .is_some_and(|z| z.im > 0.0);
         let (a, b) = if upper { (i, j) } else { (j, i) };
+        // Conjugate pair: |λ| and −Re λ/|λ|; two real poles (overdamped): √(λ₁λ₂) and
+        // −(λ₁+λ₂)/(2√(λ₁λ₂)); the upper branch complex with another partner (the pair broke
+        // up on the real axis): that branch alone.
         let (frequency, damping_ratio) = branches[a]
             .iter()
             .zip(&branches[b])
             .map(|(x, y)| match (x, y) {
-                (Some(x), Some(y)) => {
-                    let prod = (x * y).re;
-                    let w = prod.max(0.0).sqrt();
-                    let z = if w > 0.0 {
-                        Some(-(x + y).re / (2.0 * w))
+                (Some(x), Some(y)) if !complex(x) && !complex(y) => {
+                    let prod = x.re * y.re;
+                    if prod > 0.0 {
+                        let w = prod.sqrt();
+                        (Some(w), Some(-(x.re + y.re) / (2.0 * w)))
                     } else {
-                        None
-                    };
-                    (Some(w), z)
+                        (Some(0.0), None)
+                    }
+                }
+                (Some(x), _) if complex(x) => {
+                    let w = x.norm();
+                    (Some(w), Some(-x.re / w))
                 }
                 _ => (None, None),
             })

@@ -288,10 +288,25 @@ fn locus_panel(
             .filter(|(x, y)| *x >= x0 && *x <= x1 && *y >= y0 && *y <= y1)
             .collect();
         ch.draw_series(LineSeries::new(seg.clone(), c.stroke_width(2)))?;
-        // Direction of increase: an arrow head at the middle of the visible part.
+        // Direction in which the parameter increases: an arrow head half way along the
+        // visible part (by length on the page).
         if seg.len() >= 3 {
-            let m = seg.len() / 2;
-            let (a, b2) = (seg[m - 1], seg[m + 1]);
+            let px = |i: usize, j: usize| {
+                ((seg[j].0 - seg[i].0) * sx).hypot((seg[j].1 - seg[i].1) * sy)
+            };
+            let total: f64 = (1..seg.len()).map(|i| px(i - 1, i)).sum();
+            let mut run = 0.0;
+            let mut m = 1;
+            while m + 1 < seg.len() - 1 && run + px(m - 1, m) < total / 2.0 {
+                run += px(m - 1, m);
+                m += 1;
+            }
+            let increasing = s.values[s.values.len() - 1] >= s.values[0];
+            let (a, b2) = if increasing {
+                (seg[m - 1], seg[m + 1])
+            } else {
+                (seg[m + 1], seg[m - 1])
+            };
             let (dx, dy) = ((b2.0 - a.0) * sx, (b2.1 - a.1) * sy);
             let l = dx.hypot(dy);
             if l > 1e-9 {
