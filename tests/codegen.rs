@@ -12,6 +12,7 @@ use flexdyn::runtime::model::{MechanicalModel, ModelError};
 
 flexdyn::model!("examples/seed_arm.flex");
 flexdyn::model!("examples/seed_arm_friction.flex");
+flexdyn::model!("examples/seed_arm_pd.flex");
 flexdyn::model!("examples/two_link.flex");
 flexdyn::model!("examples/harmonic_drive.flex");
 flexdyn::model!("examples/seed_rigid.flex");
@@ -339,7 +340,7 @@ fn check_against_pipeline(
 /// command line's linear model: 1e-12 relative, 1e-10 for assumed modes.
 #[test]
 fn generated_linear_models_equal_the_pipeline_for_every_example() {
-    let cases: [(&str, &dyn MechanicalModel, f64); 14] = [
+    let cases: [(&str, &dyn MechanicalModel, f64); 15] = [
         (
             "examples/seed_arm.flex",
             &seed_arm::Params::default(),
@@ -348,6 +349,11 @@ fn generated_linear_models_equal_the_pipeline_for_every_example() {
         (
             "examples/seed_arm_friction.flex",
             &seed_arm_friction::Params::default(),
+            1e-12,
+        ),
+        (
+            "examples/seed_arm_pd.flex",
+            &seed_arm_pd::Params::default(),
             1e-12,
         ),
         (

@@ -291,9 +291,8 @@ fn locus_panel(
         // Direction in which the parameter increases: an arrow head half way along the
         // visible part (by length on the page).
         if seg.len() >= 3 {
-            let px = |i: usize, j: usize| {
-                ((seg[j].0 - seg[i].0) * sx).hypot((seg[j].1 - seg[i].1) * sy)
-            };
+            let px =
+                |i: usize, j: usize| ((seg[j].0 - seg[i].0) * sx).hypot((seg[j].1 - seg[i].1) * sy);
             let total: f64 = (1..seg.len()).map(|i| px(i - 1, i)).sum();
             let mut run = 0.0;
             let mut m = 1;
