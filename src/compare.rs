@@ -37,6 +37,13 @@ pub struct Row {
     pub zeros: Vec<f64>,
     /// Relative errors of the zeros against exact.
     pub zero_errors: Vec<Option<f64>>,
+    /// First two non-minimum-phase tip-position zeros σ (the zeros are ±σ, undamped),
+    /// 1/s; empty when the model has no tip-position output.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tip_zeros: Vec<f64>,
+    /// Relative errors of the tip zeros against exact.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tip_zero_errors: Vec<Option<f64>>,
     /// Derivation + analysis, seconds.
     pub seconds: f64,
     /// The undamped linear model analysed, kept for the plots (not in the JSON).
@@ -53,6 +60,9 @@ pub struct Comparison {
     pub exact_frequencies: Vec<f64>,
     /// Exact colocated zeros, rad/s.
     pub exact_zeros: Vec<f64>,
+    /// Exact first two tip-position zeros σ (±σ), when computable and asked for.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub exact_tip_zeros: Vec<f64>,
     /// One row per method and order.
     pub rows: Vec<Row>,
     /// What was left out (methods not available for this model) and why.
@@ -71,7 +81,24 @@ pub fn schedule() -> Vec<(&'static str, Discretization)> {
     };
     let mut v: Vec<(&str, Discretization)> = (1..=6).map(|n| ("lumped", lumped(n))).collect();
     v.extend([1, 2, 3, 4, 6, 8].map(|n| ("modes", Discretization::Modes(n))));
-    v.extend([3, 4, 5, 6, 8, 10].map(|d| ("ritz", Discretization::RitzDegree(d))));
+    v.extend([3, 4, 5, 6, 8, 10].map(|degree| {
+        (
+            "ritz",
+            Discretization::RitzDegree {
+                degree,
+                moment_free_tip: false,
+            },
+        )
+    }));
+    // The seed's chapter V basis (w''(l) = 0 imposed as well) done right: one row, beside
+    // the seed's printed figures for the same quintic.
+    v.push((
+        "ritz (moment-free tip)",
+        Discretization::RitzDegree {
+            degree: 5,
+            moment_free_tip: true,
+        },
+    ));
     v.extend([1, 2, 4, 8, 16].map(|n| ("elements", Discretization::Elements(n))));
     v
 }
@@ -111,6 +138,14 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
     };
     let mut rows = Vec::new();
     let mut notes = Vec::new();
+    let tip = tip_output(model);
+    let exact_tip_zeros = match tip {
+        None => Vec::new(),
+        Some(_) => beam.tip_zeros(TIP_COMPARED).unwrap_or_else(|e| {
+            notes.push(format!("exact tip zeros: {e}"));
+            Vec::new()
+        }),
+    };
     for (family, method) in schedule() {
         let m = model.clone().with_method(&method);
         let start = Instant::now();
@@ -118,8 +153,10 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             Ok(nm) => undamped(&nm),
             Err(Failure::Model(d)) => {
                 let why = d.0.first().map_or_else(String::new, |d| d.message.clone());
-                if !notes.iter().any(|n: &String| n.starts_with(family)) {
-                    notes.push(format!("{family}: {why}"));
+                // One note per method: the moment-free ritz row fails as the ritz family does.
+                let method_name = family.split(' ').next().unwrap_or(family);
+                if !notes.iter().any(|n: &String| n.starts_with(method_name)) {
+                    notes.push(format!("{method_name}: {why}"));
                 }
                 continue;
             }
@@ -162,7 +199,23 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
                 )));
             }
         }
+        let tip_zeros: Vec<f64> = tip
+            .and_then(|o| {
+                report
+                    .transfer
+                    .iter()
+                    .find(|t| t.output == model.outputs[o].name)
+            })
+            .map(|t| first_right_half_plane_real(&t.zeros))
+            .unwrap_or_default();
+        let tip_zero_errors = if exact_tip_zeros.is_empty() {
+            Vec::new()
+        } else {
+            errs(&tip_zeros, &exact_tip_zeros)
+        };
         rows.push(Row {
+            tip_zeros,
+            tip_zero_errors,
             method: method.label(),
             family: family.to_string(),
             dof: nm.coords.len(),
@@ -178,9 +231,32 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
         model: model.name.clone(),
         exact_frequencies,
         exact_zeros,
+        exact_tip_zeros,
         rows,
         notes,
     })
+}
+
+/// How many tip-position zeros are compared: the first non-minimum-phase pair and the next.
+pub const TIP_COMPARED: usize = 2;
+
+fn tip_output(model: &Model) -> Option<usize> {
+    model
+        .outputs
+        .iter()
+        .position(|o| matches!(o.signal, Signal::TipPosition(_)) && !o.rate)
+}
+
+/// The first `TIP_COMPARED` real zeros σ > 0 (undamped, the tip zeros are ±σ pairs).
+fn first_right_half_plane_real(zeros: &[[f64; 2]]) -> Vec<f64> {
+    let mut v: Vec<f64> = zeros
+        .iter()
+        .filter(|z| z[1] == 0.0 && z[0] > 0.0)
+        .map(|z| z[0])
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.truncate(TIP_COMPARED);
+    v
 }
 
 /// A relative error as a signed percentage, `—` where there is none.
@@ -252,6 +328,9 @@ pub fn findings(c: &Comparison) -> Vec<String> {
     out
 }
 
+/// One labelled frequency response: the method (or `exact`) and its values.
+pub type Curve = (String, Vec<C64>);
+
 /// The colocated frequency responses `compare --plot` overlays: the exact one from the
 /// closed form, and every family's orders from the models [`compare`] already derived.
 #[derive(Clone, Debug)]
@@ -262,7 +341,7 @@ pub struct Overlays {
     pub exact: Vec<C64>,
     /// Per family (`lumped`, `modes`, …): the exact curve first, then one curve per order,
     /// labelled with its method.
-    pub families: Vec<(String, Vec<(String, Vec<C64>)>)>,
+    pub families: Vec<(String, Vec<Curve>)>,
 }
 
 /// The overlays of a comparison; `None` when the model has no colocated output.

@@ -119,13 +119,33 @@ enum Command {
         #[arg(long)]
         skip_invalid: bool,
     },
-    /// Fit modal damping ratios to measured data. [not built yet]
+    /// Fit modal damping ratios (one per flexible mode inside the measured band) to a
+    /// measured frequency response (CSV omega,re,im) or time record (CSV t,INPUT,OUTPUT).
     Fit {
         file: PathBuf,
+        /// The measurements: `omega,re,im` (rad/s; output/input) or `t` and the pair's
+        /// input and output columns by name.
         #[arg(long)]
         data: PathBuf,
+        /// The input/output pair measured (default: the first input and output).
+        #[arg(long)]
+        pair: Option<String>,
+        /// Override the discretisation of every flexible link: lumped:N, modes:N, ritz:D,
+        /// elements:N.
+        #[arg(long)]
+        method: Option<String>,
+        /// Print {"frequencies": [...], "damping_ratios": [...], "residual": r, ...}.
         #[arg(long)]
         json: bool,
+        /// Write measured against fitted response (SVG) into this directory.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Write a copy of the model file with the fitted damping (layout and comments kept).
+        #[arg(long)]
+        write: Option<PathBuf>,
+        /// Also fit each mode's frequency (within ±20 % of the model's).
+        #[arg(long)]
+        refine_frequencies: bool,
     },
     /// Print the Rust code that `flexdyn::model!` generates for the model.
     Codegen {
@@ -227,18 +247,33 @@ fn dispatch(command: Command) -> Result<(), Error> {
             };
             cli::sweep::command(&l.model, &args).map_err(|e| e.located(&l.source))
         }
-        Command::Fit { .. } => not_built("fit"),
+        Command::Fit {
+            file,
+            data,
+            pair,
+            method,
+            json,
+            plot,
+            write,
+            refine_frequencies,
+        } => {
+            let l = load(&file)?;
+            let args = cli::fit::Args {
+                data,
+                pair,
+                method,
+                json,
+                plot,
+                write,
+                refine_frequencies,
+            };
+            cli::fit::run(&l, &args).map_err(|e| e.located(&l.source))
+        }
         Command::Codegen { file, stats } => {
             let l = load(&file)?;
             cli::codegen::codegen(&l, stats).map_err(|e| e.located(&l.source))
         }
     }
-}
-
-fn not_built(verb: &str) -> Result<(), Error> {
-    Err(Error::Usage(format!(
-        "flexdyn {verb}: not built yet in this version of flexdyn; nothing was computed."
-    )))
 }
 
 /// Read and check a model, printing its warnings.

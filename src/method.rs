@@ -70,7 +70,7 @@ impl FromStr for Method {
                 "the number of modes",
             )?)),
             "ritz" => Ok(Method::Ritz(bound(
-                3,
+                2,
                 limits::MAX_RITZ_DEGREE,
                 "the degree",
             )?)),
@@ -137,7 +137,19 @@ impl Method {
                 }
             }
             Method::Modes(n) => Discretization::Modes(n),
-            Method::Ritz(d) => Discretization::RitzDegree(d),
+            // The basis on the geometric conditions only, unless the file asked for the
+            // seed's moment-free tip (which needs D ≥ 3).
+            Method::Ritz(degree) => Discretization::RitzDegree {
+                degree,
+                moment_free_tip: degree >= 3
+                    && matches!(
+                        old,
+                        Discretization::RitzDegree {
+                            moment_free_tip: true,
+                            ..
+                        }
+                    ),
+            },
             Method::Elements(n) => Discretization::Elements(n),
             Method::Exact => return None,
         })
@@ -232,7 +244,7 @@ mod tests {
         for s in [
             "lumped:0",
             "lumped:501",
-            "ritz:2",
+            "ritz:1",
             "modes:x",
             "beam:3",
             "exact:3",

@@ -647,8 +647,9 @@ fn linear_model_cache_state_space_and_failures() {
 /// assumed modes equal the command line's.
 #[test]
 fn continuous_names_sizes_and_poles() {
-    assert_eq!(seed_ritz::DOF, 4);
-    assert_eq!(seed_ritz::FLEXIBLE, 3);
+    // ritz(degree = 5): the rotation and the four quintic shapes with w(0) = w'(0) = 0.
+    assert_eq!(seed_ritz::DOF, 5);
+    assert_eq!(seed_ritz::FLEXIBLE, 4);
     assert_eq!(seed_elements::DOF, 17);
     assert_eq!(seed_elements::COORDINATES[1..3], ["blade.w1", "blade.s1"]);
     assert_eq!(
@@ -682,4 +683,100 @@ fn continuous_names_sizes_and_poles() {
     for (g, w) in got.iter().zip(&want) {
         assert!((g - w).norm() <= 1e-9 * (1.0 + w.norm()), "{g} vs {w}");
     }
+}
+
+/// The largest difference between two records, relative to each output's peak.
+fn record_difference(a: &flexdyn::runtime::sim::Record, b: &flexdyn::runtime::sim::Record) -> f64 {
+    assert_eq!(a.t, b.t, "sample times");
+    let mut worst = 0.0f64;
+    for (x, y) in a.y.iter().chain(&a.u).zip(b.y.iter().chain(&b.u)) {
+        let peak = y.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+        let d = x
+            .iter()
+            .zip(y)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        worst = worst.max(d / peak);
+    }
+    worst
+}
+
+/// A generated experiment simulated from generated code is the file's run: the bang-bang
+/// (switch times found by scanning the generated switching functions, propagated exactly)
+/// to 1e-9, and the PD loop (integrated from the generated law at rtol 1e-10) to 1e-6 of
+/// the file's run (the affine law, propagated exactly as A + B F C).
+#[test]
+fn generated_experiments_run_as_the_file_does() {
+    use flexdyn::runtime::sim::experiment::Experiment;
+    use flexdyn::simulate::{self, Mode};
+    let file = |path: &str| load_text(path, &file_text(path));
+    // The generated default mode is the command's for the same file.
+    for (path, generated) in [
+        ("examples/seed_arm.flex", seed_arm::LINEAR_BY_DEFAULT),
+        ("examples/seed_arm_pd.flex", seed_arm_pd::LINEAR_BY_DEFAULT),
+        ("examples/two_link.flex", two_link::LINEAR_BY_DEFAULT),
+        (
+            "examples/harmonic_drive.flex",
+            harmonic_drive::LINEAR_BY_DEFAULT,
+        ),
+    ] {
+        let m = file(path);
+        assert_eq!(
+            generated,
+            simulate::default_mode(&m) == Mode::Linear,
+            "{path}"
+        );
+    }
+    assert_eq!(
+        (
+            simulate::default_mode(&file("examples/seed_arm.flex")),
+            simulate::default_mode(&file("examples/two_link.flex"))
+        ),
+        (Mode::Linear, Mode::Nonlinear)
+    );
+
+    let p = seed_arm::Params::default();
+    let bang = seed_arm::experiments::BangBang(p);
+    assert_eq!((bang.name(), bang.grid().count), ("bang_bang", 2001));
+    let generated = simulate::run_generated(&p, &bang, Mode::Linear).expect("generated run");
+    let cli = simulate::run(
+        &file("examples/seed_arm.flex"),
+        &Default::default(),
+        &mut |_| {},
+        None,
+    )
+    .expect("file run");
+    let d = record_difference(&generated, &cli.record);
+    assert!(d <= 1e-9, "bang-bang differs by {d:e}");
+
+    let p = seed_arm_pd::Params::default();
+    let hold = seed_arm_pd::experiments::Hold(p);
+    assert!(hold.reads_outputs() && !hold.piecewise_constant());
+    let tol = flexdyn::runtime::sim::ode::Tolerances {
+        rtol: 1e-10,
+        atol: 1e-12,
+    };
+    let generated = simulate::run_mechanical(
+        &p,
+        &flexdyn::runtime::sim::experiment::Laws(&hold),
+        hold.grid(),
+        Mode::Linear,
+        Some(tol),
+        None,
+        &mut |_| {},
+        None,
+    )
+    .expect("generated closed loop");
+    let settings = simulate::Settings {
+        experiment: Some("hold".into()),
+        ..Default::default()
+    };
+    let cli = simulate::run(
+        &file("examples/seed_arm_pd.flex"),
+        &settings,
+        &mut |_| {},
+        None,
+    )
+    .expect("file run");
+    let d = record_difference(&generated, &cli.record);
+    assert!(d <= 1e-6, "PD loop differs by {d:e}");
 }

@@ -45,12 +45,36 @@ fn rayleigh_ritz_methods_are_upper_bounds_that_fall_monotonically() {
     assert!(e16.frequency_errors[2].is_some_and(|e| e < 3e-5));
 }
 
+/// The seed's arm's first free frequencies, computed outside flexdyn: the roots of the 4×4
+/// boundary-condition determinant in mpmath (tests/reference/hub_beam_tip_inertia.py).
+fn mpmath_seed() -> Vec<f64> {
+    include_str!("reference/hub_beam_tip_inertia.csv")
+        .lines()
+        .filter_map(|l| l.strip_prefix("seed,"))
+        .map(|l| l.split(',').nth(1).expect("omega").parse().expect("number"))
+        .collect()
+}
+
 #[test]
 fn assumed_modes_are_exact_and_lumped_converges_slowly() {
     let c = seed();
-    for r in c.rows.iter().filter(|r| r.family == "modes") {
-        for e in r.frequency_errors.iter().flatten() {
-            assert!(e.abs() < 1e-9, "{}: {e}", r.method);
+    // modes(N) and the exact column are built by the same root finder: check both against
+    // the independent roots, not against each other.
+    let reference = mpmath_seed();
+    assert_eq!(reference.len(), 4);
+    for (a, b) in c.exact_frequencies.iter().zip(&reference) {
+        assert!(((a - b) / b).abs() < 1e-11, "exact {a} vs mpmath {b}");
+    }
+    let modes: Vec<_> = c.rows.iter().filter(|r| r.family == "modes").collect();
+    assert!(modes.len() >= 4);
+    for r in modes {
+        assert!(!r.frequencies.is_empty());
+        for (a, b) in r.frequencies.iter().zip(&reference) {
+            assert!(
+                ((a - b) / b).abs() < 1e-9,
+                "{}: {a} vs mpmath {b}",
+                r.method
+            );
         }
     }
     let l6 = c
@@ -62,6 +86,16 @@ fn assumed_modes_are_exact_and_lumped_converges_slowly() {
         l6.frequency_errors[2].is_some_and(|e| e > 0.05),
         "lumped:6 mode 3 is still poor"
     );
+    // The seed's chapter V basis done right: one row, the corrected quintic.
+    let mft = c
+        .rows
+        .iter()
+        .find(|r| r.method == "ritz:5 (moment-free tip)")
+        .expect("the moment-free quintic");
+    assert_eq!(mft.dof, 4);
+    for (w, want) in mft.frequencies.iter().zip([17.5101, 51.7751, 150.8022]) {
+        assert!((w - want).abs() < 5e-5, "{:?}", mft.frequencies);
+    }
     // The command's rendering of the same comparison.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_flexdyn"))
         .args(["compare", "examples/seed_arm.flex"])
@@ -70,6 +104,11 @@ fn assumed_modes_are_exact_and_lumped_converges_slowly() {
         .expect("flexdyn compare runs");
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(text.contains(
+        "errs by +43.8%, +31.3%, +5.9%: its coordinate q2 carries both the rigid rotation and \
+         the shape, so the rotation is counted twice; the ritz rows above are the correct \
+         Rayleigh–Ritz model"
+    ));
     assert!(text.contains("N+1 joints for N good modes"));
     assert!(text.contains("the seed's chapter V"));
     assert!(text.contains("+43.8%"), "{text}");

@@ -12,7 +12,7 @@ export CARGO_TARGET_DIR="$here/target"
 cargo build --quiet
 out="$(cargo run --quiet)"
 grep -q -- "-250.0298" <<<"$out" || { echo "FAIL: the seed's 250 rad/s pole is missing"; echo "$out"; exit 1; }
-grep -q -- "seed_ritz (4 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
+grep -q -- "seed_ritz (5 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: no seed_ritz pole"; echo "$out"; exit 1; }
 # The loop from generated code: the runtime simulates the model!-generated arm and prints
 # what `flexdyn simulate --csv` writes for the file, to 1e-9 of each column's peak; the PD
 # law as a Rust closure (integrated at rtol 1e-10) matches the same law in a .flex

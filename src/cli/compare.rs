@@ -2,7 +2,9 @@
 //! convergence and Bode-overlay plots.
 
 use flexdyn::Error as Failure;
-use flexdyn::compare::{COMPARED, Comparison, SEED_CHAPTER_V, findings, overlays, pct, rel};
+use flexdyn::compare::{
+    COMPARED, Comparison, SEED_CHAPTER_V, TIP_COMPARED, findings, overlays, pct, rel,
+};
 use flexdyn_dsl::model::Model;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -24,9 +26,23 @@ pub fn text(c: &Comparison) -> String {
     let z: Vec<String> = c.exact_zeros.iter().map(|w| format!("{w:.6}")).collect();
     let _ = writeln!(s, "exact free frequencies (rad/s): {}", f.join(", "));
     let _ = writeln!(s, "exact colocated zeros  (rad/s): {}", z.join(", "));
+    let tips = c.rows.iter().any(|r| !r.tip_zeros.is_empty());
+    if !c.exact_tip_zeros.is_empty() {
+        let t: Vec<String> = c
+            .exact_tip_zeros
+            .iter()
+            .map(|w| format!("±{w:.6}"))
+            .collect();
+        let _ = writeln!(s, "exact tip zeros        (1/s):   {}", t.join(", "));
+    }
+    let width = c
+        .rows
+        .iter()
+        .map(|r| r.method.chars().count())
+        .fold(12, usize::max);
     let _ = writeln!(
         s,
-        "\n{:<12} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
+        "\n{:<width$} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
         "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
     );
     for r in &c.rows {
@@ -34,13 +50,39 @@ pub fn text(c: &Comparison) -> String {
         let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
         let _ = writeln!(
             s,
-            "{:<12} {:>4}  {}   {}  {:>7.2}ms",
+            "{:<width$} {:>4}  {}   {}  {:>7.2}ms",
             r.method,
             r.dof,
             fe.join(" "),
             ze.join(" "),
             r.seconds * 1e3
         );
+    }
+    if tips {
+        // Tip zeros in their own table: the first non-minimum-phase pair ±σ1 and the next.
+        let exact = !c.exact_tip_zeros.is_empty();
+        let _ = writeln!(
+            s,
+            "\ntip-position zeros ±σ (1/s){}\n{:<width$} {:>12} {:>12}",
+            if exact {
+                ", relative error against exact"
+            } else {
+                ""
+            },
+            "method",
+            "σ1",
+            "σ2"
+        );
+        for r in &c.rows {
+            let cells: Vec<String> = (0..TIP_COMPARED)
+                .map(|k| match (r.tip_zeros.get(k), r.tip_zero_errors.get(k)) {
+                    (Some(_), Some(e)) if exact => format!("{:>12}", pct(e)),
+                    (Some(v), _) => format!("{v:>12.4}"),
+                    (None, _) => format!("{:>12}", "—"),
+                })
+                .collect();
+            let _ = writeln!(s, "{:<width$} {}", r.method, cells.join(" "));
+        }
     }
     let _ = writeln!(
         s,
