@@ -29,6 +29,7 @@ pub mod fit;
 pub mod method;
 pub mod pipeline;
 pub mod simulate;
+pub mod sweep;
 
 pub use error::{Error, Result};
 pub use flexdyn_dsl::{Loaded, Model};

@@ -11,3 +11,4 @@ pub mod plot;
 pub mod sim_plot;
 pub mod simulate;
 pub mod summary;
+pub mod sweep;
