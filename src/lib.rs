@@ -47,6 +47,10 @@ pub fn load(path: &std::path::Path) -> Result<Loaded> {
     use std::io::Read as _;
     let name = path.display().to_string();
     let cannot = |e: &dyn std::fmt::Display| Error::Usage(format!("cannot read {name}: {e}"));
+    // Stat before opening: opening a FIFO without a writer blocks.
+    if !std::fs::metadata(path).map_err(|e| cannot(&e))?.is_file() {
+        return Err(cannot(&"not a regular file"));
+    }
     let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
     let meta = file.metadata().map_err(|e| cannot(&e))?;
     if !meta.is_file() {

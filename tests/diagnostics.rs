@@ -144,7 +144,7 @@ fn every_example_checks_clean() {
 }
 
 #[test]
-fn unbuilt_verbs_say_so_and_exit_2() {
+fn fit_without_its_data_file_exits_2() {
     let seed = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/seed_arm.flex");
     let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
         .args(["fit"])
@@ -154,7 +154,7 @@ fn unbuilt_verbs_say_so_and_exit_2() {
         .expect("run flexdyn");
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stdout.is_empty());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not built yet"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read x.csv"));
 }
 
 #[test]

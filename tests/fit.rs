@@ -498,7 +498,8 @@ fn a_generated_model_supplies_the_same_fit() {
     close(&fm.K, &prep.fit_model.K);
     close(&fm.D, &prep.fit_model.D);
     assert_eq!(fm.cq, prep.fit_model.cq);
-    let truth = [0.02, 0.03, 0.015];
+    // Four flexible modes (ritz:5 on the geometric conditions); the last ratio repeats.
+    let truth = [0.02, 0.03, 0.015, 0.015];
     let m = load(&src.replace(
         "modal_damping = [0.01]",
         "modal_damping = [0.02, 0.03, 0.015]",

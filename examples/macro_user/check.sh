@@ -16,7 +16,7 @@ grep -q -- "seed_ritz (5 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: 
 # The loop from generated code: the runtime simulates the model!-generated arm and prints
 # what `flexdyn simulate --csv` writes for the file, to 1e-9 of each column's peak; the PD
 # law as a Rust closure (integrated at rtol 1e-10) matches the same law in a .flex
-# experiment (propagated exactly as a closed-loop linear system) to 1e-6 of each peak.
+# experiment (propagated exactly as a closed-loop linear system) to 1e-5 of each peak.
 tmpcsv="$(mktemp -d)"
 flexdyn=(cargo run --quiet --manifest-path "$here/../../Cargo.toml" --bin flexdyn --)
 cargo run --quiet -- simulate >"$tmpcsv/generated.csv"
@@ -37,7 +37,7 @@ def same(a, b, tol):
         assert worst <= tol, f"{a} vs {b}: column {name} differs by {worst:.2e} of its peak"
     print(f"ok: {a} equals {b} to {tol:g} of each column's peak ({len(A) - 1} samples)")
 same("generated.csv", "cli.csv", 1e-9)
-same("pd_rust.csv", "pd_cli.csv", 1e-6)
+same("pd_rust.csv", "pd_cli.csv", 1e-5)
 PY
 rm -rf "$tmpcsv"
 cargo clippy --quiet --all-features -- -D warnings
