@@ -49,7 +49,9 @@ trap 'rm -rf "$tmp"' EXIT
 mkdir -p "$tmp/src"
 cp ../seed_arm.flex "$tmp/arm.flex"
 cp ../seed_ritz.flex "$tmp/ritz.flex"
-sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' -e 's|"\.\./seed_ritz\.flex"|"ritz.flex"|' src/main.rs >"$tmp/src/main.rs"
+cp ../seed_arm_pd.flex "$tmp/pd.flex"
+sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' -e 's|"\.\./seed_ritz\.flex"|"ritz.flex"|' \
+    -e 's|"\.\./seed_arm_pd\.flex"|"pd.flex"|' src/main.rs >"$tmp/src/main.rs"
 sed -e "s|path = \"\.\./\.\.\"|path = \"$here/../..\"|" -e 's|^name = "macro_user"|name = "macro_user_scratch"|' \
     Cargo.toml >"$tmp/Cargo.toml"
 cd "$tmp"
