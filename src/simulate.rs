@@ -155,6 +155,16 @@ impl sim::Inputs for OpenLoop {
     }
 }
 
+/// The nonlinear integrator's settings with the caller's tolerances (default rtol 1e-8,
+/// atol 1e-10).
+fn nonlinear_options(tolerances: Option<sim::ode::Tolerances>) -> NonlinearOptions {
+    let mut options = NonlinearOptions::default();
+    if let Some(t) = tolerances {
+        options.tol = t;
+    }
+    options
+}
+
 /// The default mode of a model (module docs).
 pub fn default_mode(model: &Model) -> Mode {
     if model.linear_by_default() {
@@ -233,10 +243,7 @@ pub fn run(
                     observe,
                 )?
             } else {
-                let mut options = NonlinearOptions::default();
-                if let Some(t) = settings.tolerances {
-                    options.tol = t;
-                }
+                let options = nonlinear_options(settings.tolerances);
                 notes.push(format!(
                     "the feedback law is not affine in the outputs: the linear model is \
                      integrated to rtol {:e}, atol {:e}",
@@ -259,10 +266,7 @@ pub fn run(
         Mode::Nonlinear => {
             let mech = TapeMechanics::new(model)?;
             let (q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
-            let mut options = NonlinearOptions::default();
-            if let Some(t) = settings.tolerances {
-                options.tol = t;
-            }
+            let options = nonlinear_options(settings.tolerances);
             sim::nonlinear::run(
                 &mech, &mech.dry, &inputs, &q0, &qd0, grid, options, progress, observe,
             )
@@ -598,10 +602,7 @@ pub fn run_mechanical<M: MechanicalModel + ?Sized>(
     let n = model.dof();
     let rest = vec![0.0; n];
     let (q0, qd0) = q0.unwrap_or((&rest, &rest));
-    let mut options = NonlinearOptions::default();
-    if let Some(t) = tolerances {
-        options.tol = t;
-    }
+    let options = nonlinear_options(tolerances);
     match mode {
         Mode::Linear => {
             let sys = linearize(model)?;
