@@ -63,11 +63,11 @@ pub struct StateSpaceJson {
 }
 
 #[derive(Clone, Copy, Debug, Serialize)]
-/// One oscillatory mode.
+/// One flexible mode: an oscillatory pole pair, or (ζ > 1) an overdamped pair of real poles.
 pub struct ModeJson {
-    /// Natural frequency |λ|, rad/s.
+    /// Natural frequency |λ| of a complex pair, √(λ₁λ₂) of an overdamped real pair, rad/s.
     pub frequency: f64,
-    /// Damping ratio −Re λ / |λ|.
+    /// Damping ratio −Re λ / |λ|; for an overdamped pair −(λ₁ + λ₂)/(2√(λ₁λ₂)) > 1.
     pub damping_ratio: f64,
 }
 
@@ -171,15 +171,7 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
             });
         }
     }
-    let modes = an
-        .modes()
-        .iter()
-        .filter(|m| m.oscillatory)
-        .map(|m| ModeJson {
-            frequency: m.natural_frequency,
-            damping_ratio: m.damping_ratio.unwrap_or(0.0),
-        })
-        .collect();
+    let modes = flexible_modes(&an);
     let report = Report {
         model: name.to_string(),
         method: method.to_string(),
@@ -203,6 +195,65 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
         notes,
     };
     Ok((report, an))
+}
+
+/// The flexible modes: every oscillatory pole pair, and for each flexible mode of (K, M) that
+/// has none (damped beyond critical) the pair of real poles it became. Which modes those are
+/// follows from the diagonal of ΦᵀDΦ (the largest modal damping estimates 2ζω); each takes
+/// the two remaining real poles whose product is nearest ω² (for a mode decoupled by its
+/// damping λ₁λ₂ = ω² exactly). Rigid-body poles are not modes.
+fn flexible_modes(an: &Analysis) -> Vec<ModeJson> {
+    let mut modes: Vec<ModeJson> = an
+        .modes()
+        .iter()
+        .filter(|m| m.oscillatory)
+        .map(|m| ModeJson {
+            frequency: m.natural_frequency,
+            damping_ratio: m.damping_ratio.unwrap_or(0.0),
+        })
+        .collect();
+    let modal = an.modal();
+    let flexible: Vec<usize> = (0..modal.frequencies.len())
+        .filter(|&k| modal.frequencies[k] > 0.0)
+        .collect();
+    let overdamped = flexible.len().saturating_sub(modes.len());
+    if overdamped > 0 {
+        let dm = an.damping_in_modes();
+        let mut by_damping = flexible.clone();
+        by_damping.sort_by(|&a, &b| {
+            let z = |k: usize| dm[(k, k)] / (2.0 * modal.frequencies[k]);
+            z(b).total_cmp(&z(a))
+        });
+        let mut real: Vec<f64> = an
+            .poles()
+            .iter()
+            .filter(|p| p.im == 0.0 && p.re < 0.0)
+            .map(|p| p.re)
+            .collect();
+        for &k in by_damping.iter().take(overdamped) {
+            let w2 = modal.frequencies[k].powi(2);
+            let mut best: Option<(usize, usize, f64)> = None;
+            for i in 0..real.len() {
+                for j in i + 1..real.len() {
+                    let d = ((real[i] * real[j]) / w2).ln().abs();
+                    if best.is_none_or(|b| d < b.2) {
+                        best = Some((i, j, d));
+                    }
+                }
+            }
+            let Some((i, j, _)) = best else { break };
+            let (a, b) = (real[i], real[j]);
+            let w = (a * b).sqrt();
+            modes.push(ModeJson {
+                frequency: w,
+                damping_ratio: -(a + b) / (2.0 * w),
+            });
+            real.remove(j);
+            real.remove(i);
+        }
+        modes.sort_by(|a, b| a.frequency.total_cmp(&b.frequency));
+    }
+    modes
 }
 
 /// Log-spaced frequencies spanning a decade beyond the marked poles and zeros.

@@ -44,6 +44,11 @@ pub struct Row {
     /// Relative errors of the tip zeros against exact.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub tip_zero_errors: Vec<Option<f64>>,
+    /// The file's outputs this method cannot produce (e.g. a lumped joint's deflection on a
+    /// continuous link): left out of this row's model, whose poles and colocated zeros are
+    /// still compared.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unavailable_outputs: Vec<String>,
     /// Derivation + analysis, seconds.
     pub seconds: f64,
     /// The undamped linear model analysed, kept for the plots (not in the JSON).
@@ -70,16 +75,57 @@ pub struct Comparison {
     pub notes: Vec<String>,
 }
 
-/// The methods and orders `compare` runs.
-pub fn schedule() -> Vec<(&'static str, Discretization)> {
-    let lumped = |n| Discretization::Lumped {
-        joints: n,
-        layout: Layout::Midpoints,
-        positions: Vec::new(),
-        stiffness: StiffnessRule::Seed,
-        rotary_inertia: false,
+/// The lumped family's rule: the file's layout, stiffness and rotary inertia when its
+/// flexible link is lumped (explicit positions cannot be re-counted: midpoints then), else
+/// the language's defaults, which are the seed's.
+fn lumped_rule(model: &Model) -> (Layout, StiffnessRule, bool) {
+    model
+        .links
+        .iter()
+        .find_map(|l| match &l.method {
+            Discretization::Lumped {
+                layout,
+                stiffness,
+                rotary_inertia,
+                ..
+            } => Some((
+                if *layout == Layout::Explicit {
+                    Layout::Midpoints
+                } else {
+                    *layout
+                },
+                *stiffness,
+                *rotary_inertia,
+            )),
+            _ => None,
+        })
+        .unwrap_or(SEED_RULE)
+}
+
+/// The seed's lumped rule: midpoints layout, k = N·EI/l, no rotary inertia of the parts.
+const SEED_RULE: (Layout, StiffnessRule, bool) = (Layout::Midpoints, StiffnessRule::Seed, false);
+
+/// Family label of the seed's lumped rule when the file's rule differs.
+pub const LUMPED_SEED_FAMILY: &str = "lumped (seed rule)";
+
+/// The methods and orders `compare` runs on `model`: the lumped rows follow the file's
+/// layout and stiffness (and, when those differ from the seed's, the seed's rule follows as
+/// its own family).
+pub fn schedule(model: &Model) -> Vec<(&'static str, Discretization)> {
+    let lumped = |n, (layout, stiffness, rotary_inertia): (Layout, StiffnessRule, bool)| {
+        Discretization::Lumped {
+            joints: n,
+            layout,
+            positions: Vec::new(),
+            stiffness,
+            rotary_inertia,
+        }
     };
-    let mut v: Vec<(&str, Discretization)> = (1..=6).map(|n| ("lumped", lumped(n))).collect();
+    let rule = lumped_rule(model);
+    let mut v: Vec<(&str, Discretization)> = (1..=6).map(|n| ("lumped", lumped(n, rule))).collect();
+    if rule != SEED_RULE {
+        v.extend((1..=6).map(|n| (LUMPED_SEED_FAMILY, lumped(n, SEED_RULE))));
+    }
     v.extend([1, 2, 3, 4, 6, 8].map(|n| ("modes", Discretization::Modes(n))));
     v.extend([3, 4, 5, 6, 8, 10].map(|degree| {
         (
@@ -146,9 +192,21 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             Vec::new()
         }),
     };
-    for (family, method) in schedule() {
-        let m = model.clone().with_method(&method);
+    for (family, method) in schedule(model) {
+        let mut m = model.clone().with_method(&method);
         let start = Instant::now();
+        // Outputs only a lumped link has (its joints' deflections) are left out of the other
+        // families' models, and said in their rows, rather than dropping the family.
+        let mut unavailable_outputs = Vec::new();
+        if !matches!(method, Discretization::Lumped { .. }) {
+            m.outputs.retain(|o| {
+                let keep = !matches!(o.signal, Signal::JointDeflection(..));
+                if !keep {
+                    unavailable_outputs.push(o.name.clone());
+                }
+                keep
+            });
+        }
         let nm = match linear_model(&m) {
             Ok(nm) => undamped(&nm),
             Err(Failure::Model(d)) => {
@@ -223,6 +281,7 @@ pub fn compare(model: &Model) -> Result<Comparison, Failure> {
             zero_errors: errs(&zeros, &exact_zeros),
             frequencies,
             zeros,
+            unavailable_outputs,
             seconds,
             linear: nm,
         });
@@ -278,16 +337,31 @@ pub fn findings(c: &Comparison) -> Vec<String> {
             .flatten()
             .is_some_and(|e| e.abs() < 0.05)
     };
-    let lumped: Vec<&Row> = c.rows.iter().filter(|r| r.family == "lumped").collect();
-    if let Some(most) = lumped.last() {
+    for fam in ["lumped", LUMPED_SEED_FAMILY] {
+        let lumped: Vec<&Row> = c.rows.iter().filter(|r| r.family == fam).collect();
+        let Some(most) = lumped.last() else {
+            continue;
+        };
         let needs: Vec<String> = (0..COMPARED)
             .map(|k| match lumped.iter().find(|r| good(r, k)) {
                 Some(r) => format!("mode {} from {} joint(s)", k + 1, r.dof - 1),
                 None => format!("mode {} not by {} joints", k + 1, most.dof - 1),
             })
             .collect();
+        // Whether the errors shrink as joints are added: with the seed's midpoints layout
+        // on a long link they need not.
+        let first = |r: &Row| r.frequency_errors.first().copied().flatten().map(f64::abs);
+        let trend = match (lumped.first().and_then(|r| first(r)), first(most)) {
+            (Some(a), Some(b)) if b > a => format!(
+                "; the error of ω1 GROWS with the joints ({:.1}% at 1, {:.1}% at {})",
+                100.0 * a,
+                100.0 * b,
+                most.dof - 1
+            ),
+            _ => String::new(),
+        };
         out.push(format!(
-            "lumped (the seed: N+1 joints for N good modes): within 5% of exact, {}",
+            "{fam} (the seed: N+1 joints for N good modes): within 5% of exact, {}{trend}",
             needs.join(", ")
         ));
     }
@@ -326,6 +400,19 @@ pub fn findings(c: &Comparison) -> Vec<String> {
         ));
     }
     out
+}
+
+/// The seed's exact free frequencies (chapter II, its bisection to eight digits), rad/s.
+const SEED_EXACT: [f64; 3] = [17.50942188, 51.67329338, 148.36715];
+
+/// Whether the compared arm is the seed's (its exact frequencies, to the seed's digits): only
+/// then does the seed's chapter V figure belong beside the rows.
+pub fn is_seed_arm(c: &Comparison) -> bool {
+    c.exact_frequencies.len() >= SEED_EXACT.len()
+        && SEED_EXACT
+            .iter()
+            .zip(&c.exact_frequencies)
+            .all(|(s, w)| rel(*w, *s).abs() < 1e-6)
 }
 
 /// One labelled frequency response: the method (or `exact`) and its values.
@@ -368,11 +455,19 @@ pub fn overlays(model: &Model, c: &Comparison) -> Result<Option<Overlays>, Failu
     // One overlay per family with every order (the seed's figures 3.14–3.33, 4.2–4.3,
     // 5.6–5.8).
     let mut families = Vec::new();
-    for fam in ["lumped", "modes", "ritz", "elements"] {
+    for fam in ["lumped", LUMPED_SEED_FAMILY, "modes", "ritz", "elements"] {
         let mut curves = vec![("exact".to_string(), exact.clone())];
         for r in c.rows.iter().filter(|r| r.family == fam) {
             // The model compare() already derived and analysed: not derived again here.
             let nm = r.linear.clone();
+            // By name: a row may have left out outputs its method cannot produce.
+            let Some(col) = nm
+                .outputs
+                .iter()
+                .position(|o| *o == model.outputs[col].name)
+            else {
+                continue;
+            };
             let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)?;
             // At a model's own undamped resonance the response is infinite: leave the point out.
             let g: Vec<C64> = omega

@@ -326,12 +326,8 @@ fn analyze(
             applied.model
         }
     };
-    if model.inputs.is_empty() || model.outputs.is_empty() {
-        return Err(Error::Usage(format!(
-            "{}: analysis needs at least one `input` and one `output`",
-            l.source.name
-        )));
-    }
+    // A model without inputs or outputs still has poles and modes: they are what one asks
+    // of it (the report says there are no pairs).
     let label = flexdyn::pipeline::method_label(&model);
     let nm = flexdyn::pipeline::linear_model(&model)?;
     let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;

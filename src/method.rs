@@ -21,6 +21,9 @@ pub enum Method {
     Elements(usize),
     /// `exact`: the transcendental solution (analysis only).
     Exact,
+    /// `rigid`: every flexible link made rigid (the hub–payload rigid body), e.g. to see
+    /// what the flexibility adds.
+    Rigid,
 }
 
 impl fmt::Display for Method {
@@ -31,6 +34,7 @@ impl fmt::Display for Method {
             Method::Ritz(d) => write!(f, "ritz:{d}"),
             Method::Elements(n) => write!(f, "elements:{n}"),
             Method::Exact => f.write_str("exact"),
+            Method::Rigid => f.write_str("rigid"),
         }
     }
 }
@@ -42,11 +46,13 @@ impl FromStr for Method {
     /// the file's `discretize` (an error says which bound).
     fn from_str(s: &str) -> Result<Self, Error> {
         let usage = |msg: String| Error::Usage(format!("--method `{s}`: {msg}"));
-        if s == "exact" {
-            return Ok(Method::Exact);
+        match s {
+            "exact" => return Ok(Method::Exact),
+            "rigid" => return Ok(Method::Rigid),
+            _ => {}
         }
         let (name, n) = s.split_once(':').ok_or_else(|| {
-            usage("expected lumped:N, modes:N, ritz:D, elements:N or exact".into())
+            usage("expected lumped:N, modes:N, ritz:D, elements:N, rigid or exact".into())
         })?;
         let n: usize = n
             .parse()
@@ -83,7 +89,7 @@ impl FromStr for Method {
                 "the exact solution takes no order; write `--method exact --modes K`".into(),
             )),
             _ => Err(usage(format!(
-                "unknown method `{name}`; expected lumped, modes, ritz, elements or exact"
+                "unknown method `{name}`; expected lumped, modes, ritz, elements, rigid or exact"
             ))),
         }
     }
@@ -151,6 +157,7 @@ impl Method {
                     ),
             },
             Method::Elements(n) => Discretization::Elements(n),
+            Method::Rigid => Discretization::Rigid,
             Method::Exact => return None,
         })
     }
@@ -194,14 +201,22 @@ impl Method {
                 ));
             }
             let lumped_new = matches!(new, Discretization::Lumped { .. });
-            if !lumped_new && link.joint_damping.is_some() {
+            if !lumped_new && new != Discretization::Rigid && link.joint_damping.is_some() {
                 notes.push(format!(
                     "--method {self}: `{}.joint_damping` applies to lumped links only and is left \
                      out (write `modal_damping = [...]` for {self})",
                     link.name
                 ));
             }
-            if lumped_new && !link.modal_damping.is_empty() {
+            if new == Discretization::Rigid
+                && (link.joint_damping.is_some() || !link.modal_damping.is_empty())
+            {
+                notes.push(format!(
+                    "--method {self}: `{}` has no elastic coordinates; its joint or modal damping \
+                     is left out",
+                    link.name
+                ));
+            } else if lumped_new && !link.modal_damping.is_empty() {
                 notes.push(format!(
                     "--method {self}: `{}.modal_damping` applies to modes, ritz and elements and \
                      is left out (write `joint_damping` for lumped links)",

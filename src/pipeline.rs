@@ -32,13 +32,20 @@ pub struct NumericModel {
     pub cv: DMatrix<f64>,
 }
 
-/// The method label of a model: that of its first flexible link (`rigid` if none).
+/// The method label of a model: its flexible links' labels in the file's order, one per link when
+/// they differ (`lumped:3 + lumped:2`), once when they agree, `rigid` if there are none.
 pub fn method_label(model: &Model) -> String {
-    model
+    let labels: Vec<String> = model
         .links
         .iter()
-        .find(|l| l.method != Discretization::Rigid)
-        .map_or_else(|| "rigid".to_string(), |l| l.method.label())
+        .filter(|l| l.method != Discretization::Rigid)
+        .map(|l| l.method.label())
+        .collect();
+    match labels.first() {
+        None => "rigid".to_string(),
+        Some(first) if labels.iter().all(|l| l == first) => first.clone(),
+        Some(_) => labels.join(" + "),
+    }
 }
 
 /// Evaluate a matrix of symbolic entries at parameter values; a non-finite entry is a numerical failure that names it.

@@ -118,9 +118,20 @@ pub fn text(r: &Report) -> String {
     for m in &r.modes {
         let _ = writeln!(
             s,
-            "                      {:>17}   {:>13}",
+            "                      {:>17}   {:>13}{}",
             g7(m.frequency),
-            g7(m.damping_ratio)
+            g7(m.damping_ratio),
+            if m.damping_ratio > 1.0 {
+                "   (overdamped: two real poles)"
+            } else {
+                ""
+            }
+        );
+    }
+    if r.transfer.is_empty() {
+        let _ = writeln!(
+            s,
+            "(no input/output pair: the model has no `input` or no `output`, so no zeros)"
         );
     }
     let und: Vec<String> = r.undamped_frequencies.iter().map(|w| fmt_num(*w)).collect();

@@ -3,7 +3,8 @@
 
 use flexdyn::Error as Failure;
 use flexdyn::compare::{
-    COMPARED, Comparison, SEED_CHAPTER_V, TIP_COMPARED, findings, overlays, pct, rel,
+    COMPARED, Comparison, LUMPED_SEED_FAMILY, SEED_CHAPTER_V, TIP_COMPARED, findings, is_seed_arm,
+    overlays, pct, rel,
 };
 use flexdyn_dsl::model::Model;
 use std::fmt::Write as _;
@@ -45,12 +46,22 @@ pub fn text(c: &Comparison) -> String {
         "\n{:<width$} {:>4}  {:>9} {:>9} {:>9}   {:>9} {:>9} {:>9}  {:>9}",
         "method", "dof", "ω1", "ω2", "ω3", "z1", "z2", "z3", "time"
     );
+    let mut family = "";
     for r in &c.rows {
+        if r.family != family && r.family == LUMPED_SEED_FAMILY {
+            let _ = writeln!(s, "{LUMPED_SEED_FAMILY}:");
+        }
+        family = &r.family;
         let fe: Vec<String> = r.frequency_errors.iter().map(pct).collect();
         let ze: Vec<String> = r.zero_errors.iter().map(pct).collect();
+        let missing = if r.unavailable_outputs.is_empty() {
+            String::new()
+        } else {
+            format!("  (no {})", r.unavailable_outputs.join(", "))
+        };
         let _ = writeln!(
             s,
-            "{:<width$} {:>4}  {}   {}  {:>7.2}ms",
+            "{:<width$} {:>4}  {}   {}  {:>7.2}ms{missing}",
             r.method,
             r.dof,
             fe.join(" "),
@@ -95,7 +106,10 @@ pub fn text(c: &Comparison) -> String {
     for f in findings(c) {
         let _ = writeln!(s, "- {f}");
     }
-    // The seed's own chapter V figures, as it prints them, beside ours.
+    // The seed's own chapter V figures, as it prints them, beside ours: for its arm only.
+    if !is_seed_arm(c) {
+        return s;
+    }
     let seed = SEED_CHAPTER_V;
     let errs: Vec<String> = seed
         .iter()
@@ -118,7 +132,7 @@ pub fn text(c: &Comparison) -> String {
 pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, Failure> {
     let mut written = Vec::new();
     let mut series = Vec::new();
-    for fam in ["lumped", "modes", "ritz", "elements"] {
+    for fam in ["lumped", LUMPED_SEED_FAMILY, "modes", "ritz", "elements"] {
         for k in 0..COMPARED {
             let pts: Vec<(f64, f64)> = c
                 .rows
@@ -135,14 +149,16 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         }
     }
     // The seed's chapter V figures (one quintic element: 4 dof), labelled as the seed's.
-    series.push((
-        "seed ch. V as printed (rotation counted twice)".to_string(),
-        SEED_CHAPTER_V
-            .iter()
-            .zip(&c.exact_frequencies)
-            .map(|(w, e)| (4.0, rel(*w, *e).abs()))
-            .collect(),
-    ));
+    if is_seed_arm(c) {
+        series.push((
+            "seed ch. V as printed (rotation counted twice)".to_string(),
+            SEED_CHAPTER_V
+                .iter()
+                .zip(&c.exact_frequencies)
+                .map(|(w, e)| (4.0, rel(*w, *e).abs()))
+                .collect(),
+        ));
+    }
     let svg = super::plot::convergence_svg(
         &format!(
             "{}: relative frequency error against degrees of freedom",
@@ -170,7 +186,13 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
             curves,
         )
         .map_err(Failure::Numeric)?;
-        written.push(write_file(dir, &format!("bode_overlay_{fam}.svg"), &svg)?);
+        // `lumped (seed rule)` → `lumped_seed_rule`: a plain file name.
+        let slug: String = fam
+            .split(|c: char| !c.is_alphanumeric())
+            .filter(|w| !w.is_empty())
+            .collect::<Vec<_>>()
+            .join("_");
+        written.push(write_file(dir, &format!("bode_overlay_{slug}.svg"), &svg)?);
     }
     let svg = super::plot::overlay_svg(
         &format!(
