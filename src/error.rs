@@ -92,5 +92,11 @@ impl From<flexdyn_runtime::sim::SimError> for Error {
     }
 }
 
+impl From<flexdyn_runtime::linalg::DecompError> for Error {
+    fn from(e: flexdyn_runtime::linalg::DecompError) -> Self {
+        Error::Numeric(e.to_string())
+    }
+}
+
 /// The result of a library call.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

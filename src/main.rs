@@ -147,6 +147,15 @@ enum Command {
         #[arg(long)]
         refine_frequencies: bool,
     },
+    /// One self-contained HTML page: the summary, the analysis (poles, modes, zeros per
+    /// pair, Bode and pole–zero plots), the comparison of methods (single-link models) and
+    /// every experiment's simulation, figures inline.
+    Report {
+        file: PathBuf,
+        /// The page to write (default: the file's stem with .html, in the current directory).
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+    },
     /// Print the Rust code that `flexdyn::model!` generates for the model.
     Codegen {
         file: PathBuf,
@@ -269,6 +278,11 @@ fn dispatch(command: Command) -> Result<(), Error> {
             };
             cli::fit::run(&l, &args).map_err(|e| e.located(&l.source))
         }
+        Command::Report { file, output: out } => {
+            let l = load(&file)?;
+            cli::report::command(&l, &file, out.as_deref()).map_err(|e| e.located(&l.source))?;
+            Ok(())
+        }
         Command::Codegen { file, stats } => {
             let l = load(&file)?;
             cli::codegen::codegen(&l, stats).map_err(|e| e.located(&l.source))
@@ -278,6 +292,7 @@ fn dispatch(command: Command) -> Result<(), Error> {
 
 /// Read and check a model, printing its warnings.
 fn load(path: &Path) -> Result<flexdyn::Loaded, Error> {
+    output::reading(path);
     let l = flexdyn::load(path)?;
     if !l.warnings.is_empty() {
         output::stderr(&l.source.render_all(&l.warnings));
@@ -306,15 +321,14 @@ fn analyze(
             "--modes {modes}: between 1 and {max} modes"
         )));
     }
+    let mut files = output::Outputs::new();
     if exact {
         let report = flexdyn::exact_model::exact_report(&l.model, modes)?;
         if let Some(dir) = plot {
             let curves = flexdyn::exact_model::exact_bode_curves(&l.model, &report)?;
-            for p in cli::analyze::bode_plots(dir, &report, &curves, true)? {
-                output::note(&format!("wrote {}", p.display()));
-            }
+            cli::analyze::bode_plots(&mut files, dir, &l.model, &report, &curves, true)?;
         }
-        return emit(&report, json);
+        return emit(files, &report, json);
     }
     let model = match method {
         None => l.model.clone(),
@@ -333,33 +347,39 @@ fn analyze(
     let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
     if let Some(dir) = plot {
         let curves = flexdyn::analyze::bode_curves(&report, &an)?;
-        for p in cli::analyze::bode_plots(dir, &report, &curves, false)? {
-            output::note(&format!("wrote {}", p.display()));
-        }
+        cli::analyze::bode_plots(&mut files, dir, &model, &report, &curves, false)?;
     }
-    emit(&report, json)
+    emit(files, &report, json)
 }
 
-fn emit(report: &flexdyn::analyze::Report, json: bool) -> Result<(), Error> {
-    if json {
+/// Render the report, commit the plots, then print.
+fn emit(
+    files: output::Outputs,
+    report: &flexdyn::analyze::Report,
+    json: bool,
+) -> Result<(), Error> {
+    let text = if json {
         let s = serde_json::to_string_pretty(report).map_err(|e| Error::Numeric(e.to_string()))?;
-        output::stdout(&format!("{s}\n"))
+        format!("{s}\n")
     } else {
-        output::stdout(&cli::analyze::text(report))
-    }
+        cli::analyze::text(report)
+    };
+    files.commit()?;
+    output::stdout(&text)
 }
 
 fn compare(model: &flexdyn::Model, json: bool, plot: Option<&Path>) -> Result<(), Error> {
     let c = flexdyn::compare::compare(model)?;
+    let mut files = output::Outputs::new();
     if let Some(dir) = plot {
-        for p in cli::compare::plots(dir, model, &c)? {
-            output::note(&format!("wrote {}", p.display()));
-        }
+        cli::compare::plots(&mut files, dir, model, &c)?;
     }
-    if json {
+    let text = if json {
         let s = serde_json::to_string_pretty(&c).map_err(|e| Error::Numeric(e.to_string()))?;
-        output::stdout(&format!("{s}\n"))
+        format!("{s}\n")
     } else {
-        output::stdout(&cli::compare::text(&c))
-    }
+        cli::compare::text(&c)
+    };
+    files.commit()?;
+    output::stdout(&text)
 }

@@ -194,10 +194,16 @@ pub fn run(
             ))
         })?,
         None => model.experiments.first().ok_or_else(|| {
-            Failure::Usage(format!(
-                "model `{}` has no experiment to simulate",
-                model.name
-            ))
+            Failure::from(
+                Diagnostic::error(
+                    model.span,
+                    format!("model `{}` has no experiment to simulate", model.name),
+                    "this model has no `experiment` block",
+                )
+                .with_help(
+                    "add e.g. `experiment step { duration = 1 [s]; sample = 0.001 [s]; torque = 1 }`",
+                ),
+            )
         })?,
     };
     let mode = settings.mode.unwrap_or_else(|| default_mode(model));
@@ -516,10 +522,9 @@ fn initial_state(
         for (r, (_, v)) in cons.iter().enumerate() {
             rhs[n + r] = *v;
         }
-        let x = kkt
-            .lu()
-            .solve(&rhs)
-            .filter(|x| x.iter().all(|v| v.is_finite()));
+        let x = flexdyn_runtime::linalg::lu("initial-value system", kkt)
+            .and_then(|lu| lu.solve_vector(&rhs))
+            .ok();
         let bad = || {
             Failure::Model(Diagnostics(vec![
                 Diagnostic::error(
@@ -554,7 +559,7 @@ fn initial_state(
 
 /// The samples of a run as CSV, the data file of `flexdyn simulate --csv`: a header `t`,
 /// then the outputs, then the inputs, by name; one line per sample, each number in Rust's
-/// shortest round-trip form.
+/// shortest round-trip form, the times after [`clean_time`] (`0.7`, not `0.7000000000000001`).
 pub fn write_csv(
     w: &mut dyn std::io::Write,
     outputs: &[impl AsRef<str>],
@@ -566,7 +571,7 @@ pub fn write_csv(
     header.extend(inputs.iter().map(AsRef::as_ref));
     writeln!(w, "{}", header.join(","))?;
     for k in 0..r.t.len() {
-        write!(w, "{}", r.t[k])?;
+        write!(w, "{}", clean_time(r.t[k]))?;
         for y in &r.y {
             write!(w, ",{}", y[k])?;
         }
@@ -576,6 +581,18 @@ pub fn write_csv(
         writeln!(w)?;
     }
     Ok(())
+}
+
+/// A sample time as the CSV prints it: rounded to 12 significant digits, then in the
+/// shortest form that reads back as that value. Times are k·dt, whose binary product carries
+/// the step's representation error (7 × 0.1 = 0.7000000000000001). 12 digits drop that
+/// error (about 1e-16 relative) and keep consecutive samples apart on any grid flexdyn
+/// accepts (at most 10⁷ samples); the change is below 5e-13 relative.
+pub fn clean_time(t: f64) -> f64 {
+    if !t.is_finite() || t == 0.0 {
+        return t;
+    }
+    format!("{t:.11e}").parse().unwrap_or(t)
 }
 
 /// Run a model given through the runtime's [`MechanicalModel`] trait — what

@@ -407,9 +407,7 @@ impl Prepared {
             .param_index(param)
             .ok_or_else(|| unknown_param(model, param))?;
         if model.inputs.is_empty() || model.outputs.is_empty() {
-            return Err(Error::Usage(
-                "a sweep needs at least one `input` and one `output`".into(),
-            ));
+            return Err(flexdyn_dsl::check::no_input_or_output(model, "a sweep").into());
         }
         // Parameters that read the swept one, through any chain of others.
         let mut changed = BTreeSet::from([swept]);

@@ -225,8 +225,8 @@ fn plots_are_written_one_per_pair() {
         let svg = std::fs::read_to_string(dir.join(format!("bode_{pair}.svg"))).expect("svg");
         assert!(
             svg.starts_with("<svg")
-                && svg.contains("magnitude (dB)")
-                && svg.contains("phase (deg)")
+                && svg.contains("|G| (dB re 1 ")
+                && svg.contains("phase ∠G (deg)")
         );
     }
     let leftovers = std::fs::read_dir(&dir)

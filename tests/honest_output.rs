@@ -12,9 +12,7 @@ fn seed_with(edit: impl Fn(String) -> String) -> String {
 }
 
 fn load(text: &str) -> flexdyn::Model {
-    flexdyn::load_str("t.flex", text)
-        .expect("model loads")
-        .model
+    flexdyn::load_str("t.flex", text).expect("model loads")
 }
 
 fn run(args: &[&str], text: &str) -> (bool, String, String) {

@@ -1,11 +1,19 @@
 //! Diagnostics of every stage: located messages about the model file, rendered with
 //! codespan-reporting (rustc's layout: `--> file:line:col`, the line, a caret under the text).
 
+mod excerpt;
+
 pub use crate::ast::Span;
 use codespan_reporting::diagnostic::{Diagnostic as Report, Label};
-use codespan_reporting::files::SimpleFile;
 use codespan_reporting::term::{self, Chars, Config};
+pub use excerpt::{MAX_SHOWN_CHARS, escape};
+use excerpt::{Excerpt, LineTable};
 use std::fmt;
+use std::sync::OnceLock;
+
+/// Most diagnostics printed for one file; the rest are counted in one line. A file of
+/// garbage has one error per line, and nobody reads the ten-thousandth.
+pub const MAX_RENDERED: usize = 50;
 
 /// How serious a diagnostic is; errors stop the pipeline, warnings do not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -153,6 +161,8 @@ pub struct SourceFile {
     pub name: String,
     /// The whole file's text; spans are byte offsets into it.
     pub text: String,
+    /// Line starts, computed on first use (so that each lookup is a binary search).
+    lines: OnceLock<LineTable>,
 }
 
 impl SourceFile {
@@ -161,21 +171,26 @@ impl SourceFile {
         SourceFile {
             name: name.into(),
             text: text.into(),
+            lines: OnceLock::new(),
+        }
+    }
+
+    /// The line table of the text (made again if the text was changed since).
+    fn table(&self) -> std::borrow::Cow<'_, LineTable> {
+        match self.lines.get_or_init(|| LineTable::new(&self.text)) {
+            t if t.fits(&self.text) => std::borrow::Cow::Borrowed(t),
+            _ => std::borrow::Cow::Owned(LineTable::new(&self.text)),
         }
     }
 
     /// 1-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
-        let offset = offset.min(self.text.len());
-        let before = &self.text[..floor_char_boundary(&self.text, offset)];
-        let line = before.matches('\n').count() + 1;
-        let col = before
-            .rfind('\n')
-            .map_or(before, |i| &before[i + 1..])
-            .chars()
-            .count()
-            + 1;
-        (line, col)
+        let offset = floor_char_boundary(&self.text, offset.min(self.text.len()));
+        let table = self.table();
+        let line = table.line(offset);
+        let start = table.range(&self.text, line).start.min(offset);
+        let col = self.text[start..offset].chars().count() + 1;
+        (line + 1, col)
     }
 
     /// `file:line:col: message` — one line per diagnostic, for compile errors and logs.
@@ -185,33 +200,60 @@ impl SourceFile {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
-        format!("{}:{line}:{col}: {kind}: {}", self.name, d.message)
+        format!(
+            "{}:{line}:{col}: {kind}: {}",
+            escape(&self.name),
+            escape(&d.message)
+        )
     }
 
     /// The full report: header, `--> file:line:col`, the line, a caret under the text, and
     /// what was expected. Plain text (no colour), so that it reads the same in a log.
+    ///
+    /// Only the lines the diagnostic points at are read (see [`excerpt`] for the escaping of
+    /// control characters and the window on long lines), so the cost does not grow with
+    /// the file.
     pub fn render(&self, d: &Diagnostic) -> String {
+        let text = self.text.as_str();
         let clamp = |s: Span| {
-            let start = floor_char_boundary(&self.text, s.start.min(self.text.len()));
-            let end = floor_char_boundary(&self.text, s.end.min(self.text.len())).max(start);
+            let start = floor_char_boundary(text, s.start.min(text.len()));
+            let mut end = floor_char_boundary(text, s.end.min(text.len())).max(start);
+            // An empty span inside a line gets its character, so that the caret shows.
+            if end == start
+                && let Some(c) = text[start..].chars().next()
+                && c != '\n'
+                && c != '\r'
+            {
+                end = start + c.len_utf8();
+            }
             start..end
         };
-        let mut labels = vec![Label::primary((), clamp(d.span)).with_message(&d.label)];
-        for (s, l) in &d.related {
-            labels.push(Label::secondary((), clamp(*s)).with_message(l));
+        let spans: Vec<std::ops::Range<usize>> = std::iter::once(d.span)
+            .chain(d.related.iter().map(|(s, _)| *s))
+            .map(clamp)
+            .collect();
+        let table = self.table();
+        let name = escape(&self.name);
+        let file = Excerpt::new(&name, text, &table, &spans);
+        let shown = |r: &std::ops::Range<usize>| {
+            let start = file.map(&table, r.start);
+            start..file.map(&table, r.end).max(start)
+        };
+        let mut labels = vec![Label::primary((), shown(&spans[0])).with_message(escape(&d.label))];
+        for ((_, l), r) in d.related.iter().zip(&spans[1..]) {
+            labels.push(Label::secondary((), shown(r)).with_message(escape(l)));
         }
         let report = match d.severity {
             Severity::Error => Report::error(),
             Severity::Warning => Report::warning(),
         }
-        .with_message(&d.message)
+        .with_message(escape(&d.message))
         .with_labels(labels)
-        .with_notes(d.help.iter().map(|h| format!("help: {h}")).collect());
+        .with_notes(d.help.iter().map(|h| format!("help: {}", escape(h))).collect());
         let config = Config {
             chars: Chars::ascii(),
             ..Config::default()
         };
-        let file = SimpleFile::new(self.name.as_str(), self.text.as_str());
         match term::emit_into_string(&config, &file, &report) {
             Ok(s) => s
                 .trim_end()
@@ -224,26 +266,44 @@ impl SourceFile {
         }
     }
 
-    /// Every diagnostic, in source order, followed by a count line.
+    /// The diagnostics in source order, at most [`MAX_RENDERED`] of them (the rest counted
+    /// in one line), followed by a count line.
     pub fn render_all(&self, ds: &Diagnostics) -> String {
         let mut ds = ds.clone();
         ds.sort();
         let mut out = String::new();
-        for d in &ds.0 {
+        for d in ds.0.iter().take(MAX_RENDERED) {
             out.push_str(&self.render(d));
             out.push_str("\n\n");
         }
+        if ds.len() > MAX_RENDERED {
+            let rest = &ds.0[MAX_RENDERED..];
+            let (e, w) = (
+                rest.iter().filter(|d| d.is_error()).count(),
+                rest.iter().filter(|d| !d.is_error()).count(),
+            );
+            let count = |n: usize, what: &str| format!("{n} more {what}{}", if n == 1 { "" } else { "s" });
+            let what = match (e, w) {
+                (0, w) => count(w, "warning"),
+                (e, 0) => count(e, "error"),
+                (e, w) => format!("{} and {}", count(e, "error"), count(w, "warning")),
+            };
+            out.push_str(&format!(
+                "… and {what} (only the first {MAX_RENDERED} are shown)\n\n"
+            ));
+        }
         let (e, w) = (ds.errors().count(), ds.warnings().count());
+        let name = escape(&self.name);
         if e > 0 {
             out.push_str(&format!(
                 "{}: {e} error{} found\n",
-                self.name,
+                name,
                 if e == 1 { "" } else { "s" }
             ));
         } else if w > 0 {
             out.push_str(&format!(
                 "{}: {w} warning{}\n",
-                self.name,
+                name,
                 if w == 1 { "" } else { "s" }
             ));
         }

@@ -5,55 +5,78 @@
 
 /// Every cycle found by a depth-first search from node 0 upwards, each once, starting at the
 /// member the search met first.
+///
+/// The search keeps its own stack (no recursion): a chain of 60,000 parameters each read by
+/// the next is as deep as the graph gets, and must not overflow the thread's stack.
 pub(crate) fn cycles(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
-    fn dfs(
-        i: usize,
-        deps: &[Vec<usize>],
-        state: &mut [u8],
-        stack: &mut Vec<usize>,
-        cycles: &mut Vec<Vec<usize>>,
-    ) {
-        state[i] = 1;
-        stack.push(i);
-        for &j in &deps[i] {
-            if state[j] == 1 {
-                let from = stack.iter().position(|&k| k == j).unwrap_or(0);
-                cycles.push(stack[from..].to_vec());
-            } else if state[j] == 0 {
-                dfs(j, deps, state, stack, cycles);
-            }
-        }
-        stack.pop();
-        state[i] = 2;
-    }
     let n = deps.len();
     let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
-    let mut stack = Vec::new();
+    let mut path: Vec<usize> = Vec::new();
+    // The search's frames: a node and how many of its edges have been followed.
+    let mut frames: Vec<(usize, usize)> = Vec::new();
     let mut cycles = Vec::new();
-    for i in 0..n {
-        if state[i] == 0 {
-            dfs(i, deps, &mut state, &mut stack, &mut cycles);
+    for root in 0..n {
+        if state[root] != 0 {
+            continue;
+        }
+        state[root] = 1;
+        path.push(root);
+        frames.push((root, 0));
+        while let Some(frame) = frames.last_mut() {
+            let (i, next) = *frame;
+            match deps[i].get(next) {
+                Some(&j) => {
+                    frame.1 += 1;
+                    if state[j] == 1 {
+                        let from = path.iter().position(|&k| k == j).unwrap_or(0);
+                        cycles.push(path[from..].to_vec());
+                    } else if state[j] == 0 {
+                        state[j] = 1;
+                        path.push(j);
+                        frames.push((j, 0));
+                    }
+                }
+                None => {
+                    frames.pop();
+                    path.pop();
+                    state[i] = 2;
+                }
+            }
         }
     }
     cycles
 }
 
 /// Every node once, each after the nodes it reads (on a cycle, in the order met).
+///
+/// Post-order of a depth-first search with its own stack, like [`cycles`].
 pub(crate) fn order(deps: &[Vec<usize>]) -> Vec<usize> {
-    fn visit(i: usize, deps: &[Vec<usize>], done: &mut [bool], order: &mut Vec<usize>) {
-        if done[i] {
-            return;
+    let n = deps.len();
+    let mut done = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut frames: Vec<(usize, usize)> = Vec::new();
+    for root in 0..n {
+        if done[root] {
+            continue;
         }
-        done[i] = true;
-        for &j in &deps[i] {
-            visit(j, deps, done, order);
+        done[root] = true;
+        frames.push((root, 0));
+        while let Some(frame) = frames.last_mut() {
+            let (i, next) = *frame;
+            match deps[i].get(next) {
+                Some(&j) => {
+                    frame.1 += 1;
+                    if !done[j] {
+                        done[j] = true;
+                        frames.push((j, 0));
+                    }
+                }
+                None => {
+                    frames.pop();
+                    order.push(i);
+                }
+            }
         }
-        order.push(i);
-    }
-    let mut done = vec![false; deps.len()];
-    let mut order = Vec::with_capacity(deps.len());
-    for i in 0..deps.len() {
-        visit(i, deps, &mut done, &mut order);
     }
     order
 }
@@ -71,5 +94,35 @@ mod tests {
         let o = order(&acyclic);
         assert_eq!(o, vec![1, 2, 0, 3]);
         assert!(cycles(&acyclic).is_empty());
+    }
+
+    #[test]
+    fn a_deep_chain_does_not_overflow_the_stack() {
+        // 0 reads 1 reads 2 … reads n-1: the search goes n deep. Run on a small stack so
+        // that any recursion per node would overflow it.
+        let n = 200_000;
+        let deps: Vec<Vec<usize>> = (0..n)
+            .map(|i| if i + 1 < n { vec![i + 1] } else { vec![] })
+            .collect();
+        let (o, c) = std::thread::Builder::new()
+            .stack_size(64 * 1024)
+            .spawn(move || (order(&deps), cycles(&deps)))
+            .expect("thread")
+            .join()
+            .expect("no overflow");
+        assert_eq!(o, (0..n).rev().collect::<Vec<_>>());
+        assert!(c.is_empty());
+        // A cycle closing the chain is found once, whole.
+        let mut deps: Vec<Vec<usize>> = (0..n).map(|i| vec![(i + 1) % n]).collect();
+        deps[0].push(0);
+        let c = std::thread::Builder::new()
+            .stack_size(64 * 1024)
+            .spawn(move || cycles(&deps))
+            .expect("thread")
+            .join()
+            .expect("no overflow");
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[0].len(), n);
+        assert_eq!(c[1], vec![0]);
     }
 }

@@ -27,6 +27,9 @@ mod shape;
 pub mod sym;
 pub mod units;
 
+#[cfg(test)]
+mod front_tests;
+
 pub use diag::{Category, Diagnostic, Diagnostics, Severity, SourceFile};
 pub use model::Model;
 
@@ -60,6 +63,8 @@ impl LoadError {
 /// Parse and check a model from raw bytes (the file as read): non-UTF-8 input is refused
 /// with a located error, not a panic.
 pub fn load_bytes(name: &str, bytes: &[u8]) -> Result<Loaded, LoadError> {
+    // The byte-order mark is skipped here too, so that offsets agree with `load_str`'s.
+    let bytes = bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes);
     match std::str::from_utf8(bytes) {
         Ok(text) => load_str(name, text),
         Err(e) => {
@@ -81,8 +86,10 @@ pub fn load_bytes(name: &str, bytes: &[u8]) -> Result<Loaded, LoadError> {
     }
 }
 
-/// Parse and check a model from text.
+/// Parse and check a model from text. A UTF-8 byte-order mark at the start is skipped (some
+/// Windows editors write one): the source, and so every span and column, starts after it.
 pub fn load_str(name: &str, text: &str) -> Result<Loaded, LoadError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let source = SourceFile::new(name, text);
     let (file, mut diags) = parse::parse(text);
     let (model, check_diags) = check::check(&file);

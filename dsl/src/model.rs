@@ -369,6 +369,9 @@ pub struct Model {
     pub outputs: Vec<Output>,
     /// The experiments in file order.
     pub experiments: Vec<Experiment>,
+    /// Where the `model` statement is written: the place for findings about the model as a
+    /// whole (no input to analyse, no experiment to simulate).
+    pub span: Span,
 }
 
 impl Model {

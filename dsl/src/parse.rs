@@ -56,14 +56,31 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
     let mut file = File::default();
     // Track the tokens each failed attempt expected, for "expected `=`" messages.
     pest::set_error_detail(true);
-    for (start, end) in split_statements(src, &mut diags) {
-        let flat = flatten_brackets(&src[start..end]);
+    for Piece {
+        start,
+        end,
+        closers,
+    } in split_statements(src, &mut diags)
+    {
+        let mut flat = flatten_brackets(&src[start..end]);
+        if !closers.is_empty() {
+            // On a line of its own: a `}` closes a block only there or after a field.
+            flat.push('\n');
+            flat.push_str(&closers);
+        }
         let text = flat.as_str();
+        // pest descends once per `^` and per `if`: refuse a statement with more of them than
+        // a syntax tree may be deep before pest's own recursion can exhaust the stack.
+        if let Some(d) = recursion_bound(text, start) {
+            diags.push(d);
+            continue;
+        }
         match FlexParser::parse(Rule::statement_only, text) {
             Ok(mut pairs) => {
                 let Some(top) = pairs.next() else { continue };
                 let mut b = Builder {
                     offset: start,
+                    end,
                     diags: &mut diags,
                     depth: 0,
                 };
@@ -76,7 +93,12 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
                     }
                 }
             }
-            Err(e) => diags.push(syntax_error(&e, text, start, src.len())),
+            Err(e) => {
+                let mut d = syntax_error(&e, text, start, src.len());
+                // An error in the appended brackets is one at the statement's end.
+                d.span = Span::new(d.span.start.min(end), d.span.end.min(end));
+                diags.push(d);
+            }
         }
     }
     for d in &mut diags.0 {
@@ -85,11 +107,92 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
     (file, diags)
 }
 
+/// The words that start a top-level statement. None can start a field or continue an
+/// expression, so a line that starts with one while a bracket is open means the bracket was
+/// never closed.
+const STATEMENT_KEYWORDS: &[&str] = &[
+    "model",
+    "param",
+    "link",
+    "actuator",
+    "payload",
+    "chain",
+    "gravity",
+    "input",
+    "output",
+    "experiment",
+];
+
+/// Whether the line starting at `src[from..]` begins with a statement keyword.
+fn starts_statement(src: &str, from: usize) -> bool {
+    let line = src[from..].trim_start_matches([' ', '\t']);
+    let word: &str = line
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .next()
+        .unwrap_or("");
+    STATEMENT_KEYWORDS.contains(&word)
+        && line[word.len()..]
+            .chars()
+            .next()
+            .is_some_and(|c| c == ' ' || c == '\t')
+}
+
+/// One top-level statement's text, and the closing brackets it lacks (appended before
+/// parsing, so that its contents are still checked; the missing bracket is reported).
+struct Piece {
+    start: usize,
+    end: usize,
+    closers: String,
+}
+
+/// The error for brackets left open at the end of a statement: at the outermost one, which
+/// says what it opened (`link blade {`).
+fn unclosed(src: &str, start: usize, open: &[(char, usize)], diags: &mut Diagnostics) -> String {
+    let Some(&(c, at)) = open.first() else {
+        return String::new();
+    };
+    let close = |c: char| match c {
+        '(' => ')',
+        '[' => ']',
+        _ => '}',
+    };
+    let head: String = src[start..=at]
+        .lines()
+        .last()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let (what, help) = if c == '{' {
+        (
+            format!("`{head}` is not closed"),
+            "end the block with `}` (on its own line or after the last field)",
+        )
+    } else {
+        (
+            format!("`{c}` is not closed"),
+            "close the bracket before the end of the statement",
+        )
+    };
+    diags.push(
+        Diagnostic::error(
+            Span::new(at, at + 1),
+            format!("{what}: expected `{}` before the next statement", close(c)),
+            format!("this `{c}` has no matching `{}`", close(c)),
+        )
+        .with_help(help),
+    );
+    open.iter().rev().map(|&(c, _)| close(c)).collect()
+}
+
 /// Cut the text into top-level statements: at newlines and `;` outside brackets and
-/// comments, and not after a trailing `,` (a chain may continue on the next line).
-fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<(usize, usize)> {
+/// comments, and not after a trailing `,` (a chain may continue on the next line). A bracket
+/// still open where a line starts with a statement keyword (or at the end of the file) is
+/// reported there, and the statement is closed for parsing, so that one missing `}` does
+/// not swallow the statements after it.
+fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<Piece> {
     let mut out = Vec::new();
-    let mut depth: usize = 0;
+    let mut open: Vec<(char, usize)> = Vec::new();
     let mut start = 0;
     let mut in_comment = false;
     let mut last_sig: Option<char> = None;
@@ -105,8 +208,8 @@ fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<(usize, usize)> {
         match c {
             '#' => in_comment = true,
             '(' | '[' | '{' => {
-                depth += 1;
-                if depth > MAX_NESTING && !too_deep_reported {
+                open.push((c, i));
+                if open.len() > MAX_NESTING && !too_deep_reported {
                     too_deep_reported = true;
                     diags.push(Diagnostic::error(
                         Span::new(i, i + 1),
@@ -115,10 +218,26 @@ fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<(usize, usize)> {
                     ));
                 }
             }
-            ')' | ']' | '}' => depth = depth.saturating_sub(1),
-            '\n' | ';' if depth == 0 && last_sig != Some(',') => {
+            ')' | ']' | '}' => {
+                open.pop();
+            }
+            '\n' if !open.is_empty() && starts_statement(src, i + 1) => {
+                let closers = unclosed(src, start, &open, diags);
+                open.clear();
+                out.push(Piece {
+                    start,
+                    end: i,
+                    closers,
+                });
+                start = i + 1;
+            }
+            '\n' | ';' if open.is_empty() && last_sig != Some(',') => {
                 if has_content(&src[start..i]) {
-                    out.push((start, i));
+                    out.push(Piece {
+                        start,
+                        end: i,
+                        closers: String::new(),
+                    });
                 }
                 start = i + c.len_utf8();
             }
@@ -129,12 +248,63 @@ fn split_statements(src: &str, diags: &mut Diagnostics) -> Vec<(usize, usize)> {
         }
     }
     if has_content(&src[start..]) {
-        out.push((start, src.len()));
+        let closers = if too_deep_reported {
+            String::new()
+        } else {
+            unclosed(src, start, &open, diags)
+        };
+        out.push(Piece {
+            start,
+            end: src.len(),
+            closers,
+        });
     }
     if too_deep_reported {
         out.clear();
     }
     out
+}
+
+/// The error for a statement with more than [`MAX_TREE_DEPTH`] `^` or `if` (outside
+/// comments), at the first one past the limit. Brackets are bounded by [`MAX_NESTING`] and
+/// chains of `+`, `*`, `-` are repetitions in the grammar, not recursion; `^` (right
+/// associative) and `if … else if …` are the grammar's only unbounded recursion.
+fn recursion_bound(text: &str, offset: usize) -> Option<Diagnostic> {
+    let (mut pows, mut ifs) = (0usize, 0usize);
+    let mut in_comment = false;
+    let mut prev: Option<char> = None;
+    let word = |c: Option<char>| c.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_');
+    for (i, c) in text.char_indices() {
+        match c {
+            '\n' => in_comment = false,
+            '#' => in_comment = true,
+            _ if in_comment => {}
+            '^' => pows += 1,
+            'i' if !word(prev)
+                && text[i..].starts_with("if")
+                && !word(text[i + 2..].chars().next()) =>
+            {
+                ifs += 1
+            }
+            _ => {}
+        }
+        prev = Some(c);
+        let what = if pows > MAX_TREE_DEPTH {
+            "`^`"
+        } else if ifs > MAX_TREE_DEPTH {
+            "`if`"
+        } else {
+            continue;
+        };
+        let len = if what == "`if`" { 2 } else { 1 };
+        let at = offset + i;
+        return Some(Diagnostic::error(
+            Span::new(at, at + len),
+            format!("more than {MAX_TREE_DEPTH} {what} in one statement"),
+            format!("the limit of {MAX_TREE_DEPTH} is exceeded here; split it into parameters"),
+        ));
+    }
+    None
 }
 
 /// Inside `( )` and `[ ]` a line break is only layout: turn it (and any comment) into spaces,
@@ -275,6 +445,7 @@ fn syntax_error(
         }
         let expression = described.contains(&"an expression");
         let operator = described.contains(&"an operator");
+        let mut keyword: Option<String> = None;
         for t in att.expected_tokens() {
             let token = t.to_string();
             let keep = match token.as_str() {
@@ -284,6 +455,11 @@ fn syntax_error(
                     false
                 }
                 "(" | "[" => !expression,
+                // An `if` that lacks its `then` or `else`: say so first, in words.
+                "then" | "else" => {
+                    keyword = Some(token.clone());
+                    false
+                }
                 _ => false,
             };
             if keep && !(operator && token == "]") {
@@ -299,7 +475,12 @@ fn syntax_error(
                 .filter(|d| !(equals && **d == "an expression"))
                 .map(|d| d.to_string()),
         );
-        if pos == 0 {
+        if let Some(k) = keyword {
+            // Only the keyword and operators can follow a complete `if` condition or branch.
+            expected.retain(|e| e == "an operator" || e == "a comparison" || e == "`and`/`or`");
+            expected.insert(0, format!("`{k}`"));
+        }
+                if pos == 0 {
             expected = vec![
                 "a statement (model, param, link, actuator, payload, chain, gravity, input, output or experiment)"
                     .into(),
@@ -359,6 +540,8 @@ fn found_at(text: &str, pos: usize) -> String {
 
 struct Builder<'d> {
     offset: usize,
+    /// End of the statement in the file (its text may have had brackets appended).
+    end: usize,
     diags: &'d mut Diagnostics,
     depth: usize,
 }
@@ -368,7 +551,10 @@ type P<'i> = Pair<'i, Rule>;
 impl Builder<'_> {
     fn span(&self, p: &P) -> Span {
         let s = p.as_span();
-        Span::new(self.offset + s.start(), self.offset + s.end())
+        Span::new(
+            (self.offset + s.start()).min(self.end),
+            (self.offset + s.end()).min(self.end),
+        )
     }
 
     fn ident(&self, p: P) -> Ident {
@@ -566,7 +752,7 @@ impl Builder<'_> {
             if self.depth == MAX_BUILD_DEPTH + 1 {
                 self.diags.push(Diagnostic::error(
                     self.span(&p),
-                    "expression nested too deeply",
+                    format!("expression nested more than {MAX_BUILD_DEPTH} levels deep"),
                     "nesting limit exceeded here; split it into parameters",
                 ));
             }

@@ -197,6 +197,8 @@ pub const UNITS: &[UnitDef] = &[
     u("J", 1, 1, 0, Dim::TORQUE),
     u("W", 1, 1, 0, Dim::new(1, 2, -3)),
     u("Hz", 1, 1, 0, Dim::new(0, 0, -1)),
+    // Revolutions per minute, an angular speed: 2π rad / 60 s.
+    u("rpm", 1, 30, 1, Dim::new(0, 0, -1)),
 ];
 
 /// The unit with this spelling, if the language has it.
@@ -225,6 +227,10 @@ mod tests {
         assert_eq!(lookup("GPa").map(|u| u.factor.value()), Some(1e9));
         let deg = lookup("deg").map(|u| u.factor.value()).unwrap_or(0.0);
         assert!((deg - std::f64::consts::PI / 180.0).abs() < 1e-18);
+        // 60 rpm is one revolution per second, 2π rad/s.
+        let rpm = lookup("rpm").map(|u| u.factor.value()).unwrap_or(0.0);
+        assert!((60.0 * rpm - 2.0 * std::f64::consts::PI).abs() < 1e-15);
+        assert_eq!(lookup("rpm").map(|u| u.dim), Some(Dim::new(0, 0, -1)));
         assert_eq!(Dim::BENDING_STIFFNESS.sqrt(), None);
         assert_eq!(Dim::new(0, 2, -4).sqrt(), Some(Dim::new(0, 1, -2)));
     }

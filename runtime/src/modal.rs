@@ -17,10 +17,11 @@
 //! damping each flexible mode obeys η̈ + 2ζω η̇ + ω²η = 0 and its poles have damping ratio
 //! exactly ζ. Rigid-body motions get none.
 
-use nalgebra::{Cholesky, DMatrix, Dyn};
+use nalgebra::DMatrix;
 use thiserror::Error;
 
 use crate::exact::{ExactBeam, ExactError, Mode};
+use crate::linalg;
 
 /// Errors of the modal tools. No function returns NaN instead.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -42,6 +43,15 @@ pub enum ModalError {
     /// A damping ratio that is negative or not finite.
     #[error("invalid damping ratio {0}")]
     InvalidRatio(f64),
+    /// Modal damping asked for, but (K, M) has no flexible mode (every stiffness entry is
+    /// zero, e.g. underflowed at extreme parameter values).
+    #[error(
+        "modal damping is given but the model has no flexible mode: the stiffness matrix is zero (underflow at these parameter values?)"
+    )]
+    NoFlexibleMode,
+    /// A checked decomposition refused its input or broke down.
+    #[error(transparent)]
+    Decomposition(#[from] crate::linalg::DecompError),
 }
 
 /// The physical numbers of a single link on a rotor, SI (see [`AssumedModes`]).
@@ -181,9 +191,13 @@ struct Flexible {
 /// coordinate is structurally free.
 const RIGID_TOL: f64 = 1e-12;
 
-fn sorted_eigen(a: DMatrix<f64>, ascending: bool) -> (Vec<f64>, DMatrix<f64>) {
+fn sorted_eigen(
+    what: &'static str,
+    a: DMatrix<f64>,
+    ascending: bool,
+) -> Result<(Vec<f64>, DMatrix<f64>), ModalError> {
     let a = (&a + a.transpose()) * 0.5;
-    let eig = a.symmetric_eigen();
+    let eig = linalg::symmetric_eigen(what, a)?;
     let n = eig.eigenvalues.len();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &j| {
@@ -192,7 +206,7 @@ fn sorted_eigen(a: DMatrix<f64>, ascending: bool) -> (Vec<f64>, DMatrix<f64>) {
     });
     let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
     let vectors = DMatrix::from_fn(n, n, |r, c| eig.eigenvectors[(r, order[c])]);
-    (values, vectors)
+    Ok((values, vectors))
 }
 
 /// The flexible modes of (K, M).
@@ -232,7 +246,8 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     } else {
         let m_rr = sym(sub(m, &rigid, &rigid));
         let m_rf = sub(m, &rigid, &elastic);
-        let c = Cholesky::<f64, Dyn>::new(m_rr).ok_or(ModalError::MassNotPositiveDefinite)?;
+        let c = linalg::cholesky("rigid-body mass M_RR", m_rr)
+            .map_err(|_| ModalError::MassNotPositiveDefinite)?;
         let x = c.solve(&m_rf);
         m_ff - m_rf.transpose() * x
     };
@@ -250,14 +265,22 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     let k_eq = equil(&sym(sub(k, &elastic, &elastic)));
 
     // Mass side. A = L⁻¹ K L⁻ᵀ = L⁻¹ (L⁻¹ K)ᵀ for symmetric K.
-    let l = Cholesky::<f64, Dyn>::new(m_eq.clone())
-        .ok_or(ModalError::MassNotPositiveDefinite)?
+    if nf == 0 {
+        // Every coordinate is free (K = 0, or underflowed to 0): no flexible mode.
+        return Ok(Flexible {
+            elastic,
+            omega2: Vec::new(),
+            mz: DMatrix::zeros(0, 0),
+        });
+    }
+    let l = linalg::cholesky("reduced mass", m_eq.clone())
+        .map_err(|_| ModalError::MassNotPositiveDefinite)?
         .l();
     let a = l
         .solve_lower_triangular(&k_eq)
         .and_then(|y| l.solve_lower_triangular(&y.transpose()))
         .ok_or(ModalError::MassNotPositiveDefinite)?;
-    let (mut omega2, v) = sorted_eigen(a, true);
+    let (mut omega2, v) = sorted_eigen("mass-side reduced stiffness L⁻¹KL⁻ᵀ", a, true)?;
     let top = omega2.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
     if let Some(&neg) = omega2.iter().find(|&&w| w < -RIGID_TOL * top) {
         return Err(ModalError::StiffnessIndefinite(neg));
@@ -265,13 +288,16 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     let mut mz = unscale(&l * v);
 
     // Stiffness side, for the modes below the geometric middle of the spectrum.
-    if let Some(chol) = Cholesky::<f64, Dyn>::new(k_eq).filter(|_| nf > 1) {
+    if let Some(chol) = linalg::cholesky("elastic stiffness", k_eq)
+        .ok()
+        .filter(|_| nf > 1)
+    {
         let r = chol.l();
         let b = r
             .solve_lower_triangular(&m_eq)
             .and_then(|y| r.solve_lower_triangular(&y.transpose()));
         if let Some(b) = b {
-            let (mu, u) = sorted_eigen(b, false);
+            let (mu, u) = sorted_eigen("stiffness-side reduced mass R⁻¹MR⁻ᵀ", b, false)?;
             let low = omega2[0].max(0.0);
             let middle = (low * top).sqrt();
             let ru = unscale(&r * u);
@@ -341,6 +367,9 @@ pub fn modal_damping(
             *c = 2.0 * z * w2.sqrt();
             flex += 1;
         }
+    }
+    if flex == 0 {
+        return Err(ModalError::NoFlexibleMode);
     }
     let added =
         &f.mz * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(coeff)) * f.mz.transpose();

@@ -121,7 +121,10 @@ pub trait MechanicalModel {
             - self.damping() * &qdv
             - self.stiffness() * qv
             - self.gravity(q);
-        let chol = self.mass(q).cholesky().ok_or(ModelError::SingularMass)?;
+        let chol = crate::linalg::cholesky("mass matrix M(q)", self.mass(q)).map_err(|e| match e {
+            crate::linalg::DecompError::NonFinite { .. } => ModelError::NotFinite,
+            _ => ModelError::SingularMass,
+        })?;
         Ok(chol.solve(&rhs))
     }
 
@@ -223,6 +226,8 @@ pub fn fixed_state_space<const N: usize, const NX: usize, const NU: usize, const
     if m.iter().any(|x| !x.is_finite()) {
         return Err(ModelError::NotFinite);
     }
+    // Fixed size N ≥ 1 and finite (checked above): none of the checked wrapper's cases.
+    #[allow(clippy::disallowed_methods)]
     let minv = m
         .cholesky()
         .map(|c| c.inverse())

@@ -6,11 +6,11 @@ use flexdyn::analyze::{Bode, Report};
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::output::write_file;
+use super::output::Outputs;
 use super::summary::fmt_num;
 
 /// Seven significant digits, as the seed prints its tables.
-fn g7(v: f64) -> String {
+pub fn g7(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
@@ -183,29 +183,31 @@ pub fn text(r: &Report) -> String {
     s
 }
 
-/// Bode plots (magnitude and phase against log frequency), one SVG per input/output pair,
-/// poles and zeros marked at their natural frequencies; `exact` names the files and titles
-/// of the exact solution's. Returns the files written.
-pub fn bode_plots(
-    dir: &Path,
+/// Bode plots (magnitude and phase against log frequency) and pole–zero maps, two SVGs per
+/// input/output pair named `bode_IN_OUT.svg` and `pz_IN_OUT.svg` (`bode_exact_…`, `pz_exact_…`
+/// for the exact solution's), units from the model's signals.
+pub fn figures(
+    model: &flexdyn::Model,
     r: &Report,
     curves: &[Bode],
     exact: bool,
-) -> Result<Vec<std::path::PathBuf>, Failure> {
-    let mut written = Vec::new();
-    let (tag, file) = if exact {
-        (" (exact)", "bode_exact")
+) -> Result<Vec<(String, String)>, Failure> {
+    let (tag, file, pz) = if exact {
+        (" (exact)", "bode_exact", "pz_exact")
     } else {
-        ("", "bode")
+        ("", "bode", "pz")
     };
+    let mut out = Vec::new();
     for b in curves {
         let zeros = r
             .transfer
             .iter()
             .find(|t| t.input == b.input && t.output == b.output)
             .map_or(&[][..], |t| &t.zeros[..]);
+        let unit = super::units::transfer(model, &b.input, &b.output);
         let svg = super::plot::bode_svg(
             &format!("{}{tag}: {} → {}", r.model, b.input, b.output),
+            &unit,
             &b.omega,
             &b.magnitude_db,
             &b.phase_deg,
@@ -213,11 +215,31 @@ pub fn bode_plots(
             zeros,
         )
         .map_err(Failure::Numeric)?;
-        written.push(write_file(
-            dir,
-            &format!("{file}_{}_{}.svg", b.input, b.output),
-            &svg,
-        )?);
+        out.push((format!("{file}_{}_{}.svg", b.input, b.output), svg));
+        let svg = super::plot::pole_zero_svg(
+            &format!(
+                "{}{tag}: poles and zeros of {} → {}",
+                r.model, b.input, b.output
+            ),
+            &r.poles,
+            zeros,
+        );
+        out.push((format!("{pz}_{}_{}.svg", b.input, b.output), svg));
     }
-    Ok(written)
+    Ok(out)
+}
+
+/// [`figures`] staged into `dir` (written when the run commits).
+pub fn bode_plots(
+    out: &mut Outputs,
+    dir: &Path,
+    model: &flexdyn::Model,
+    r: &Report,
+    curves: &[Bode],
+    exact: bool,
+) -> Result<(), Failure> {
+    for (name, svg) in figures(model, r, curves, exact)? {
+        out.stage_in(dir, &name, svg);
+    }
+    Ok(())
 }

@@ -8,9 +8,9 @@ use flexdyn::compare::{
 };
 use flexdyn_dsl::model::Model;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::output::write_file;
+use super::output::Outputs;
 
 pub fn text(c: &Comparison) -> String {
     let mut s = String::new();
@@ -129,8 +129,22 @@ pub fn text(c: &Comparison) -> String {
 
 /// Convergence plot (error of ω1 against degrees of freedom, log–log, one line per method)
 /// and colocated Bode overlays of each method's highest order on the exact curve.
-pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, Failure> {
+pub fn plots(out: &mut Outputs, dir: &Path, model: &Model, c: &Comparison) -> Result<(), Failure> {
+    for (name, svg) in figures(model, c)? {
+        out.stage_in(dir, &name, svg);
+    }
+    Ok(())
+}
+
+/// The figures of [`plots`] as (file name, SVG).
+pub fn figures(model: &Model, c: &Comparison) -> Result<Vec<(String, String)>, Failure> {
     let mut written = Vec::new();
+    // The colocated output is the hub's angle, the input its torque.
+    let unit = format!(
+        "{}/({})",
+        super::units::of_dim(flexdyn_dsl::units::Dim::NONE),
+        super::units::of_dim(flexdyn_dsl::units::Dim::TORQUE)
+    );
     let mut series = Vec::new();
     for fam in ["lumped", LUMPED_SEED_FAMILY, "modes", "ritz", "elements"] {
         for k in 0..COMPARED {
@@ -167,7 +181,7 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
         &series,
     )
     .map_err(Failure::Numeric)?;
-    written.push(write_file(dir, "convergence.svg", &svg)?);
+    written.push(("convergence.svg".to_string(), svg));
 
     let Some(ov) = overlays(model, c)? else {
         return Ok(written);
@@ -182,6 +196,7 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
                 "{}: colocated Bode, {fam} against the exact solution",
                 c.model
             ),
+            &unit,
             &ov.omega,
             curves,
         )
@@ -192,17 +207,18 @@ pub fn plots(dir: &Path, model: &Model, c: &Comparison) -> Result<Vec<PathBuf>, 
             .filter(|w| !w.is_empty())
             .collect::<Vec<_>>()
             .join("_");
-        written.push(write_file(dir, &format!("bode_overlay_{slug}.svg"), &svg)?);
+        written.push((format!("bode_overlay_{slug}.svg"), svg));
     }
     let svg = super::plot::overlay_svg(
         &format!(
             "{}: colocated Bode, each method's highest order against the exact solution",
             c.model
         ),
+        &unit,
         &ov.omega,
         &best,
     )
     .map_err(Failure::Numeric)?;
-    written.push(write_file(dir, "bode_overlay_colocated.svg", &svg)?);
+    written.push(("bode_overlay_colocated.svg".to_string(), svg));
     Ok(written)
 }

@@ -47,6 +47,7 @@ pub fn run(l: &flexdyn::Loaded, a: &Args) -> Result<(), Failure> {
     }
     let pair = fit::parse_pair(&model, a.pair.as_deref()).map_err(Failure::Usage)?;
     let data_name = a.data.display().to_string();
+    output::reading(&a.data);
     let bytes = std::fs::read(&a.data)
         .map_err(|e| Failure::Usage(format!("cannot read {data_name}: {e}")))?;
     let text = String::from_utf8(bytes)
@@ -67,58 +68,70 @@ pub fn run(l: &flexdyn::Loaded, a: &Args) -> Result<(), Failure> {
     for w in &r.warnings {
         output::note(&format!("warning: {w}"));
     }
+    // Everything rendered, then the files committed together, then standard output.
+    let mut files = output::Outputs::new();
     if let Some(dir) = &a.plot {
         let title = format!(
             "{}: {} → {}, measured and fitted",
             r.model, r.input, r.output
         );
-        let svg = plot(&title, &data, &o).map_err(Failure::Numeric)?;
-        let p = output::write_file(dir, &format!("fit_{}_{}.svg", r.input, r.output), &svg)?;
-        output::note(&format!("wrote {}", p.display()));
+        let svg = plot(&model, &r, &title, &data, &o).map_err(Failure::Numeric)?;
+        files.stage_in(dir, &format!("fit_{}_{}.svg", r.input, r.output), svg);
     }
     if let Some(out) = &a.write {
-        write(out, &l.source.name, &l.source.text, &l.model, &o)?;
+        let text = edited(out, &l.source.name, &l.source.text, &l.model, &o)?;
+        files.stage(out, text);
     }
-    if a.json {
+    let text = if a.json {
         let s = serde_json::to_string_pretty(&r).map_err(|e| Failure::Numeric(e.to_string()))?;
-        output::stdout(&format!("{s}\n"))
+        format!("{s}\n")
     } else {
-        output::stdout(&text_report(&r, &data, &o))
-    }
+        text_report(&r, &data, &o)
+    };
+    files.commit()?;
+    output::stdout(&text)
 }
 
 /// Measured against fitted: magnitude (dB) and phase (degrees) of a frequency response, or
 /// the output against time of a time record. SVG.
-fn plot(title: &str, data: &Data, o: &Outcome) -> Result<String, String> {
+fn plot(
+    model: &flexdyn::dsl::Model,
+    r: &Report,
+    title: &str,
+    data: &Data,
+    o: &Outcome,
+) -> Result<String, String> {
     match data {
-        Data::Frequency(d) => {
-            super::fit_plot::response_svg(title, &d.omega, &d.h, &o.fit.fitted_response)
-        }
+        Data::Frequency(d) => super::fit_plot::response_svg(
+            title,
+            &super::units::transfer(model, &r.input, &r.output),
+            &d.omega,
+            &d.h,
+            &o.fit.fitted_response,
+        ),
         Data::Time(d) => {
             let t: Vec<f64> = (0..d.y.len()).map(|i| i as f64 * d.dt).collect();
-            super::fit_plot::time_svg(title, &t, &d.y, &o.fit.fitted_output)
+            let label = super::units::label(&r.output, &super::units::output(model, &r.output));
+            super::fit_plot::time_svg(title, &label, &t, &d.y, &o.fit.fitted_output)
         }
     }
 }
 
-fn write(
+/// The model file with the fitted damping, for `--write OUT`.
+fn edited(
     out: &Path,
     name: &str,
     source: &str,
     model: &flexdyn::dsl::Model,
     o: &Outcome,
-) -> Result<(), Failure> {
+) -> Result<String, Failure> {
     if !o.fit.modes.iter().any(|m| m.identified) {
         return Err(Failure::Numeric(format!(
             "--write {}: no damping ratio was identified; nothing written",
             out.display()
         )));
     }
-    let text = fit::edited_source(name, source, model, o)?;
-    output::write_atomic(out, &text)
-        .map_err(|e| Failure::Io(format!("cannot write {}: {e}", out.display())))?;
-    output::note(&format!("wrote {}", out.display()));
-    Ok(())
+    fit::edited_source(name, source, model, o)
 }
 
 fn text_report(r: &Report, data: &Data, o: &Outcome) -> String {

@@ -9,7 +9,7 @@ use flexdyn::method::Method;
 use flexdyn::simulate::{Mode, Run, Settings, run};
 use flexdyn_dsl::model::Model;
 
-use super::output::write_streamed;
+use super::output::Outputs;
 
 /// CSV: `t`, every output, every input (spec: Data files).
 pub fn write_csv(w: &mut dyn Write, run: &Run) -> std::io::Result<()> {
@@ -76,20 +76,36 @@ pub fn json(run: &Run) -> Result<String, Error> {
     serde_json::to_string(&out).map_err(|e| Error::Numeric(e.to_string()))
 }
 
-/// One SVG per output (the output against time, the inputs beneath), into `dir`.
-pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Error> {
-    let mut written = Vec::new();
-    for (i, name) in run.outputs.iter().enumerate() {
-        let svg = super::sim_plot::time_svg(
-            &format!("{} · {}: {}", run.model, run.experiment, name),
-            &run.record.t,
-            name,
-            &run.record.y[i],
-            run.friction_levels[i],
-            &run.inputs,
-            &run.record.u,
-        )
-        .map_err(Error::Numeric)?;
+/// The SVG of each output against time, the inputs beneath.
+pub fn svgs(run: &Run, model: &Model) -> Result<Vec<String>, Error> {
+    let inputs: Vec<(String, String, Vec<f64>)> = run
+        .inputs
+        .iter()
+        .zip(&run.record.u)
+        .map(|(n, u)| (n.clone(), super::units::input(model, n), u.clone()))
+        .collect();
+    run.outputs
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            super::sim_plot::time_svg(
+                &format!("{} · {}: {}", run.model, run.experiment, name),
+                &run.record.t,
+                (name, &super::units::output(model, name)),
+                &run.record.y[i],
+                run.friction_levels[i],
+                &inputs,
+            )
+            .map_err(Error::Numeric)
+        })
+        .collect()
+}
+
+/// One SVG per output (the output against time, each input beneath on its own axis), into
+/// `dir`; units from the model's signals.
+pub fn plots(out: &mut Outputs, dir: &Path, run: &Run, model: &Model) -> Result<(), Error> {
+    for (i, svg) in svgs(run, model)?.into_iter().enumerate() {
+        let name = &run.outputs[i];
         let safe: String = name
             .chars()
             .map(|c| {
@@ -100,13 +116,13 @@ pub fn plots(dir: &Path, run: &Run) -> Result<Vec<PathBuf>, Error> {
                 }
             })
             .collect();
-        written.push(super::output::write_file(
+        out.stage_in(
             dir,
             &format!("{}_{}_{safe}.svg", run.model, run.experiment),
-            &svg,
-        )?);
+            svg,
+        );
     }
-    Ok(written)
+    Ok(())
 }
 
 /// Arguments of `flexdyn simulate`.
@@ -121,8 +137,8 @@ pub struct Args {
     pub nonlinear: bool,
 }
 
-/// `flexdyn simulate`: run, then write what was asked (all files only after a successful
-/// run). Without `--csv`, `--json` or `--plot`, a short summary is printed.
+/// `flexdyn simulate`: run, then write what was asked: every file rendered first and all
+/// committed together after a successful run (a failure writes none). Without `--csv`, `--json` or `--plot`, a short summary is printed.
 pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
     let model = match args.method.as_deref() {
         None => model.clone(),
@@ -171,18 +187,23 @@ pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
     for note in &run.notes {
         super::output::note(&format!("note: {note}"));
     }
+    let mut files = Outputs::new();
     if let Some(path) = &args.csv {
-        write_streamed(path, &|w| write_csv(w, &run))
-            .map_err(|e| Error::Io(format!("cannot write {}: {e}", path.display())))?;
-        super::output::note(&format!("wrote {}", path.display()));
+        let mut csv = Vec::new();
+        write_csv(&mut csv, &run).map_err(|e| Error::Io(format!("CSV: {e}")))?;
+        files.stage(path, csv);
     }
     if let Some(dir) = &args.plot {
-        for p in plots(dir, &run)? {
-            super::output::note(&format!("wrote {}", p.display()));
-        }
+        plots(&mut files, dir, &run, &model)?;
     }
-    if args.json {
-        super::output::stdout(&format!("{}\n", json(&run)?))?;
+    let text = if args.json {
+        Some(format!("{}\n", json(&run)?))
+    } else {
+        None
+    };
+    files.commit()?;
+    if let Some(text) = text {
+        super::output::stdout(&text)?;
     } else if args.csv.is_none() && args.plot.is_none() {
         super::output::stdout(&summary(&run))?;
     }

@@ -129,10 +129,10 @@ impl Checker {
             let errors = self.diags.errors().count();
             let mut fields: HashMap<&str, &Field> = HashMap::new();
             let mut initial = Vec::new();
-            let declared = self.declared.clone();
+            let declared = self.declared_inputs.clone();
             let input_names: Vec<&str> = match inputs {
                 Some(v) => v.iter().map(|i| i.name.as_str()).collect(),
-                // The inputs failed their checks: accept any declared name, check nothing more.
+                // The inputs failed their checks: accept any declared input, check nothing more.
                 None => declared.iter().map(String::as_str).collect(),
             };
             for item in items {
@@ -142,13 +142,22 @@ impl Checker {
                         if n != "duration" && n != "sample" && !input_names.contains(&n) {
                             let mut allowed = vec!["duration", "sample"];
                             allowed.extend(input_names.iter());
-                            let allowed = allowed.clone();
+                            let inputs_text = match input_names.as_slice() {
+                                [] => "`duration`, `sample` or `initial PATH = …` (the model declares no `input`)".to_string(),
+                                names => format!(
+                                    "`duration`, `sample`, `initial PATH = …` or an input name: {}",
+                                    names
+                                        .iter()
+                                        .map(|n| format!("`{n}`"))
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
+                                ),
+                            };
                             let mut d = Diagnostic::error(
                                 f.name.span,
                                 format!("unknown field `{n}` in experiment `{}`", id.name),
                                 format!(
-                                    "expected `duration`, `sample`, `initial …` or an input: {}",
-                                    allowed.join(", ")
+                                    "expected an experiment field: {inputs_text}"
                                 ),
                             );
                             if let Some(h) = did_you_mean(n, allowed) {

@@ -569,11 +569,27 @@ impl Checker {
                 None
             }
             Ty::Num(Some(d)) if d != want && !d.is_none() => {
-                self.err(
-                    e.span,
-                    format!("`{field}` must have dimension {want}, found {d}"),
-                    format!("expected {want}"),
-                );
+                let msg = format!("`{field}` must have dimension {want}, found {d}");
+                // A field given one parameter: what is wrong is its definition (`param EI =
+                // 77 [kg]`), the use only shows where it matters.
+                let def = match &e.kind {
+                    ExprKind::Name(id) => self
+                        .param_index
+                        .get(&id.name)
+                        .and_then(|&i| self.param_value_spans.get(i))
+                        .map(|&s| (id, s)),
+                    _ => None,
+                };
+                let d = match def {
+                    Some((id, at)) => Diagnostic::error(
+                        at,
+                        msg,
+                        format!("`{}` is defined with dimension {d} here", id.name),
+                    )
+                    .with_related(e.span, format!("used here, where {want} is expected")),
+                    None => Diagnostic::error(e.span, msg, format!("expected {want}")),
+                };
+                self.diags.push(d);
                 None
             }
             Ty::Num(_) => {

@@ -73,6 +73,22 @@ pub fn check(file: &ast::File) -> (Option<Model>, Diagnostics) {
     }
 }
 
+/// The error for a verb that needs an input and an output (`analysis`, `a sweep`) run on a
+/// model without one, located at the `model` statement.
+pub fn no_input_or_output(model: &Model, verb: &str) -> Diagnostic {
+    let missing = match (model.inputs.is_empty(), model.outputs.is_empty()) {
+        (true, true) => "this model declares no `input` and no `output`",
+        (true, false) => "this model declares no `input`",
+        _ => "this model declares no `output`",
+    };
+    Diagnostic::error(
+        model.span,
+        format!("{verb} needs at least one `input` and one `output`"),
+        missing,
+    )
+    .with_help("add e.g. `input torque = motor.torque` and `output tip = blade.tip.position`")
+}
+
 /// The type of an expression as the checker sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Ty {
@@ -118,9 +134,13 @@ struct Checker {
     param_deps_cache: Vec<Vec<usize>>,
     /// Where each parameter is defined.
     param_spans: Vec<Span>,
+    /// Where each parameter's defining expression is written.
+    param_value_spans: Vec<Span>,
     /// Names of every link, actuator and input declared, even those that failed their checks,
     /// so that a failed block is not reported again as unknown where it is used.
     declared: Vec<String>,
+    /// Names of every input declared, even those that failed their checks.
+    declared_inputs: Vec<String>,
     /// Outputs and inputs by name, for the input laws of experiments.
     law_signals: HashMap<String, LawSignal>,
 }
@@ -154,6 +174,7 @@ impl Checker {
         let stmts = &file.statements;
         // model: the first statement, exactly once.
         let mut name = None;
+        let mut model_span = Span::new(0, 0);
         for (i, s) in stmts.iter().enumerate() {
             if let StmtKind::Model(id) = &s.kind {
                 if name.is_some() {
@@ -164,6 +185,7 @@ impl Checker {
                     );
                 } else {
                     name = Some(id.name.clone());
+                    model_span = s.span;
                     if i != 0 {
                         self.err(
                             s.span,
@@ -193,6 +215,11 @@ impl Checker {
                 &s.kind
             {
                 self.declared.push(id.name.clone());
+            }
+            if let StmtKind::Input(id, _) = &s.kind
+                && !self.declared_inputs.contains(&id.name)
+            {
+                self.declared_inputs.push(id.name.clone());
             }
         }
 
@@ -294,6 +321,7 @@ impl Checker {
             inputs: inputs?,
             outputs: outputs?,
             experiments: experiments?,
+            span: model_span,
         })
     }
 

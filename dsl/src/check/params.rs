@@ -76,6 +76,7 @@ impl Checker {
         self.failed = vec![false; n];
         self.param_deps_cache = deps.clone();
         self.param_spans = defs.iter().map(|(id, _)| id.span).collect();
+        self.param_value_spans = defs.iter().map(|(_, e)| e.span).collect();
         // Evaluate in dependency order.
         let order = crate::graph::order(&deps);
         let errors_before = self.diags.errors().count();

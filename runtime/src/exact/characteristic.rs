@@ -229,6 +229,9 @@ pub(super) fn count_poles_below(nd: &Nondimensional, lam: f64) -> usize {
         st[4],
         st[5] - nd.kappa * l4,
     );
+    // Fixed 2×2/3×3 (never empty) of a finite dynamic stiffness: outside the checked
+    // wrapper's cases.
+    #[allow(clippy::disallowed_methods)]
     let negatives = m
         .symmetric_eigenvalues()
         .iter()
@@ -248,6 +251,9 @@ pub(super) fn count_colocated_below(nd: &Nondimensional, lam: f64) -> usize {
     let (x, k, st) = stiffness_near(lam);
     let l4 = x.powi(4);
     let m = nalgebra::Matrix2::new(st[3] - nd.eta * l4, st[4], st[4], st[5] - nd.kappa * l4);
+    // Fixed 2×2/3×3 (never empty) of a finite dynamic stiffness: outside the checked
+    // wrapper's cases.
+    #[allow(clippy::disallowed_methods)]
     let negatives = m
         .symmetric_eigenvalues()
         .iter()

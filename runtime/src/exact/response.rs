@@ -108,6 +108,8 @@ pub(super) fn solve_series(nd: &Nondimensional, sigma: C64) -> Option<Boundary> 
     );
     let rhs = Vector3::new(one, zero, zero);
     let (m, rhs) = equilibrate3(m, rhs);
+    // Fixed size 3×3/4×4; a singular system is None, passed on to the caller.
+    #[allow(clippy::disallowed_methods)]
     let p = m.lu().solve(&rhs)?;
     let out = [
         p[0],
@@ -157,6 +159,8 @@ pub(super) fn solve_exponential(nd: &Nondimensional, sigma: C64) -> Option<Bound
         C64::new(0.0, 0.0),
     );
     let (m, rhs) = equilibrate4(m, rhs);
+    // Fixed size 3×3/4×4; a singular system is None, passed on to the caller.
+    #[allow(clippy::disallowed_methods)]
     let c = m.lu().solve(&rhs)?;
     let mut d0 = C64::new(0.0, 0.0);
     let mut v1 = C64::new(0.0, 0.0);

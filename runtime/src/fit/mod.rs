@@ -107,6 +107,9 @@ pub enum FitError {
     /// The model's linear algebra failed (mass not positive definite, …).
     #[error("linear model: {0}")]
     Linear(#[from] LinearError),
+    /// A checked decomposition refused its input or broke down.
+    #[error(transparent)]
+    Decomposition(#[from] crate::linalg::DecompError),
     /// The matrix exponential of the time fit failed.
     #[error("time response: {0}")]
     Sim(#[from] crate::sim::SimError),
@@ -331,7 +334,7 @@ impl Modal {
         let phi = &modal.shapes;
         let d0 = phi.transpose() * sys.d() * phi;
         let d0 = (&d0 + d0.transpose()) * 0.5;
-        let eig = d0.clone().symmetric_eigen();
+        let eig = crate::linalg::symmetric_eigen("modal damping ΦᵀDΦ", d0.clone())?;
         let top = eig.eigenvalues.amax();
         let keep: Vec<usize> = (0..n)
             .filter(|&i| eig.eigenvalues[i].abs() > DAMPING_RANK_TOL * top && top > 0.0)
@@ -550,8 +553,8 @@ pub(crate) fn uncertainties(e: &[f64], j: &DMatrix<f64>) -> Vec<f64> {
         return vec![f64::NAN; np];
     }
     let scaled = DMatrix::from_fn(np, np, |a, b| jtj[(a, b)] / (d[a] * d[b]));
-    match scaled.try_inverse() {
-        Some(inv) => (0..np)
+    match crate::linalg::inverse("scaled normal matrix JᵀJ", scaled) {
+        Ok(inv) => (0..np)
             .map(|i| {
                 let v = inv[(i, i)];
                 if v > 0.0 {
@@ -561,7 +564,7 @@ pub(crate) fn uncertainties(e: &[f64], j: &DMatrix<f64>) -> Vec<f64> {
                 }
             })
             .collect(),
-        None => vec![f64::NAN; np],
+        Err(_) => vec![f64::NAN; np],
     }
 }
 

@@ -14,7 +14,7 @@
 //! 4. Eigenvalues are read from the 1×1 and 2×2 diagonal blocks with a cancellation-free
 //!    formula, so complex pairs come out *exactly* conjugate.
 
-use nalgebra::{DMatrix, DVector, linalg::Schur};
+use nalgebra::{DMatrix, DVector};
 
 use super::{C64, LinearError, Result, sort_canonical};
 
@@ -133,12 +133,13 @@ fn quasi_triangular_eigenvalues(a: DMatrix<f64>, what: &'static str) -> Result<V
         _ => {}
     }
     let max_iter = schur_max_iter(n);
-    let schur =
-        Schur::try_new(a, f64::EPSILON, max_iter).ok_or(LinearError::DecompositionFailed {
+    let schur = crate::linalg::schur(what, a, max_iter).map_err(super::error::breakdown(
+        LinearError::DecompositionFailed {
             what,
             dim: n,
             max_iter,
-        })?;
+        },
+    ))?;
     let (_, t) = schur.unpack();
     let mut out = Vec::with_capacity(n);
     let mut i = 0;

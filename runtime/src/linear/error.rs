@@ -86,4 +86,18 @@ pub enum LinearError {
     /// Bad frequency grid.
     #[error("invalid frequency grid: {reason}")]
     InvalidGrid { reason: &'static str },
+    /// A checked decomposition refused its input or broke down.
+    #[error(transparent)]
+    Decomposition(#[from] crate::linalg::DecompError),
+}
+
+/// Map a checked decomposition's breakdown (not positive definite, singular, not converged)
+/// to the stage's own error `old`, and pass its input checks (empty, non-finite,
+/// asymmetric) through as [`LinearError::Decomposition`].
+pub(crate) fn breakdown(old: LinearError) -> impl FnOnce(crate::linalg::DecompError) -> LinearError {
+    use crate::linalg::DecompError as E;
+    move |e| match e {
+        E::NotPositiveDefinite { .. } | E::Singular { .. } | E::NoConvergence { .. } => old,
+        other => LinearError::Decomposition(other),
+    }
 }

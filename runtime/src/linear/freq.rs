@@ -32,10 +32,9 @@ pub fn frequency_response(
         C64::new(k[(i, j)] - omega * omega * m[(i, j)], omega * d[(i, j)])
     });
     let rhs = b.map(|x| C64::new(x, 0.0));
-    let x = p
-        .lu()
-        .solve(&rhs)
-        .ok_or(LinearError::SingularFrequency { omega })?;
+    let x = crate::linalg::lu("dynamic stiffness K − ω²M + iωD", p)
+        .and_then(|lu| lu.solve_vector(&rhs))
+        .map_err(|_| LinearError::SingularFrequency { omega })?;
     let g = (0..n).fold(C64::new(0.0, 0.0), |acc, i| {
         acc + C64::new(cq[i], omega * cv[i]) * x[i]
     });

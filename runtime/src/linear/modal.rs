@@ -1,8 +1,11 @@
 //! Undamped modes: the symmetric-definite generalised eigenproblem `K φ = ω² M φ`.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector};
+
+use crate::linalg;
 
 use super::eig::schur_max_iter;
+use super::error::breakdown;
 use super::{LinearError, Result, SecondOrder};
 
 /// Rigid-mode tolerance, per degree of freedom: an eigenvalue `λ = ω²` with
@@ -61,13 +64,13 @@ pub(crate) fn generalized_eigen(
     }
     super::model::check_result_finite("reduced stiffness L⁻¹KL⁻ᵀ", &kt)?;
     let max_iter = schur_max_iter(n);
-    let eig = SymmetricEigen::try_new(kt, f64::EPSILON, max_iter).ok_or(
+    let eig = linalg::symmetric_eigen("reduced stiffness L⁻¹KL⁻ᵀ", kt).map_err(breakdown(
         LinearError::DecompositionFailed {
             what: "symmetric eigen of L⁻¹KL⁻ᵀ",
             dim: n,
-            max_iter,
+            max_iter: linalg::max_iterations(n),
         },
-    )?;
+    ))?;
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let lmax = eig.eigenvalues.amax();
@@ -118,13 +121,13 @@ pub(crate) fn generalized_eigen(
 /// dim null(K): eigenvalues of K itself at most `RIGID_MODE_REL_TOL · n · max|μ|`.
 fn stiffness_null_dimension(k: &DMatrix<f64>, max_iter: usize) -> Result<usize> {
     let n = k.nrows();
-    let eig = SymmetricEigen::try_new(k.clone(), f64::EPSILON, max_iter).ok_or(
+    let eig = linalg::symmetric_eigen("stiffness K", k.clone()).map_err(breakdown(
         LinearError::DecompositionFailed {
             what: "symmetric eigen of K",
             dim: n,
             max_iter,
         },
-    )?;
+    ))?;
     let mmax = eig.eigenvalues.amax();
     let tol = RIGID_MODE_REL_TOL * n as f64 * mmax;
     Ok(eig.eigenvalues.iter().filter(|mu| mu.abs() <= tol).count())
@@ -154,9 +157,11 @@ fn refine_low_modes(
     let p = (suspect + 2).min(n - rigid);
     let sigma = tolerance.max(f64::MIN_POSITIVE);
     let shifted = k + m * sigma;
-    let chol = shifted.cholesky().ok_or(LinearError::Singular {
-        what: "K + σM in the low-mode refinement",
-    })?;
+    let chol = linalg::cholesky("K + σM in the low-mode refinement", shifted).map_err(
+        breakdown(LinearError::Singular {
+            what: "K + σM in the low-mode refinement",
+        }),
+    )?;
     let phi_r = shapes.columns(0, rigid).into_owned();
     let mut x = shapes.columns(rigid, p).into_owned();
     let mut ritz = DVector::zeros(p);
@@ -168,9 +173,11 @@ fn refine_low_modes(
         }
         let a = y.transpose() * k * &y;
         let b = y.transpose() * m * &y;
-        let lb = b.cholesky().ok_or(LinearError::Singular {
-            what: "Ritz basis in the low-mode refinement",
-        })?;
+        let lb = linalg::cholesky("Ritz basis mass in the low-mode refinement", b).map_err(
+            breakdown(LinearError::Singular {
+                what: "Ritz basis in the low-mode refinement",
+            }),
+        )?;
         let l = lb.l();
         let t = l.solve_lower_triangular(&a).ok_or(LinearError::Singular {
             what: "Ritz basis in the low-mode refinement",
@@ -181,13 +188,13 @@ fn refine_low_modes(
                 what: "Ritz basis in the low-mode refinement",
             })?;
         at = (&at + at.transpose()) * 0.5;
-        let e = SymmetricEigen::try_new(at, f64::EPSILON, schur_max_iter(p)).ok_or(
+        let e = linalg::symmetric_eigen("Rayleigh–Ritz eigenproblem", at).map_err(breakdown(
             LinearError::DecompositionFailed {
                 what: "Rayleigh–Ritz eigenproblem",
                 dim: p,
-                max_iter: schur_max_iter(p),
+                max_iter: linalg::max_iterations(p),
             },
-        )?;
+        ))?;
         let mut idx: Vec<usize> = (0..p).collect();
         idx.sort_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]));
         let w = l
@@ -251,7 +258,9 @@ pub(crate) fn refine_eigenvalues(
         }
         let shifted = k - m * lam;
         let rhs = m * shapes.column(i);
-        let Some(x) = shifted.lu().solve(&rhs) else {
+        let Ok(x) = linalg::lu("K − λM in the eigenvalue refinement", shifted)
+            .and_then(|lu| lu.solve_vector(&rhs))
+        else {
             continue;
         };
         let xn = x.amax();

@@ -215,12 +215,12 @@ pub(crate) fn polish_pole(
     let p = DMatrix::<C64>::from_fn(n, n, |i, j| {
         lambda * lambda * m[(i, j)] + lambda * d[(i, j)] + k[(i, j)]
     });
-    let lu = p.lu();
+    let lu = crate::linalg::lu("λ²M + λD + K in the pole polish", p).ok()?;
     // A fixed, generic start vector (no structure shared with mechanical modes).
     let mut x =
         DVector::<C64>::from_fn(n, |i, _| C64::new(1.0 + 0.37 * (i as f64 * 1.3).sin(), 0.0));
     for _ in 0..2 {
-        x = lu.solve(&x)?;
+        x = lu.solve_vector(&x).ok()?;
         let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
         if !(s.is_finite() && s > 0.0) {
             return None;

@@ -188,12 +188,13 @@ impl Quadratic {
 
 /// Two steps of `x ← A⁻¹x / ‖·‖_∞` from `start`; `None` if the LU breaks down.
 fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C64>> {
-    let lu = a.clone().lu();
+    let lu = crate::linalg::lu("zero-check inverse iteration matrix", a.clone()).ok()?;
     let mut x = start.clone();
     for _ in 0..2 {
-        x = match lu.solve(&x) {
-            Some(v) => v,
-            None => {
+        x = match lu.solve_vector(&x) {
+            Ok(v) => v,
+            Err(crate::linalg::DecompError::NonFiniteResult { .. }) => return None,
+            Err(_) => {
                 // Exactly singular at working precision: μ is exact; any null vector works.
                 let mut e = DVector::zeros(x.len());
                 let u = lu.u();
@@ -282,7 +283,7 @@ pub(crate) struct ShiftInvert {
     hq: DMatrix<f64>,
     h: DMatrix<C64>,
     hnorm: f64,
-    lu_t: nalgebra::linalg::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    lu_t: crate::linalg::Lu<f64>,
 }
 
 /// Candidate shifts (scaled units, where the spectrum is spread around |μ| ≈ 1): irrational
@@ -311,8 +312,7 @@ impl ShiftInvert {
                     l[(m + i, m + j)] = -q.a1[(i, j)] - sigma * q.a2[(i, j)];
                 }
             }
-            let lu = l.clone().lu();
-            let u = lu.u();
+            let u = crate::linalg::lu("shifted zero pencil A − σB", l.clone())?.u();
             let (lo, hi) = (0..2 * m).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
                 let v = u[(i, i)].abs();
                 (lo.min(v), hi.max(v))
@@ -335,11 +335,13 @@ impl ShiftInvert {
             bmat[(i, i)] = 1.0;
         }
         bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
-        let c = l.clone().lu().solve(&bmat).ok_or(LinearError::Singular {
-            what: "shifted zero pencil A − σB",
-        })?;
+        let c = crate::linalg::solve("shifted zero pencil A − σB", l.clone(), &bmat).map_err(
+            super::error::breakdown(LinearError::Singular {
+                what: "shifted zero pencil A − σB",
+            }),
+        )?;
         super::model::check_result_finite("shift-and-invert zero matrix", &c)?;
-        let lu_t = l.transpose().lu();
+        let lu_t = crate::linalg::lu("transposed zero pencil (A − σB)ᵀ", l.transpose())?;
         let (hq, h) = c.clone().hessenberg().unpack();
         let hnorm = h.norm();
         let h = h.map(|v| C64::new(v, 0.0));
@@ -401,8 +403,8 @@ impl ShiftInvert {
         let xc = rmul(&self.hq, &xh);
         let uc = rmul(&self.hq, &yh);
         // w = (A − σB)⁻ᴴ u: left eigenvector of the pencil; its lower half is that of Q.
-        let wr = self.lu_t.solve(&uc.map(|z| z.re))?;
-        let wi = self.lu_t.solve(&uc.map(|z| z.im))?;
+        let wr = self.lu_t.solve_vector(&uc.map(|z| z.re)).ok()?;
+        let wi = self.lu_t.solve_vector(&uc.map(|z| z.im)).ok()?;
         let x = DVector::from_fn(m, |i, _| xc[i]);
         let y = DVector::from_fn(m, |i, _| C64::new(wr[m + i], wi[m + i]));
         Some((normalised(x)?, normalised(y)?))

@@ -136,10 +136,7 @@ fn pade13(w: &DMatrix<f64>, id: &DMatrix<f64>) -> Result<DMatrix<f64>> {
 }
 
 fn solve(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    a.clone().lu().solve(b).ok_or(SimError::Singular {
-        what: "Padé denominator q(W)",
-        time: 0.0,
-    })
+    Ok(crate::linalg::solve("Padé denominator q(W)", a.clone(), b)?)
 }
 
 #[cfg(test)]

@@ -37,7 +37,10 @@
 //! (p = 0): the seed's bang-bang is reproduced exactly, to rounding. Elsewhere u is
 //! interpolated at the Chebyshev points of degree [`LinearOptions::degree`] and checked at
 //! the points between them; the piece is halved until the interpolation error is at most
-//! `rtol · max|u|` (per input, the maximum over the run's samples). Since the flow is a
+//! `max(rtol, 64ε) · max|u|`, per input, the maximum over the run of |u| at the samples and
+//! at every interpolation node and check point met so far: an error absolute against the
+//! input's scale, so that a smooth input crossing zero (or whose samples all fall on its
+//! zeros) is followed like any other. Since the flow is a
 //! contraction, the state error is then at most that fraction of the response to the
 //! input's largest value over the run's duration.
 
@@ -112,10 +115,7 @@ impl LinearSim {
         let km = &pt * sys.k() * &phi;
         let dm = &pt * sys.d() * &phi;
         let bm = &pt * sys.b();
-        let chol = mm.clone().cholesky().ok_or(SimError::Singular {
-            what: "modal mass matrix ΦᵀMΦ",
-            time: 0.0,
-        })?;
+        let chol = crate::linalg::cholesky("modal mass matrix ΦᵀMΦ", mm.clone())?;
         let s = DVector::from_fn(n, |i, _| {
             if modal.eigenvalues[i] > 0.0 && km[(i, i)] > 0.0 {
                 (km[(i, i)] / mm[(i, i)]).sqrt()
@@ -447,13 +447,32 @@ impl Stepping<'_> {
         // themselves: a switch there already carries the next piece's value).
         let mut checks = vec![0.5 * nodes[0], 0.5 * (1.0 + nodes[p])];
         checks.extend(nodes.windows(2).map(|w| 0.5 * (w[0] + w[1])));
-        let mut ok = true;
+        // The tolerance is absolute against the input's scale over the run: the largest
+        // |u_j| met so far, at the samples and at every node and check point. The samples
+        // alone can all sit on zeros of a smooth input (sin 2π·500 Hz·t sampled every
+        // 1 ms), which made the scale ~1e-13 and the tolerance unreachable.
+        for (j, v) in values.iter().enumerate() {
+            for x in v {
+                self.scale[j] = self.scale[j].max(x.abs());
+            }
+        }
+        let mut checked = Vec::with_capacity(checks.len());
         for tau in checks {
             let t = a + tau * h;
             self.inputs.eval(t, &mut u);
+            check_inputs(&u, t)?;
             for j in 0..m {
-                let approx = horner(&coeffs[j], tau);
-                if (approx - u[j]).abs() > self.sim.options.rtol * self.scale[j] {
+                self.scale[j] = self.scale[j].max(u[j].abs());
+            }
+            checked.push((tau, u.clone()));
+        }
+        // Not below 64ε relative: the interpolation's own rounding.
+        let rtol = self.sim.options.rtol.max(64.0 * f64::EPSILON);
+        let mut ok = true;
+        for (tau, u) in &checked {
+            for j in 0..m {
+                let approx = horner(&coeffs[j], *tau);
+                if (approx - u[j]).abs() > rtol * self.scale[j] {
                     ok = false;
                 }
             }

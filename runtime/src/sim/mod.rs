@@ -16,8 +16,16 @@ pub mod adapter;
 pub mod experiment;
 pub mod expm;
 pub mod linear;
+// The nonlinear integrator is being rewritten on another branch; its factorisations move to
+// crate::linalg there.
+#[allow(clippy::disallowed_methods)]
 pub mod nonlinear;
 pub mod ode;
+// SDIRK4 factors its iteration matrix with nalgebra's LU directly: it checks finiteness of
+// every stage itself and must not pay for the checked wrapper's copies inside Newton.
+#[allow(clippy::disallowed_methods)]
+pub mod sdirk;
+pub mod singular;
 
 #[cfg(test)]
 mod tests;
@@ -39,6 +47,9 @@ pub enum SimError {
         "the input cannot be followed to the tolerance near t = {time} s (a discontinuity that was not located?)"
     )]
     InputTooRough { time: f64 },
+    /// An input is not finite, or has a pole, near this time ([`singular::check_inputs`]).
+    #[error("input {input} is not finite near t = {time} s (a pole or a value out of range)")]
+    InputPole { input: usize, time: f64 },
     /// An input value is NaN or infinite.
     #[error("input {input} is not finite at t = {time} s")]
     NonFiniteInput { input: usize, time: f64 },
@@ -48,9 +59,21 @@ pub enum SimError {
     /// More events than the limit (a Zeno-like accumulation of stick–slip switches).
     #[error("more than {limit} friction events by t = {time} s")]
     TooManyEvents { time: f64, limit: usize },
+    /// A nonlinear run that stopped before its end: a budget spent or an integrator that
+    /// cannot proceed; says how far it got.
+    #[error("stopped after {steps} steps at t = {time} s of {end} s: {reason}")]
+    Stopped {
+        steps: usize,
+        time: f64,
+        end: f64,
+        reason: String,
+    },
     /// The linear model could not be transformed (its modal analysis failed).
     #[error("linear model: {0}")]
     Linear(#[from] crate::linear::LinearError),
+    /// A checked decomposition refused its input or broke down.
+    #[error(transparent)]
+    Decomposition(#[from] crate::linalg::DecompError),
     /// Sizes of arguments disagree.
     #[error("{what}: expected {expected} values, found {found}")]
     Shape {

@@ -34,6 +34,7 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVector};
 
 use super::ode::{Frozen, Stepper, System, Tolerances, radau5};
+use super::sdirk::{MassForce, sdirk4};
 use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
 
 /// The mechanics of a model, evaluated numerically.
@@ -74,6 +75,18 @@ pub enum Contact {
     Slip(f64),
 }
 
+/// Which stiff integrator a nonlinear run uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Our SDIRK4 on the second-order structure ([`super::sdirk`]): Newton at size n,
+    /// nalgebra LU reused while the step size holds (the default).
+    #[default]
+    Sdirk4,
+    /// The `differential-equations` crate's Radau5 on the generic 2n system (kept to
+    /// compare against; its tolerance is RADAU5's global convention).
+    Radau5,
+}
+
 /// Settings of a nonlinear run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NonlinearOptions {
@@ -83,6 +96,13 @@ pub struct NonlinearOptions {
     pub checks: usize,
     /// Most friction events in a run (default 100 000).
     pub max_events: usize,
+    /// Step budget: accepted plus rejected steps of the whole run (default 2 000 000); the
+    /// run stops with [`SimError::Stopped`] when it is spent.
+    pub max_steps: usize,
+    /// Wall-time budget of the run (default 60 s; `None`: unbounded).
+    pub max_wall: Option<std::time::Duration>,
+    /// The integrator (default [`Integrator::Sdirk4`]).
+    pub integrator: Integrator,
 }
 
 impl Default for NonlinearOptions {
@@ -91,6 +111,9 @@ impl Default for NonlinearOptions {
             tol: Tolerances::default(),
             checks: 4,
             max_events: 100_000,
+            max_steps: 2_000_000,
+            max_wall: Some(std::time::Duration::from_secs(60)),
+            integrator: Integrator::Sdirk4,
         }
     }
 }
@@ -241,9 +264,14 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// Full coordinates of a reduced state.
     fn expand(&self, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
         let nf = self.nf();
+        self.expand_qv(&y[..nf], &y[nf..], q, qd);
+    }
+
+    /// Full coordinates of reduced positions and rates.
+    fn expand_qv(&self, yq: &[f64], yv: &[f64], q: &mut [f64], qd: &mut [f64]) {
         for (j, &c) in self.free.iter().enumerate() {
-            q[c] = y[j];
-            qd[c] = y[nf + j];
+            q[c] = yq[j];
+            qd[c] = yv[j];
         }
         for (k, &p) in self.piv.iter().enumerate() {
             let mut dq = 0.0;
@@ -251,12 +279,82 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             for (j, &c) in self.free.iter().enumerate() {
                 let rkj = self.r[(k, j)];
                 if rkj != 0.0 {
-                    dq += rkj * (y[j] - self.anchor[c]);
-                    v += rkj * y[nf + j];
+                    dq += rkj * (yq[j] - self.anchor[c]);
+                    v += rkj * yv[j];
                 }
             }
             q[p] = self.anchor[p] + dq;
             qd[p] = v;
+        }
+    }
+
+    /// The full forces (with the slipping elements' friction) at `(t, s.q, s.q̇)` into `s.f`,
+    /// and the full mass matrix into `s.m` if asked.
+    fn load(&self, t: f64, s: &mut Scratch, with_mass: bool) {
+        let n = s.q.len();
+        let tc = t.clamp(self.window.0, self.window.1);
+        if self.inputs.reads_outputs() {
+            self.mech.output(&s.q, &s.qd, &mut s.y);
+            self.inputs.eval_closed(tc, &s.y, &mut s.u);
+        } else {
+            self.inputs.eval(tc, &mut s.u);
+        }
+        self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
+        for c in 0..n {
+            s.f[c] += self.slip[c];
+        }
+        if with_mass {
+            self.mech.mass(&s.q, &mut s.m);
+        }
+    }
+
+    /// Nᵀ f of the full forces in `s.f`.
+    fn project_force(&self, s: &Scratch, fr: &mut [f64]) {
+        for (i, &ci) in self.free.iter().enumerate() {
+            let mut v = s.f[ci];
+            for (k, &p) in self.piv.iter().enumerate() {
+                let rki = self.r[(k, i)];
+                if rki != 0.0 {
+                    v += rki * s.f[p];
+                }
+            }
+            fr[i] = v;
+        }
+    }
+
+    /// Nᵀ M N of the full mass matrix in `s.m`.
+    fn project_mass(&self, s: &Scratch, mr: &mut DMatrix<f64>) {
+        if self.stuck.is_empty() {
+            mr.copy_from(&s.m);
+            return;
+        }
+        let n = s.q.len();
+        let nf = self.nf();
+        let mut mn = DMatrix::zeros(n, nf);
+        for (j, &c) in self.free.iter().enumerate() {
+            for i in 0..n {
+                let mut v = s.m[(i, c)];
+                for (k, &p) in self.piv.iter().enumerate() {
+                    let rkj = self.r[(k, j)];
+                    if rkj != 0.0 {
+                        v += s.m[(i, p)] * rkj;
+                    }
+                }
+                mn[(i, j)] = v;
+            }
+        }
+        for (i, &ci) in self.free.iter().enumerate() {
+            for j in 0..nf {
+                mr[(i, j)] = mn[(ci, j)];
+            }
+            for (k, &p) in self.piv.iter().enumerate() {
+                let rki = self.r[(k, i)];
+                if rki != 0.0 {
+                    for j in 0..nf {
+                        mr[(i, j)] += rki * mn[(p, j)];
+                    }
+                }
+            }
         }
     }
 
@@ -435,6 +533,36 @@ impl<M: Mechanics> System for Reduced<'_, M> {
     }
 }
 
+impl<M: Mechanics> MassForce for Reduced<'_, M> {
+    fn dof(&self) -> usize {
+        self.nf()
+    }
+    fn mass_force(
+        &self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        m: &mut DMatrix<f64>,
+        f: &mut [f64],
+    ) -> bool {
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand_qv(q, v, &mut s.q, &mut s.qd);
+        self.load(t, s, true);
+        self.project_force(s, f);
+        self.project_mass(s, m);
+        f.iter().all(|x| x.is_finite()) && m.iter().all(|x| x.is_finite())
+    }
+    fn force(&self, t: f64, q: &[f64], v: &[f64], f: &mut [f64]) -> bool {
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand_qv(q, v, &mut s.q, &mut s.qd);
+        self.load(t, s, false);
+        self.project_force(s, f);
+        f.iter().all(|x| x.is_finite())
+    }
+}
+
 /// Relative slack on a friction level when an element that reached it is released.
 const LIMIT_REL: f64 = 1e-10;
 
@@ -508,7 +636,36 @@ fn decide<M: Mechanics>(
     })
 }
 
+/// The integrator chosen by the options, from `(t0, y0)` towards `t_end`.
+fn start<'a, M: Mechanics>(
+    red: &'a Reduced<'a, M>,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    options: &NonlinearOptions,
+    h0: f64,
+) -> Result<Box<dyn Stepper + 'a>> {
+    Ok(match options.integrator {
+        Integrator::Sdirk4 => Box::new(sdirk4(red, t0, y0, t_end, options.tol, h0)?),
+        Integrator::Radau5 => radau5(red, t0, y0, t_end, options.tol, h0)?,
+    })
+}
+
+/// How far a run got, for the message of a run that stops.
+#[derive(Clone, Copy, Debug, Default)]
+struct Track {
+    /// Accepted and rejected steps so far.
+    steps: usize,
+    /// Time reached.
+    t: f64,
+}
+
 /// Run the nonlinear model from `(q0, q̇0)` at t = 0 over the grid.
+///
+/// The run is bounded by [`NonlinearOptions::max_steps`] and [`NonlinearOptions::max_wall`];
+/// when a budget is spent, or the integrator cannot proceed (the step size falls to
+/// rounding, the state stops being finite), it stops with [`SimError::Stopped`], which says
+/// after how many steps, at which time of the run's end, and why.
 #[allow(clippy::too_many_arguments)]
 pub fn run<M: Mechanics>(
     mech: &M,
@@ -519,8 +676,49 @@ pub fn run<M: Mechanics>(
     grid: Grid,
     options: NonlinearOptions,
     progress: Progress<'_>,
-    mut observe: Option<Observer<'_>>,
+    observe: Option<Observer<'_>>,
 ) -> Result<Record> {
+    let mut track = Track::default();
+    let end = grid.time(grid.count.max(1) - 1);
+    let stopped = |track: &Track, time: f64, reason: String| SimError::Stopped {
+        steps: track.steps,
+        time,
+        end,
+        reason,
+    };
+    match run_inner(
+        mech, dry, inputs, q0, qd0, grid, options, progress, observe, &mut track,
+    ) {
+        Ok(r) => Ok(r),
+        Err(SimError::StepSizeTooSmall { time }) => Err(stopped(
+            &track,
+            time,
+            "the step size became too small (the integrator cannot proceed)".into(),
+        )),
+        Err(SimError::NonFiniteState { time }) => Err(stopped(
+            &track,
+            time,
+            "the state is no longer finite".into(),
+        )),
+        Err(SimError::IntegratorFailed { time, reason }) => Err(stopped(&track, time, reason)),
+        Err(e) => Err(e),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_inner<M: Mechanics>(
+    mech: &M,
+    dry: &[Dry],
+    inputs: &dyn Inputs,
+    q0: &[f64],
+    qd0: &[f64],
+    grid: Grid,
+    options: NonlinearOptions,
+    progress: Progress<'_>,
+    mut observe: Option<Observer<'_>>,
+    track: &mut Track,
+) -> Result<Record> {
+    let started = std::time::Instant::now();
     let n = mech.dof();
     for (what, v) in [("initial q", q0), ("initial q̇", qd0)] {
         if v.len() != n {
@@ -625,7 +823,7 @@ pub fn run<M: Mechanics>(
             let mut stepper: Box<dyn Stepper + '_> = if red.nf() == 0 {
                 Box::new(Frozen::new(t, 0.25 * grid.dt.min(sb - sa)))
             } else {
-                radau5(&red, t, &y0, sb, options.tol, h_hint)?
+                start(&red, t, &y0, sb, &options, h_hint)?
             };
             let g0 = red
                 .events(t, &y0)
@@ -655,6 +853,33 @@ pub fn run<M: Mechanics>(
                     Some(ts) if ts < sb && !near(ts, sb) => ts,
                     _ => sb,
                 };
+                let (a, b, _) = stepper.counts();
+                track.steps = rec.stats.steps + rec.stats.rejected + a + b;
+                track.t = stepper.t();
+                if track.steps >= options.max_steps {
+                    return Err(SimError::Stopped {
+                        steps: track.steps,
+                        time: track.t,
+                        end,
+                        reason: format!(
+                            "the step budget of {} steps is spent (NonlinearOptions::max_steps)",
+                            options.max_steps
+                        ),
+                    });
+                }
+                if let Some(wall) = options.max_wall
+                    && started.elapsed() > wall
+                {
+                    return Err(SimError::Stopped {
+                        steps: track.steps,
+                        time: track.t,
+                        end,
+                        reason: format!(
+                            "the wall-time budget of {} s is spent (NonlinearOptions::max_wall)",
+                            wall.as_secs_f64()
+                        ),
+                    });
+                }
                 stepper.step(target)?;
                 let (tp, tn) = (stepper.t_prev(), stepper.t());
                 // Event search over the checkpoints of this step.
@@ -701,7 +926,7 @@ pub fn run<M: Mechanics>(
                         yb = if red.nf() == 0 {
                             Vec::new()
                         } else {
-                            let mut again = radau5(&red, tp, &y_start, te, options.tol, te - tp)?;
+                            let mut again = start(&red, tp, &y_start, te, &options, te - tp)?;
                             while !(again.t() >= te || near(again.t(), te)) {
                                 again.step(te)?;
                             }

@@ -1,0 +1,145 @@
+//! Simulation stage, input poles: before a run, every open-loop input is scanned over the
+//! run for values that are not finite and for poles, located the way switch times are
+//! (scan, then bisection down to adjacent floats), so that a law such as 1/(t − 1),
+//! log(t) or tan(2πt) fails with the time of its singularity instead of writing ∞ or being
+//! integrated straight through it.
+//!
+//! **What is found.** (1) A NaN or ±∞ at a sample time or a scan point. (2) A sign change
+//! between scan points that bisection narrows to two adjacent floats where |u| is still
+//! larger than [`POLE_FACTOR`] times the input's typical size (the median of |u| over the
+//! scan): at a zero crossing of a continuous law the bracketing values are ~ε·|u′|·t, at a
+//! jump (a switch) they are the two sides of the jump, at an odd pole they grow like 1/ε.
+//! Not found: an even pole (1/(t − c)²) that lies strictly between scan points and the
+//! samples — its values stay finite and of one sign there.
+
+use super::{Inputs, SimError};
+
+/// Scan steps over a run (the same density as the switch scan of generated code).
+pub const SCAN: usize = 1 << 14;
+
+/// Ratio of |u| at a bisected sign change to the input's median size above which the
+/// sign change is a pole (the values on either side of a zero crossing or a jump are not
+/// larger than the law itself; near a pole they reach ~1/ε ≈ 4.5e15 times its size).
+pub const POLE_FACTOR: f64 = 1e8;
+
+/// The first input that is not finite, or has a pole, on `[t0, t1]`, looking at the scan
+/// points and at `samples` (the run's sample times): `Err(SimError::InputPole)` with that
+/// input's index and the time. Feedback laws (which read the outputs) are not scanned.
+pub fn check_inputs(inputs: &dyn Inputs, t0: f64, t1: f64, samples: &[f64]) -> Result<(), SimError> {
+    let m = inputs.count();
+    if m == 0 || inputs.reads_outputs() || !(t1 >= t0) {
+        return Ok(());
+    }
+    let mut times: Vec<f64> = (0..=SCAN)
+        .map(|i| t0 + (t1 - t0) * (i as f64 / SCAN as f64))
+        .chain(samples.iter().copied().filter(|t| *t >= t0 && *t <= t1))
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let mut values = vec![Vec::with_capacity(times.len()); m];
+    let mut u = vec![0.0; m];
+    for &t in &times {
+        inputs.eval(t, &mut u);
+        for j in 0..m {
+            if !u[j].is_finite() {
+                return Err(SimError::InputPole { input: j, time: t });
+            }
+            values[j].push(u[j]);
+        }
+    }
+    for (j, v) in values.iter().enumerate() {
+        let mut mags: Vec<f64> = v.iter().map(|x| x.abs()).collect();
+        mags.sort_by(f64::total_cmp);
+        let typical = mags[mags.len() / 2];
+        for i in 1..times.len() {
+            let (a, b) = (v[i - 1], v[i]);
+            if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
+                let (ta, tb) = bisect(inputs, j, times[i - 1], times[i], &mut u);
+                inputs.eval(ta, &mut u);
+                let ua = u[j];
+                inputs.eval(tb, &mut u);
+                let ub = u[j];
+                let near = ua.abs().min(ub.abs());
+                if !(ua.is_finite() && ub.is_finite()) || near > POLE_FACTOR * typical.max(f64::MIN_POSITIVE) {
+                    return Err(SimError::InputPole { input: j, time: tb });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Narrow a sign change of input `j` on (a, b) to two adjacent floats (or a non-finite
+/// value, which ends the search at its time).
+fn bisect(inputs: &dyn Inputs, j: usize, mut a: f64, mut b: f64, u: &mut [f64]) -> (f64, f64) {
+    inputs.eval(a, u);
+    let positive = u[j] > 0.0;
+    loop {
+        let mid = 0.5 * (a + b);
+        if mid <= a || mid >= b {
+            return (a, b);
+        }
+        inputs.eval(mid, u);
+        if !u[j].is_finite() {
+            return (mid, mid);
+        }
+        if (u[j] > 0.0) == positive && u[j] != 0.0 {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Law(fn(f64) -> f64);
+
+    impl Inputs for Law {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&self, t: f64, out: &mut [f64]) {
+            out[0] = (self.0)(t);
+        }
+        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
+            Vec::new()
+        }
+        fn constant_near(&self, _: f64) -> bool {
+            false
+        }
+    }
+
+    fn pole_time(f: fn(f64) -> f64) -> Option<f64> {
+        match check_inputs(&Law(f), 0.0, 2.0, &[0.0, 1.0, 2.0]) {
+            Ok(()) => None,
+            Err(SimError::InputPole { time, .. }) => Some(time),
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn poles_are_located() {
+        // 1/(t − 1): ∞ at the sample t = 1.
+        assert_eq!(pole_time(|t| 1.0 / (t - 1.0)), Some(1.0));
+        // log t and t⁻²: −∞ and ∞ at t = 0.
+        assert_eq!(pole_time(f64::ln), Some(0.0));
+        assert_eq!(pole_time(|t| t.powi(-2)), Some(0.0));
+        // tan(2πt): finite everywhere in floating point, odd poles at 0.25, 0.75, … .
+        let t = pole_time(|t| (std::f64::consts::PI * t / 0.5).tan()).expect("pole of tan");
+        assert!((t - 0.25).abs() < 1e-12, "{t}");
+        // 1/(t − 1/3): between scan points, found by bisection.
+        let t = pole_time(|t| 1.0 / (t - 1.0 / 3.0)).expect("pole");
+        assert!((t - 1.0 / 3.0).abs() < 1e-15, "{t}");
+    }
+
+    #[test]
+    fn zero_crossings_and_jumps_are_not_poles() {
+        assert_eq!(pole_time(|t| (2.0 * std::f64::consts::PI * 500.0 * t).sin()), None);
+        assert_eq!(pole_time(|t| if t < 0.3 { 8.0 } else { -8.0 }), None);
+        assert_eq!(pole_time(|t| t - 1.0 / 3.0), None);
+        assert_eq!(pole_time(|t| 1e-300 * (t - 0.7)), None);
+    }
+}
