@@ -405,14 +405,16 @@ pub fn findings(c: &Comparison) -> Vec<String> {
 /// The seed's exact free frequencies (chapter II, its bisection to eight digits), rad/s.
 const SEED_EXACT: [f64; 3] = [17.50942188, 51.67329338, 148.36715];
 
-/// Whether the compared arm is the seed's (its exact frequencies, to the seed's digits): only
-/// then does the seed's chapter V figure belong beside the rows.
+/// Whether the compared arm is the seed's: its exact pole frequencies within 1e-5 of the
+/// seed's undamped ones (the hub's viscous damping moves them by under 2e-6; any other
+/// geometry or payload moves ω1 by far more). Only then does the seed's chapter V figure
+/// belong beside the rows.
 pub fn is_seed_arm(c: &Comparison) -> bool {
     c.exact_frequencies.len() >= SEED_EXACT.len()
         && SEED_EXACT
             .iter()
             .zip(&c.exact_frequencies)
-            .all(|(s, w)| rel(*w, *s).abs() < 1e-6)
+            .all(|(s, w)| rel(*w, *s).abs() < 1e-5)
 }
 
 /// One labelled frequency response: the method (or `exact`) and its values.

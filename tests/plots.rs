@@ -69,6 +69,12 @@ const UNITS: &[&str] = &[
 
 /// The checks every figure passes; returns its y-axis labels.
 fn check(svg: &str, what: &str) -> Vec<String> {
+    check_kind(svg, what, true)
+}
+
+/// [`check`], for a figure of curves (`curves`: its paths are checked for sub-pixel
+/// coordinates) or of markers only (a pole–zero map: a handful of symbols).
+fn check_kind(svg: &str, what: &str, curves: bool) -> Vec<String> {
     assert!(svg.starts_with("<svg"), "{what}");
     assert!(
         svg.contains("font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\""),
@@ -92,7 +98,10 @@ fn check(svg: &str, what: &str) -> Vec<String> {
         .filter_map(|n| n.split(|c: char| !(c.is_ascii_digit() || c == '.')).next())
         .filter(|n| n.contains('.') && !n.ends_with(".00"))
         .count();
-    assert!(frac > 20, "{what}: {frac} fractional coordinates");
+    assert!(
+        !curves || frac > 20,
+        "{what}: {frac} fractional coordinates"
+    );
     // The legend begins right of every plotting area's frame.
     let frame_right = svg
         .match_indices("fill=\"none\" stroke=\"#333333\"")
@@ -130,11 +139,12 @@ fn analyze_bode_and_pole_zero_maps() {
     for pair in ["torque_rotor", "torque_load_angle"] {
         let y = check(&read(&d, &format!("bode_{pair}.svg")), pair);
         assert_eq!(y[1], "phase ∠G (deg)");
-        check(&read(&d, &format!("pz_{pair}.svg")), pair);
+        check_kind(&read(&d, &format!("pz_{pair}.svg")), pair, false);
     }
     // torque → load_angle has three right-half-plane zeros (the seed's non-minimum-phase
     // tip): marked with their own symbol and legend entry; torque → rotor has none.
-    let nmp = "right half-plane (non-minimum phase)";
+    // (The legend wraps the label after "half-plane".)
+    let nmp = "(non-minimum phase)";
     assert!(read(&d, "bode_torque_load_angle.svg").contains(nmp));
     assert!(read(&d, "pz_torque_load_angle.svg").contains(nmp));
     assert!(!read(&d, "bode_torque_rotor.svg").contains(nmp));

@@ -311,8 +311,9 @@ mod tests {
             &[[-1.0, 3.0]],
             &[[2.0, 0.0], [-2.0, 0.0]],
         )
-        .unwrap_or_default();
-        assert!(s.contains("right half-plane (non-minimum phase)"));
+        .expect("bode svg");
+        // The legend wraps long labels over lines: both halves are there.
+        assert!(s.contains("zeros |z|, right half-plane") && s.contains("(non-minimum phase)"));
         assert!(s.contains("<rect x=") && s.contains("fill-opacity"));
     }
 }
