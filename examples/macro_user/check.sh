@@ -18,7 +18,9 @@ grep -q -- "seed_ritz (5 DOF): lowest flexible pole" <<<"$out" || { echo "FAIL: 
 # law as a Rust closure (integrated at rtol 1e-10) matches the same law in a .flex
 # experiment (propagated exactly as a closed-loop linear system) to 1e-5 of each peak.
 tmpcsv="$(mktemp -d)"
-flexdyn=(cargo run --quiet --manifest-path "$here/../../Cargo.toml" --bin flexdyn --)
+# The workspace's own target and test profile: `cargo test` (run before this script in
+# .ci/run) built the binary there, so this builds nothing more.
+flexdyn=(env CARGO_TARGET_DIR="$here/../../target" cargo run --quiet --profile test --manifest-path "$here/../../Cargo.toml" --bin flexdyn --)
 cargo run --quiet -- simulate >"$tmpcsv/generated.csv"
 "${flexdyn[@]}" simulate ../seed_arm.flex --csv "$tmpcsv/cli.csv" 2>/dev/null
 cargo run --quiet -- pd >"$tmpcsv/pd_rust.csv"
