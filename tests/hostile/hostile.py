@@ -777,12 +777,20 @@ def output_problems(case: Case, stdout: bytes | None, scratch: Path) -> tuple[li
             except ValueError as e:
                 partial.append(f"stdout is not JSON: {e}")
         else:
-            m = NONFINITE.search(stdout)
+            text = stdout
+            if case.argv[:1] == ["codegen"]:
+                # Generated Rust: its comments may say "NaN"; its numbers may not.
+                text = re.sub(rb"//[^\n]*", b"", stdout)
+            m = NONFINITE.search(text)
             if m:
                 line = stdout[:m.start()].count(b"\n") + 1
                 nonfinite.append(f"stdout line {line}: {m.group(0).decode()}")
     for out in case.outputs:
         p = scratch / out
+        if p.is_symlink() and os.readlink(p).startswith("/proc/self/"):
+            # Read from here, the link would name this harness's own descriptor, not the
+            # run's: what the run wrote through it is in its standard output, checked above.
+            continue
         files = [p] if p.is_file() else sorted(p.rglob("*")) if p.is_dir() else []
         for f in files:
             if not f.is_file():
