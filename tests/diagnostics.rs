@@ -171,3 +171,126 @@ fn missing_file_and_bad_arguments_exit_2() {
         .expect("run flexdyn");
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `flexdyn check` of a file written to a fresh scratch folder: exit code, stdout, stderr.
+fn check_text(name: &str, bytes: &[u8]) -> (Option<i32>, String, String) {
+    let dir = std::env::temp_dir().join(format!("flexdyn-diag-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).expect("write model");
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .arg("check")
+        .arg(&path)
+        .output()
+        .expect("run flexdyn");
+    let _ = std::fs::remove_dir_all(&dir);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn nine_mistakes_are_all_reported_by_one_check() {
+    let src =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad/nine_mistakes.flex"))
+            .expect("fixture");
+    let (code, out, err) = check_text("nine.flex", &src);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(out.is_empty());
+    assert!(err.contains("nine.flex: 9 errors found"), "{err}");
+    // Each numbered comment is the line of one located error, with a caret.
+    let text = String::from_utf8_lossy(&src);
+    for (i, line) in text.lines().enumerate() {
+        if let Some((_, c)) = line.split_once("# ")
+            && c.starts_with(char::is_numeric)
+        {
+            assert!(
+                err.contains(&format!("nine.flex:{}:", i + 1)),
+                "line {}: {err}",
+                i + 1
+            );
+        }
+    }
+    assert_eq!(carets_under_columns(&err), Ok(9), "{err}");
+}
+
+#[test]
+fn a_byte_order_mark_and_control_characters_are_handled_end_to_end() {
+    // Every example still checks clean with a byte-order mark in front (issue 11, item 9).
+    let seed = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/seed_arm.flex"))
+        .expect("seed_arm.flex");
+    let (code, out, err) = check_text("bom.flex", &[b"\xef\xbb\xbf".as_slice(), &seed].concat());
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("degrees of freedom"), "{out}");
+
+    // Raw escape sequences from the file never reach the terminal (item 13), and the
+    // offending character has a caret under its escaped form.
+    let (code, _, err) = check_text(
+        "esc.flex",
+        "model m\nparam mc = 6.1 \u{1b}]0;title\u{7}\u{1b}[2J [kg]\n".as_bytes(),
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(!err.chars().any(|c| c.is_control() && c != '\n'), "{err:?}");
+    assert!(err.contains("esc.flex:2:16"), "{err}");
+    // The first diagnostic's caret is under the escaped ESC (columns after it shift in the
+    // quoted text, so the column check of `carets_under_columns` does not apply).
+    let lines: Vec<&str> = err.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with("2 | "))
+        .expect("quoted line");
+    let caret = lines[at + 1].find('^').expect("caret");
+    assert_eq!(lines[at].get(caret..caret + 6), Some("\\u{1b}"), "{err}");
+    // A NUL gets a caret too.
+    let (code, _, err) = check_text("nul.flex", b"model m\nparam a = 1 \0\n");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("\\u{0}") && !err.contains('\0'), "{err:?}");
+    assert!(carets_under_columns(&err).is_ok(), "{err}");
+}
+
+#[test]
+fn many_errors_are_capped_and_counted_end_to_end() {
+    // 5,000 lines of garbage (issue 11, item 10): 50 shown, the rest counted, exit 2.
+    let src = format!("model m\n{}", "@@ garbage line\n".repeat(5_000));
+    let (code, _, err) = check_text("garbage.flex", src.as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("… and 4950 more errors (only the first 50 are shown)"),
+        "{err}"
+    );
+    assert!(
+        err.ends_with("garbage.flex: 5000 errors found\n"),
+        "{}",
+        &err[err.len() - 200..]
+    );
+    assert!(err.len() < 50 * 400, "{} bytes", err.len());
+}
+
+#[test]
+fn a_chain_of_60000_parameters_checks_end_to_end() {
+    // Issue 11, item 1: each parameter defined by the next, 60,000 deep, on the binary's
+    // main thread: resolved without recursion, and closed into a cycle, one short error.
+    let n = 60_000;
+    let mut src = String::from("model m\n");
+    for i in 1..n {
+        src.push_str(&format!("param c{i} = c{}\n", i + 1));
+    }
+    let arm = "link blade { length = c1; mass = 1 [kg]; EI = 1 [N*m^2]; discretize = lumped(joints = 2) }\n\
+               actuator motor { inertia = 1 [kg*m^2] }\nchain = ground, motor, blade\n";
+    let open = format!("{src}param c{n} = 2 [m]\n{arm}");
+    let (code, out, err) = check_text("chain.flex", open.as_bytes());
+    assert_eq!(code, Some(0), "{}", &err[..err.len().min(2000)]);
+    assert!(out.contains("degrees of freedom"), "{out}");
+    let closed = format!("{src}param c{n} = c1\n{arm}");
+    let (code, _, err) = check_text("cycle.flex", closed.as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("(60000 parameters)"),
+        "{}",
+        &err[..err.len().min(2000)]
+    );
+    assert!(err.contains("cycle.flex:2:7"), "{err}");
+    assert!(err.len() < 2_000, "{} bytes", err.len());
+}

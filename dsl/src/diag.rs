@@ -6,8 +6,8 @@ mod excerpt;
 pub use crate::ast::Span;
 use codespan_reporting::diagnostic::{Diagnostic as Report, Label};
 use codespan_reporting::term::{self, Chars, Config};
-pub use excerpt::{MAX_SHOWN_CHARS, escape};
 use excerpt::{Excerpt, LineTable};
+pub use excerpt::{MAX_SHOWN_CHARS, escape};
 use std::fmt;
 use std::sync::OnceLock;
 
@@ -249,7 +249,12 @@ impl SourceFile {
         }
         .with_message(escape(&d.message))
         .with_labels(labels)
-        .with_notes(d.help.iter().map(|h| format!("help: {}", escape(h))).collect());
+        .with_notes(
+            d.help
+                .iter()
+                .map(|h| format!("help: {}", escape(h)))
+                .collect(),
+        );
         let config = Config {
             chars: Chars::ascii(),
             ..Config::default()
@@ -282,7 +287,8 @@ impl SourceFile {
                 rest.iter().filter(|d| d.is_error()).count(),
                 rest.iter().filter(|d| !d.is_error()).count(),
             );
-            let count = |n: usize, what: &str| format!("{n} more {what}{}", if n == 1 { "" } else { "s" });
+            let count =
+                |n: usize, what: &str| format!("{n} more {what}{}", if n == 1 { "" } else { "s" });
             let what = match (e, w) {
                 (0, w) => count(w, "warning"),
                 (e, 0) => count(e, "error"),
@@ -324,15 +330,23 @@ impl fmt::Display for Diagnostic {
     }
 }
 
-/// "did you mean `x`?" for a misspelt name: the closest candidate within edit distance 2.
+/// "did you mean `x`?" for a misspelt name: the closest candidate, if it is close — at most
+/// two edits, and at most one edit per three characters of the longer word (so `lenght` is
+/// `length`, but `rpm` is not `rad`: two of three letters differ).
 pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<String> {
+    let n = name.chars().count();
     candidates
         .into_iter()
+        // Lengths two apart are two edits apart: skip the distance (many candidates).
+        .filter(|c| c.chars().count().abs_diff(n) <= 2)
         .map(|c| (edit_distance(name, c), c))
-        .filter(|(d, c)| *d <= 2 && *d < c.len().max(2))
+        .filter(|&(d, c)| {
+            let longer = name.chars().count().max(c.chars().count());
+            d <= 2 && 3 * d <= longer + 1 && d < c.chars().count().max(2)
+        })
         .min()
         .map(|(_, c)| format!("did you mean `{c}`?"))
 }
@@ -371,5 +385,16 @@ mod tests {
             Some("did you mean `length`?")
         );
         assert_eq!(did_you_mean("zzz", ["length", "mass"]), None);
+        // Two of three letters differ: not a misspelling.
+        assert_eq!(did_you_mean("rpm", ["rad", "m", "s"]), None);
+        assert_eq!(did_you_mean("q", ["u", "v"]), None);
+        assert_eq!(
+            did_you_mean("kgg", ["kg", "g"]).as_deref(),
+            Some("did you mean `kg`?")
+        );
+        assert_eq!(
+            did_you_mean("EJ", ["EI"]).as_deref(),
+            Some("did you mean `EI`?")
+        );
     }
 }

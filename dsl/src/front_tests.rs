@@ -50,8 +50,14 @@ fn a_chain_of_60000_parameters_resolves_without_recursion() {
         src.push_str(&format!("param c{i} = c{}\n", i + 1));
     }
     src.push_str(&format!("param c{n} = c1\n"));
+    src.push_str(ARM);
     let e = on_small_stack(move || errors("cycle.flex", &src).render());
-    assert!(e.contains("depend on each other in a cycle: c1 → c2 → "), "{e}");
+    assert!(
+        e.contains("depend on each other in a cycle: c1 → c2 → c3 → c4 → c5 → c6 → c7 → … → c60000 → c1 (60000 parameters)\n"),
+        "{}", &e[..e.len().min(2000)]
+    );
+    // The rendering names and points at a few members, not 60,000.
+    assert!(e.len() < 2_000, "{} bytes", e.len());
     assert!(e.contains("1 error found"), "{}", &e[e.len() - 200..]);
 }
 
@@ -62,8 +68,14 @@ fn nesting_past_the_bounds_is_a_located_error_that_states_the_limit() {
             format!("{}1{}", "(".repeat(100_000), ")".repeat(100_000)),
             "brackets nested more than 32 deep",
         ),
-        (vec!["b"; 100_000].join("+"), "more than 256 operators in a row"),
-        (vec!["b"; 100_000].join("^"), "more than 256 `^` in one statement"),
+        (
+            vec!["b"; 100_000].join("+"),
+            "more than 256 operators in a row",
+        ),
+        (
+            vec!["b"; 100_000].join("^"),
+            "more than 256 `^` in one statement",
+        ),
         (
             format!("{}0", "if b > 0 then 1 else ".repeat(100_000)),
             "more than 256 `if` in one statement",
@@ -72,13 +84,24 @@ fn nesting_past_the_bounds_is_a_located_error_that_states_the_limit() {
             format!("{}0", "if b > 0 then 1 else ".repeat(300)),
             "more than 256 `if` in one statement",
         ),
-        (format!("{}b", "-".repeat(100_000)), "more than 256 prefix operators"),
+        (
+            format!("{}b", "-".repeat(100_000)),
+            "more than 256 prefix operators",
+        ),
     ];
     for (expr, want) in cases {
         let src = format!("model m\nparam b = 1\nparam a = {expr}\n");
         let text = on_small_stack(move || errors("deep.flex", &src).render());
-        assert!(text.contains(want), "{want}: {}", &text[..text.len().min(600)]);
-        assert!(text.contains("--> deep.flex:3:"), "{}", &text[..600.min(text.len())]);
+        assert!(
+            text.contains(want),
+            "{want}: {}",
+            &text[..text.len().min(600)]
+        );
+        assert!(
+            text.contains("--> deep.flex:3:"),
+            "{}",
+            &text[..600.min(text.len())]
+        );
         // The quoted line is cut to a window, not echoed 100,000 characters long.
         assert!(text.len() < 2_000, "{} bytes", text.len());
     }
@@ -100,7 +123,9 @@ fn a_byte_order_mark_is_skipped_and_columns_stay_right() {
     assert!(text.contains("--> bom.flex:2:14"), "{text}");
     assert!(!text.contains('\u{feff}'), "{text}");
     let bytes = [b"\xef\xbb\xbf".as_slice(), b"model m\n\xff\n"].concat();
-    let e = crate::load_bytes("bom.flex", &bytes).err().map(|e| e.render());
+    let e = crate::load_bytes("bom.flex", &bytes)
+        .err()
+        .map(|e| e.render());
     assert!(e.is_some_and(|t| t.contains("bom.flex:2:1")));
 }
 
@@ -110,9 +135,18 @@ fn garbage_renders_at_most_fifty_diagnostics_and_counts_the_rest() {
     let e = errors("garbage.flex", &src);
     assert_eq!(e.diagnostics.len(), 20_000);
     let text = e.render();
-    assert_eq!(text.matches("\nerror").count() + 1, 51, "50 shown and the count");
-    assert!(text.contains("… and 19950 more errors (only the first 50 are shown)"), "{text}");
-    assert!(text.ends_with("garbage.flex: 20000 errors found\n"), "{}", &text[text.len() - 200..]);
+    // 50 shown: the first starts the text, each later one follows a blank line.
+    assert!(text.starts_with("error"), "{}", &text[..200]);
+    assert_eq!(text.matches("\n\nerror").count() + 1, 50, "50 shown");
+    assert!(
+        text.contains("… and 19950 more errors (only the first 50 are shown)"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("garbage.flex: 20000 errors found\n"),
+        "{}",
+        &text[text.len() - 200..]
+    );
     // The last shown is line 51, found by the line table.
     assert!(text.contains("--> garbage.flex:51:1"), "{text}");
 }
@@ -125,7 +159,10 @@ fn control_characters_are_shown_escaped_with_aligned_carets() {
         "model m\nparam mc = 6.1 \u{1b}]0;title\u{7}\u{1b}[2J [kg]\n",
     );
     let text = e.render();
-    assert!(!text.chars().any(|c| c.is_control() && c != '\n'), "{text:?}");
+    assert!(
+        !text.chars().any(|c| c.is_control() && c != '\n'),
+        "{text:?}"
+    );
     assert!(text.contains("\\u{1b}]0;title\\u{7}\\u{1b}[2J"), "{text}");
     assert!(text.contains("--> esc.flex:2:16"), "{text}");
     // The caret is under the escaped ESC: column 16 of the line, after the `2 | ` gutter.
@@ -148,7 +185,9 @@ fn control_characters_are_shown_escaped_with_aligned_carets() {
             .iter()
             .position(|l| l.starts_with("2 | "))
             .expect("quoted line");
-        let caret = lines[at + 1].find('^').unwrap_or_else(|| panic!("{bad:?}: {text}"));
+        let caret = lines[at + 1]
+            .find('^')
+            .unwrap_or_else(|| panic!("{bad:?}: {text}"));
         assert_eq!(&lines[at][caret..caret + esc.len()], esc, "{bad:?}: {text}");
     }
 }
@@ -169,7 +208,12 @@ fn nine_mistakes_in_several_blocks_are_reported_in_one_run() {
     let marked: Vec<usize> = src
         .lines()
         .enumerate()
-        .filter(|(_, l)| l.contains("# ") && l.split("# ").nth(1).is_some_and(|c| c.starts_with(char::is_numeric)))
+        .filter(|(_, l)| {
+            l.contains("# ")
+                && l.split("# ")
+                    .nth(1)
+                    .is_some_and(|c| c.starts_with(char::is_numeric))
+        })
         .map(|(i, _)| i + 1)
         .collect();
     assert_eq!(lines, marked, "{}", e.render());
@@ -177,12 +221,27 @@ fn nine_mistakes_in_several_blocks_are_reported_in_one_run() {
 
 #[test]
 fn a_dimension_error_points_at_the_definition_and_the_use() {
-    let src = format!("model m\nparam EI = 77 [kg]\n{}", ARM.replace("EI = 1 [N*m^2]", "EI = EI"));
+    let src = format!(
+        "model m\nparam EI = 77 [kg]\n{}",
+        ARM.replace("EI = 1 [N*m^2]", "EI = EI")
+    );
     let e = errors("dim.flex", &src);
     let d = e.diagnostics.errors().next().expect("one error");
     assert_eq!(e.source.line_col(d.span.start), (2, 12), "{}", e.render());
     assert_eq!(d.related.len(), 1);
-    assert_eq!(e.source.line_col(d.related[0].0.start).0, 3);
+    // ARM starts with a blank line: the link, and its `EI = EI`, is on line 4.
+    assert_eq!(
+        e.source.line_col(d.related[0].0.start),
+        (4, 50),
+        "{}",
+        e.render()
+    );
+    assert!(
+        d.message
+            .contains("`EI` must have dimension N*m^2, found kg"),
+        "{}",
+        d.message
+    );
 }
 
 #[test]
@@ -209,15 +268,92 @@ fn messages_say_what_was_expected() {
     assert!(text.contains("--> brace.flex:2:12"), "{text}");
     assert!(!text.contains("expected a name"), "{text}");
     // The actuator after it was parsed and checked: its wrong inertia is reported too.
-    assert!(text.contains("`inertia` must have dimension kg*m^2"), "{text}");
+    assert!(
+        text.contains("`inertia` must have dimension kg*m^2"),
+        "{text}"
+    );
 
     // A missing `else`.
     let src = "model m\nparam a = if 1 > 0 then 2\n";
     let text = errors("else.flex", src).render();
     assert!(text.contains("syntax error: expected `else`"), "{text}");
 
-    // `[rpm]` is an angular speed.
+    // `[rpm]` is not a unit of the spec's language: say so and how to write the speed,
+    // and do not guess `rad` (two of its three letters differ).
     let src = format!("model m\nparam w = 3000 [rpm]\n{ARM}");
+    let text = errors("rpm.flex", &src).render();
+    assert!(
+        text.contains("`rpm` (revolutions per minute) is not a unit of the language"),
+        "{text}"
+    );
+    assert!(
+        text.contains("`X [rpm]` is `(X * 2*pi/60) [rad/s]`"),
+        "{text}"
+    );
+    assert!(!text.contains("did you mean"), "{text}");
+    assert!(text.contains("--> rpm.flex:2:17"), "{text}");
+    // What the help says to write is 3000 rpm: 100π rad/s.
+    let src = format!("model m\nparam w = (3000 * 2*pi/60) [rad/s]\n{ARM}");
     let l = load_str("rpm.flex", &src).unwrap_or_else(|e| panic!("{}", e.render()));
     assert!((l.model.params[0].value - 100.0 * std::f64::consts::PI).abs() < 1e-12);
+    // A close misspelling is still suggested, with the list.
+    let text = errors("kgg.flex", &format!("model m\nparam w = 3 [kgg]\n{ARM}")).render();
+    assert!(
+        text.contains("did you mean `kg`? (the units are kg g m"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_wrong_output_path_into_a_failed_block_is_still_reported() {
+    // The link fails its own check (no joints); the output's path is wrong whatever the
+    // link's values, so both are reported in the one run.
+    let src = format!(
+        "model m{}input u = motor.torque\noutput y = blade.tip.angle\noutput z = motor.speed\n",
+        ARM.replace("joints = 2", "joints = 0")
+            .replace("inertia = 1 [kg*m^2]", "inertia = 1 [kg]")
+    );
+    let e = errors("path.flex", &src);
+    let text = e.render();
+    assert_eq!(e.diagnostics.errors().count(), 4, "{text}");
+    assert!(
+        text.contains("`blade.tip.angle` is not a valid link path"),
+        "{text}"
+    );
+    assert!(
+        text.contains("`motor.speed` is not a valid actuator path"),
+        "{text}"
+    );
+    // A correct path into the failed link adds nothing.
+    let src = src
+        .replace("blade.tip.angle", "blade.tip.slope")
+        .replace("motor.speed", "motor.angle");
+    assert_eq!(errors("path.flex", &src).diagnostics.errors().count(), 2);
+    // An output that reads an input's name is an error, not a silent failure.
+    let src = format!("model m{ARM}input u = motor.torque\noutput y = u.angle\n");
+    let text = errors("input.flex", &src).render();
+    assert!(
+        text.contains("`u` is an input, not a link or actuator"),
+        "{text}"
+    );
+}
+
+#[test]
+fn quoted_lines_far_apart_are_marked_apart() {
+    // Two definitions five lines apart: both quoted, a `.` between, the lines between not.
+    let src = "model m\nparam e = 1\nparam f = 2\nparam g = 3\nparam h = 4\nparam e = 5\n";
+    let text = errors("far.flex", src).render();
+    let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
+    assert_eq!(quoted, ["2 | param e = 1", "6 | param e = 5"], "{text}");
+    assert!(text.lines().any(|l| l.trim() == "."), "{text}");
+    // One line apart: the line between is quoted, as codespan does for a whole file.
+    let src = "model m\nparam e = 1\nparam f = 2\nparam e = 5\n";
+    let text = errors("near.flex", src).render();
+    let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
+    assert_eq!(
+        quoted,
+        ["2 | param e = 1", "3 | param f = 2", "4 | param e = 5"],
+        "{text}"
+    );
+    assert!(!text.lines().any(|l| l.trim() == "."), "{text}");
 }

@@ -54,8 +54,6 @@ fn tree_depth(e: &Expr) -> usize {
 pub fn parse(src: &str) -> (File, Diagnostics) {
     let mut diags = Diagnostics::default();
     let mut file = File::default();
-    // Track the tokens each failed attempt expected, for "expected `=`" messages.
-    pest::set_error_detail(true);
     for Piece {
         start,
         end,
@@ -75,7 +73,7 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
             diags.push(d);
             continue;
         }
-        match FlexParser::parse(Rule::statement_only, text) {
+        match parse_statement(text) {
             Ok(mut pairs) => {
                 let Some(top) = pairs.next() else { continue };
                 let mut b = Builder {
@@ -105,6 +103,28 @@ pub fn parse(src: &str) -> (File, Diagnostics) {
         d.category = crate::diag::Category::Syntax;
     }
     (file, diags)
+}
+
+/// Parse one statement's text. Pest's record of what each failed attempt expected (for
+/// "expected `=`" messages) costs as much as the parse, so it is kept only for the second
+/// parse of a statement that failed.
+///
+/// The switch is one global flag in pest, read when a parse starts. Only the detailed
+/// second parse writes it, under a lock, so that no other thread turns it off between the
+/// write and the read; a fast parse that meets the flag on is only slower.
+fn parse_statement(
+    text: &str,
+) -> Result<pest::iterators::Pairs<'_, Rule>, pest::error::Error<Rule>> {
+    static DETAIL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    FlexParser::parse(Rule::statement_only, text).or_else(|_| {
+        let _only_one = DETAIL
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        pest::set_error_detail(true);
+        let again = FlexParser::parse(Rule::statement_only, text);
+        pest::set_error_detail(false);
+        again
+    })
 }
 
 /// The words that start a top-level statement. None can start a field or continue an
@@ -480,7 +500,7 @@ fn syntax_error(
             expected.retain(|e| e == "an operator" || e == "a comparison" || e == "`and`/`or`");
             expected.insert(0, format!("`{k}`"));
         }
-                if pos == 0 {
+        if pos == 0 {
             expected = vec![
                 "a statement (model, param, link, actuator, payload, chain, gravity, input, output or experiment)"
                     .into(),
@@ -712,15 +732,19 @@ impl Builder<'_> {
                         Some(e) => Some(self.expr(e)?),
                         None => None,
                     };
-                    segs.push(PathSeg {
-                        name,
-                        arg,
-                        span: sspan,
-                    });
+                    // Without its `( … )` a segment is its name (pest's span runs on over
+                    // the spaces and comment a following `.` may have been sought in).
+                    let span = if arg.is_some() { sspan } else { name.span };
+                    segs.push(PathSeg { name, arg, span });
                 }
             }
         }
-        Some(Path { segs, span })
+        // The same for the whole path: it ends where its last segment does.
+        let end = segs.last().map_or(span.end, |s| s.span.end);
+        Some(Path {
+            segs,
+            span: Span::new(span.start, end.max(span.start)),
+        })
     }
 
     fn expr(&mut self, p: P) -> Option<Expr> {

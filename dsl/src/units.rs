@@ -197,13 +197,72 @@ pub const UNITS: &[UnitDef] = &[
     u("J", 1, 1, 0, Dim::TORQUE),
     u("W", 1, 1, 0, Dim::new(1, 2, -3)),
     u("Hz", 1, 1, 0, Dim::new(0, 0, -1)),
-    // Revolutions per minute, an angular speed: 2π rad / 60 s.
-    u("rpm", 1, 30, 1, Dim::new(0, 0, -1)),
 ];
 
 /// The unit with this spelling, if the language has it.
 pub fn lookup(name: &str) -> Option<&'static UnitDef> {
     UNITS.iter().find(|u| u.name == name)
+}
+
+/// Units people write that the language does not have, each with what it is and how to
+/// write it with the language's units (`X` stands for the number).
+const NOT_UNITS: &[(&str, &str, &str)] = &[
+    (
+        "rpm",
+        "revolutions per minute",
+        "write the speed in rad/s: `X [rpm]` is `(X * 2*pi/60) [rad/s]`",
+    ),
+    (
+        "rev",
+        "a revolution",
+        "write the angle in rad: `X [rev]` is `(X * 2*pi) [rad]`",
+    ),
+    (
+        "min",
+        "a minute",
+        "write the time in s: `X [min]` is `(X * 60) [s]`",
+    ),
+    (
+        "h",
+        "an hour",
+        "write the time in s: `X [h]` is `(X * 3600) [s]`",
+    ),
+    (
+        "kN",
+        "a kilonewton",
+        "write the force in N: `X [kN]` is `(X * 1000) [N]`",
+    ),
+    (
+        "km",
+        "a kilometre",
+        "write the length in m: `X [km]` is `(X * 1000) [m]`",
+    ),
+    (
+        "um",
+        "a micrometre",
+        "write the length in mm: `X [um]` is `(X / 1000) [mm]`",
+    ),
+    (
+        "Nm",
+        "a newton-metre",
+        "write the product with `*`: `[N*m]`",
+    ),
+    ("degree", "a degree", "write `[deg]`"),
+    ("degrees", "a degree", "write `[deg]`"),
+    ("radian", "a radian", "write `[rad]`"),
+    ("radians", "a radian", "write `[rad]`"),
+    ("sec", "a second", "write `[s]`"),
+    ("meter", "a metre", "write `[m]`"),
+    ("metre", "a metre", "write `[m]`"),
+];
+
+/// For a unit the language does not have but people write (`rpm`, `min`, `kN`): what it
+/// is, and how to write the value with the language's units.
+pub fn not_a_unit(name: &str) -> Option<(&'static str, &'static str)> {
+    NOT_UNITS
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, what, instead)| (what, instead))
 }
 
 /// All unit spellings, space-separated, for error messages.
@@ -227,10 +286,13 @@ mod tests {
         assert_eq!(lookup("GPa").map(|u| u.factor.value()), Some(1e9));
         let deg = lookup("deg").map(|u| u.factor.value()).unwrap_or(0.0);
         assert!((deg - std::f64::consts::PI / 180.0).abs() < 1e-18);
-        // 60 rpm is one revolution per second, 2π rad/s.
-        let rpm = lookup("rpm").map(|u| u.factor.value()).unwrap_or(0.0);
-        assert!((60.0 * rpm - 2.0 * std::f64::consts::PI).abs() < 1e-15);
-        assert_eq!(lookup("rpm").map(|u| u.dim), Some(Dim::new(0, 0, -1)));
+        // The spec's list (flex-language.md, "Lexical") and nothing else.
+        assert_eq!(
+            unit_names(),
+            "kg g m cm mm s ms rad deg N Pa kPa MPa GPa J W Hz"
+        );
+        // What the language lacks is never also a unit of it.
+        assert!(NOT_UNITS.iter().all(|(n, _, _)| lookup(n).is_none()));
         assert_eq!(Dim::BENDING_STIFFNESS.sqrt(), None);
         assert_eq!(Dim::new(0, 2, -4).sqrt(), Some(Dim::new(0, 1, -2)));
     }

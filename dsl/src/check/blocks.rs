@@ -79,7 +79,7 @@ impl Checker {
     pub(super) fn link(&mut self, id: &Ident, fields: &[Field], span: Span) -> Option<Link> {
         let what = format!("link `{}`", id.name);
         let f = fields_by_name(self, fields, LINK_FIELDS, &what);
-        let errors = self.diags.errors().count();
+        let errors = self.error_count();
         self.require(f.get("length"), "length", id.span, &what);
         let length = self.expr_field(f.get("length"), "length", Dim::LENGTH);
         if let Some(q) = &length {
@@ -198,7 +198,7 @@ impl Checker {
                 );
             }
         }
-        if self.diags.errors().count() > errors {
+        if self.error_count() > errors {
             return None;
         }
         Some(Link {
@@ -224,7 +224,7 @@ impl Checker {
     ) -> Option<Actuator> {
         let what = format!("actuator `{}`", id.name);
         let f = fields_by_name(self, fields, ACTUATOR_FIELDS, &what);
-        let errors = self.diags.errors().count();
+        let errors = self.error_count();
         self.require(f.get("inertia"), "inertia", id.span, &what);
         let inertia = self.expr_field(f.get("inertia"), "inertia", Dim::INERTIA);
         let viscous = self.expr_field(f.get("viscous"), "viscous", Dim::ROTARY_DAMPING);
@@ -257,7 +257,7 @@ impl Checker {
         if let Some(q) = &stiffness {
             self.positive(q, "stiffness");
         }
-        if self.diags.errors().count() > errors {
+        if self.error_count() > errors {
             return None;
         }
         Some(Actuator {
@@ -275,7 +275,7 @@ impl Checker {
     pub(super) fn payload(&mut self, id: &Ident, fields: &[Field], span: Span) -> Option<Payload> {
         let what = format!("payload `{}`", id.name);
         let f = fields_by_name(self, fields, PAYLOAD_FIELDS, &what);
-        let errors = self.diags.errors().count();
+        let errors = self.error_count();
         self.require(f.get("mass"), "mass", id.span, &what);
         let mass = self.expr_field(f.get("mass"), "mass", Dim::MASS);
         let inertia = self.expr_field(f.get("inertia"), "inertia", Dim::INERTIA);
@@ -285,7 +285,7 @@ impl Checker {
         if let Some(q) = &inertia {
             self.nonneg(q, "payload inertia");
         }
-        if self.diags.errors().count() > errors {
+        if self.error_count() > errors {
             return None;
         }
         Some(Payload {

@@ -44,16 +44,24 @@ impl Checker {
                 "a model has one serial chain",
             );
         }
-        fn find<T>(v: &[Option<T>], name: &str, get: fn(&T) -> &str) -> Option<usize> {
-            v.iter()
-                .position(|x| x.as_ref().is_some_and(|x| get(x) == name))
+        // By name, so that a long chain is not a quadratic search.
+        let mut resolved: HashMap<&str, (Kind, usize)> = HashMap::new();
+        for (i, p) in payloads.iter().enumerate() {
+            if let Some(p) = p {
+                resolved.insert(&p.name, (Kind::Payload, i));
+            }
         }
-        let lookup = |name: &str| -> Option<(Kind, usize)> {
-            find(links, name, |l| &l.name)
-                .map(|i| (Kind::Link, i))
-                .or_else(|| find(actuators, name, |a| &a.name).map(|i| (Kind::Actuator, i)))
-                .or_else(|| find(payloads, name, |p| &p.name).map(|i| (Kind::Payload, i)))
-        };
+        for (i, a) in actuators.iter().enumerate() {
+            if let Some(a) = a {
+                resolved.insert(&a.name, (Kind::Actuator, i));
+            }
+        }
+        for (i, l) in links.iter().enumerate() {
+            if let Some(l) = l {
+                resolved.insert(&l.name, (Kind::Link, i));
+            }
+        }
+        let lookup = |name: &str| resolved.get(name).copied();
         // Declared names (even of blocks that failed) so that they are not "unknown".
         let declared: Vec<(&str, Kind, Span)> = stmts
             .iter()
@@ -64,6 +72,8 @@ impl Checker {
                 _ => None,
             })
             .collect();
+        let declared_kind: HashMap<&str, Kind> =
+            declared.iter().rev().map(|&(n, k, _)| (n, k)).collect();
         let mut ok = true;
         let mut items = Vec::new();
         let first = ids.first()?;
@@ -99,10 +109,10 @@ impl Checker {
                     });
                     k
                 }
-                None => match declared.iter().find(|d| d.0 == id.name) {
-                    Some(d) => {
+                None => match declared_kind.get(id.name.as_str()) {
+                    Some(&kind) => {
                         ok = false;
-                        d.1
+                        kind
                     }
                     None => {
                         let mut d = Diagnostic::error(

@@ -126,7 +126,7 @@ impl Checker {
                 continue;
             }
             names.insert(id.name.clone(), id.span);
-            let errors = self.diags.errors().count();
+            let errors = self.error_count();
             let mut fields: HashMap<&str, &Field> = HashMap::new();
             let mut initial = Vec::new();
             let declared = self.declared_inputs.clone();
@@ -156,9 +156,7 @@ impl Checker {
                             let mut d = Diagnostic::error(
                                 f.name.span,
                                 format!("unknown field `{n}` in experiment `{}`", id.name),
-                                format!(
-                                    "expected an experiment field: {inputs_text}"
-                                ),
+                                format!("expected an experiment field: {inputs_text}"),
                             );
                             if let Some(h) = did_you_mean(n, allowed) {
                                 d = d.with_help(h);
@@ -281,9 +279,9 @@ impl Checker {
                         match &f.value {
                             Value::Expr(e) if self.poisoned(e) => {}
                             Value::Expr(e) => {
-                                let before = self.diags.errors().count();
+                                let before = self.error_count();
                                 let v = self.eval(e, time, false);
-                                if self.diags.errors().count() == before {
+                                if self.error_count() == before {
                                     match v.ty {
                                     Ty::Num(Some(d)) if d != Dim::TORQUE && !d.is_none() => self.err(
                                         e.span,
@@ -309,7 +307,7 @@ impl Checker {
             {
                 self.algebraic_loops(inputs, &exprs);
             }
-            if self.diags.errors().count() > errors {
+            if self.error_count() > errors {
                 ok = false;
                 continue;
             }

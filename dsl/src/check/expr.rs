@@ -511,16 +511,7 @@ impl Checker {
                     }
                 }
                 None => {
-                    let mut d = Diagnostic::error(
-                        name.span,
-                        format!("unknown unit `{}`", name.name),
-                        "not a unit of the language",
-                    )
-                    .with_help(format!("the units are {}", units::unit_names()));
-                    if let Some(h) = did_you_mean(&name.name, units::UNITS.iter().map(|u| u.name)) {
-                        d = d.with_help(h);
-                    }
-                    self.diags.push(d);
+                    self.diags.push(units_error(name));
                     ok = false;
                 }
             }
@@ -554,9 +545,9 @@ impl Checker {
         if self.poisoned(e) {
             return None;
         }
-        let before = self.diags.errors().count();
+        let before = self.error_count();
         let v = self.eval(e, scope, true);
-        if self.diags.errors().count() > before {
+        if self.error_count() > before {
             return None;
         }
         match v.ty {
@@ -706,4 +697,25 @@ pub(super) fn plain_number(e: &ast::Expr) -> bool {
 pub(super) fn mul_dims(a: Option<Dim>, b: Option<Dim>, div: bool) -> Option<Dim> {
     let (a, b) = (a?, b?);
     Some(if div { a.per(b) } else { a.times(b) })
+}
+
+/// The error for a unit name the language does not have: what to write instead where it is
+/// a unit people use (`rpm`), else a close spelling or the list of units.
+pub(crate) fn units_error(name: &Ident) -> Diagnostic {
+    let d = Diagnostic::error(
+        name.span,
+        format!("unknown unit `{}`", name.name),
+        "not a unit of the language",
+    );
+    if let Some((what, instead)) = units::not_a_unit(&name.name) {
+        return Diagnostic {
+            message: format!("`{}` ({what}) is not a unit of the language", name.name),
+            ..d
+        }
+        .with_help(instead);
+    }
+    match did_you_mean(&name.name, units::UNITS.iter().map(|u| u.name)) {
+        Some(h) => d.with_help(format!("{h} (the units are {})", units::unit_names())),
+        None => d.with_help(format!("the units are {}", units::unit_names())),
+    }
 }

@@ -412,9 +412,9 @@ impl Checker {
         };
         let mut ok = true;
         for e in items {
-            let before = self.diags.errors().count();
+            let before = self.error_count();
             let v = self.eval(e, scope, false);
-            if self.diags.errors().count() > before {
+            if self.error_count() > before {
                 ok = false;
                 continue;
             }

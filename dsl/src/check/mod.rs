@@ -125,7 +125,10 @@ struct LawSignal {
 
 #[derive(Default)]
 struct Checker {
+    /// Only ever appended to while checking (see [`Checker::error_count`]).
     diags: Diagnostics,
+    /// How many of `diags` have been counted, and how many of those are errors.
+    counted: std::cell::Cell<(usize, usize)>,
     param_index: HashMap<String, usize>,
     /// Parameter values (NaN where a parameter failed, so that no second error follows).
     values: Vec<f64>,
@@ -141,6 +144,10 @@ struct Checker {
     declared: Vec<String>,
     /// Names of every input declared, even those that failed their checks.
     declared_inputs: Vec<String>,
+    /// Names of every link declared, even those that failed their checks.
+    declared_links: Vec<String>,
+    /// Names of every actuator declared, even those that failed their checks.
+    declared_actuators: Vec<String>,
     /// Outputs and inputs by name, for the input laws of experiments.
     law_signals: HashMap<String, LawSignal>,
 }
@@ -153,6 +160,18 @@ struct Val {
 }
 
 impl Checker {
+    /// How many errors have been found so far. The checks ask before and after each value
+    /// (did this one fail?); counting only what was added since the last call keeps that
+    /// constant time, where a count from the start made a file of 20,000 bad blocks take
+    /// half a minute.
+    fn error_count(&self) -> usize {
+        let (seen, errors) = self.counted.get();
+        let new = self.diags.0.get(seen..).unwrap_or_default();
+        let errors = errors + new.iter().filter(|d| d.is_error()).count();
+        self.counted.set((self.diags.len(), errors));
+        errors
+    }
+
     fn err(&mut self, span: Span, msg: impl Into<String>, label: impl Into<String>) {
         self.diags.push(Diagnostic::error(span, msg, label));
     }
@@ -215,6 +234,11 @@ impl Checker {
                 &s.kind
             {
                 self.declared.push(id.name.clone());
+            }
+            match &s.kind {
+                StmtKind::Link(id, _) => self.declared_links.push(id.name.clone()),
+                StmtKind::Actuator(id, _) => self.declared_actuators.push(id.name.clone()),
+                _ => {}
             }
             if let StmtKind::Input(id, _) = &s.kind
                 && !self.declared_inputs.contains(&id.name)

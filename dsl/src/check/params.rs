@@ -2,6 +2,10 @@
 
 use super::*;
 
+/// Most members of a parameter cycle named in its error (and pointed at); a longer cycle
+/// is shown by its first members and its last, and counted.
+const MAX_CYCLE_SHOWN: usize = 8;
+
 impl Checker {
     pub(super) fn params(&mut self, stmts: &[ast::Statement]) -> Option<Vec<Param>> {
         let mut defs: Vec<(&Ident, &ast::Expr)> = Vec::new();
@@ -47,21 +51,32 @@ impl Checker {
         let mut in_cycle = vec![false; n];
         let cycles = crate::graph::cycles(&deps);
         for cyc in &cycles {
-            let path: Vec<&str> = cyc
-                .iter()
-                .chain(cyc.first())
-                .map(|&k| defs[k].0.name.as_str())
-                .collect();
+            // A long cycle is named by its ends and counted: the message stays one line.
+            let name = |k: usize| defs[k].0.name.as_str();
+            let path = if cyc.len() <= MAX_CYCLE_SHOWN {
+                let mut p: Vec<&str> = cyc.iter().map(|&k| name(k)).collect();
+                p.push(name(cyc[0]));
+                p.join(" → ")
+            } else {
+                let head: Vec<&str> = cyc[..MAX_CYCLE_SHOWN - 1]
+                    .iter()
+                    .map(|&k| name(k))
+                    .collect();
+                format!(
+                    "{} → … → {} → {} ({} parameters)",
+                    head.join(" → "),
+                    name(cyc[cyc.len() - 1]),
+                    name(cyc[0]),
+                    cyc.len()
+                )
+            };
             let first = cyc[0];
             let mut d = Diagnostic::error(
                 defs[first].0.span,
-                format!(
-                    "parameters depend on each other in a cycle: {}",
-                    path.join(" → ")
-                ),
+                format!("parameters depend on each other in a cycle: {path}"),
                 "this parameter is part of a cycle",
             );
-            for &k in &cyc[1..] {
+            for &k in cyc[1..].iter().take(MAX_CYCLE_SHOWN - 1) {
                 d = d.with_related(defs[k].0.span, "in the cycle");
             }
             self.diags
@@ -79,17 +94,17 @@ impl Checker {
         self.param_value_spans = defs.iter().map(|(_, e)| e.span).collect();
         // Evaluate in dependency order.
         let order = crate::graph::order(&deps);
-        let errors_before = self.diags.errors().count();
+        let errors_before = self.error_count();
         for &i in &order {
             if in_cycle[i] || deps[i].iter().any(|&j| self.failed[j]) {
                 self.failed[i] = true;
                 continue;
             }
             let (id, e) = defs[i];
-            let before = self.diags.errors().count();
+            let before = self.error_count();
             let val = self.eval(e, Scope::default(), true);
             match (val.ty, val.v) {
-                (Ty::Num(d), Some(v)) if self.diags.errors().count() == before => {
+                (Ty::Num(d), Some(v)) if self.error_count() == before => {
                     if !v.is_finite() {
                         self.err(
                             e.span,
@@ -114,7 +129,7 @@ impl Checker {
                 _ => self.failed[i] = true,
             }
         }
-        if self.diags.errors().count() > errors_before || !cycles.is_empty() {
+        if self.error_count() > errors_before || !cycles.is_empty() {
             return None;
         }
         Some(

@@ -37,35 +37,26 @@ impl Checker {
                 expected.to_string(),
             );
         };
-        if let Some(ai) = actuators
+        // The path's shape is checked from the block's kind alone, so that a link or
+        // actuator that failed its own checks does not hide a wrong path into it.
+        let ai = actuators
             .iter()
-            .position(|a| a.as_ref().is_some_and(|a| a.name == head.name))
-        {
-            let a = actuators[ai].as_ref()?;
-            return match names.as_slice() {
-                ["angle"] => Some((Signal::ActuatorAngle(ai), rate)),
-                ["output_torque"] => {
-                    if a.stiffness.is_none() {
-                        self.err(
-                            p.span,
-                            format!("`{p}` needs internal elasticity"),
-                            format!(
-                                "actuator `{}` has no `stiffness`, so it has no reducer torque",
-                                a.name
-                            ),
-                        );
-                        None
-                    } else {
-                        Some((Signal::OutputTorque(ai), rate))
-                    }
-                }
+            .position(|a| a.as_ref().is_some_and(|a| a.name == head.name));
+        let li = links
+            .iter()
+            .position(|l| l.as_ref().is_some_and(|l| l.name == head.name));
+        let failed_actuator = self.declared_actuators.contains(&head.name);
+        let failed_link = self.declared_links.contains(&head.name);
+        if ai.is_some() || (li.is_none() && failed_actuator) {
+            match names.as_slice() {
+                ["angle"] | ["output_torque"] => {}
                 ["torque"] => {
                     self.err(
                         p.span,
                         format!("`{p}` is an input, not an output"),
                         "expected `.angle` or `.output_torque`",
                     );
-                    None
+                    return None;
                 }
                 _ => {
                     bad(
@@ -73,19 +64,47 @@ impl Checker {
                         "actuator",
                         "expected ACTUATOR.angle or ACTUATOR.output_torque (with .rate for the rate)",
                     );
+                    return None;
+                }
+            }
+            // A failed actuator: its own error is already reported.
+            let ai = ai?;
+            let a = actuators[ai].as_ref()?;
+            return match names.as_slice() {
+                ["output_torque"] if a.stiffness.is_none() => {
+                    self.err(
+                        p.span,
+                        format!("`{p}` needs internal elasticity"),
+                        format!(
+                            "actuator `{}` has no `stiffness`, so it has no reducer torque",
+                            a.name
+                        ),
+                    );
                     None
                 }
+                ["output_torque"] => Some((Signal::OutputTorque(ai), rate)),
+                _ => Some((Signal::ActuatorAngle(ai), rate)),
             };
         }
-        if let Some(li) = links
-            .iter()
-            .position(|l| l.as_ref().is_some_and(|l| l.name == head.name))
-        {
+        if li.is_some() || failed_link {
+            match names.as_slice() {
+                ["tip", "position"] | ["tip", "slope"] | ["joint()", "deflection"] => {}
+                _ => {
+                    bad(
+                        self,
+                        "link",
+                        "expected LINK.tip.position, LINK.tip.slope or LINK.joint(i).deflection (with .rate for the rate)",
+                    );
+                    return None;
+                }
+            }
+            // A failed link: its own error is already reported.
+            let li = li?;
             let l = links[li].as_ref()?;
             return match names.as_slice() {
                 ["tip", "position"] => Some((Signal::TipPosition(li), rate)),
                 ["tip", "slope"] => Some((Signal::TipSlope(li), rate)),
-                ["joint()", "deflection"] => {
+                _ => {
                     let arg = core[1].arg.as_ref()?;
                     let Discretization::Lumped { joints, .. } = l.method else {
                         self.err(
@@ -98,18 +117,14 @@ impl Checker {
                     let i = self.count(arg, "joint number", 1, joints, "(the link's joints)")?;
                     Some((Signal::JointDeflection(li, i - 1), rate))
                 }
-                _ => {
-                    bad(
-                        self,
-                        "link",
-                        "expected LINK.tip.position, LINK.tip.slope or LINK.joint(i).deflection (with .rate for the rate)",
-                    );
-                    None
-                }
             };
         }
-        if self.declared.contains(&head.name) {
-            // Defined, but its block failed its checks: that error is already reported.
+        if self.declared_inputs.contains(&head.name) {
+            self.err(
+                head.span,
+                format!("`{}` is an input, not a link or actuator", head.name),
+                "an output reads a link or an actuator: expected e.g. `motor.angle`",
+            );
             return None;
         }
         let known: Vec<&str> = links

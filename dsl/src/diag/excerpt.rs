@@ -46,7 +46,9 @@ impl LineTable {
 
     /// 0-based line of a byte offset.
     pub(crate) fn line(&self, offset: usize) -> usize {
-        self.starts.partition_point(|&s| s <= offset).saturating_sub(1)
+        self.starts
+            .partition_point(|&s| s <= offset)
+            .saturating_sub(1)
     }
 
     /// Byte range of a 0-based line, without its `\n`.
@@ -106,19 +108,34 @@ pub(crate) struct Excerpt<'a> {
 
 impl<'a> Excerpt<'a> {
     /// The excerpt that shows `spans` (byte ranges of `file`, on char boundaries).
-    pub(crate) fn new(name: &'a str, file: &str, table: &LineTable, spans: &[Range<usize>]) -> Self {
-        // Lines to show: those where a label starts or ends, and a short label's lines between.
+    pub(crate) fn new(
+        name: &'a str,
+        file: &str,
+        table: &LineTable,
+        spans: &[Range<usize>],
+    ) -> Self {
+        // Lines to show: those where a label starts or ends, a short label's lines between,
+        // and of a long label the context lines codespan shows (its first four and last two).
+        // The excerpt's line indices are the file's, so that codespan sees where lines are
+        // apart (and draws `·` there, or the one line between).
         let mut wanted: Vec<usize> = Vec::new();
         for s in spans {
             let (a, b) = (table.line(s.start), table.line(s.end));
             if b - a <= 8 {
                 wanted.extend(a..=b);
             } else {
-                wanted.extend([a, b]);
+                wanted.extend((a..=a + 3).chain(b - 1..=b));
             }
         }
         wanted.sort_unstable();
         wanted.dedup();
+        let gaps: Vec<usize> = wanted
+            .windows(2)
+            .filter(|w| w[1] == w[0] + 2)
+            .map(|w| w[0] + 1)
+            .collect();
+        wanted.extend(gaps);
+        wanted.sort_unstable();
         let mut text = String::new();
         let mut lines = Vec::new();
         for (k, &line) in wanted.iter().enumerate() {
@@ -183,10 +200,21 @@ impl<'a> Excerpt<'a> {
         }
     }
 
+    /// The file's 0-based line index of a byte of the excerpt.
     fn line_of(&self, byte: usize) -> usize {
-        self.lines
+        let k = self
+            .lines
             .partition_point(|l| l.range.start <= byte)
-            .saturating_sub(1)
+            .saturating_sub(1);
+        self.lines.get(k).map_or(0, |l| l.number - 1)
+    }
+
+    /// The shown line with this 0-based file line index, if it is shown.
+    fn shown(&self, line_index: usize) -> Option<&ShownLine> {
+        let k = self.lines.partition_point(|l| l.number <= line_index + 1);
+        self.lines
+            .get(k.checked_sub(1)?)
+            .filter(|l| l.number == line_index + 1)
     }
 }
 
@@ -227,14 +255,7 @@ impl<'a> Files<'a> for Excerpt<'a> {
     }
 
     fn line_number(&'a self, (): (), line_index: usize) -> Result<usize, FilesError> {
-        // Past the last shown line (codespan asks for a following line): no such line.
-        self.lines
-            .get(line_index)
-            .map(|l| l.number)
-            .ok_or(FilesError::LineTooLarge {
-                given: line_index,
-                max: self.lines.len().saturating_sub(1),
-            })
+        Ok(line_index + 1)
     }
 
     fn column_number(
@@ -243,7 +264,7 @@ impl<'a> Files<'a> for Excerpt<'a> {
         line_index: usize,
         byte_index: usize,
     ) -> Result<usize, FilesError> {
-        let Some(line) = self.lines.get(line_index) else {
+        let Some(line) = self.shown(line_index) else {
             return Ok(1);
         };
         let k = line.map.partition_point(|m| m.0 <= byte_index);
@@ -251,13 +272,27 @@ impl<'a> Files<'a> for Excerpt<'a> {
     }
 
     fn line_range(&'a self, (): (), line_index: usize) -> Result<Range<usize>, FilesError> {
-        self.lines
-            .get(line_index)
-            .map(|l| l.range.clone())
-            .ok_or(FilesError::LineTooLarge {
+        let last = self.lines.last().map_or(0, |l| l.number - 1);
+        if line_index > last {
+            // Past the last shown line (codespan asks for a following line): no such line.
+            return Err(FilesError::LineTooLarge {
                 given: line_index,
-                max: self.lines.len().saturating_sub(1),
-            })
+                max: last,
+            });
+        }
+        // A line inside a long label that codespan does not draw: empty, at the end of the
+        // shown line before it.
+        Ok(self.shown(line_index).map_or_else(
+            || {
+                let k = self.lines.partition_point(|l| l.number <= line_index);
+                let end = self
+                    .lines
+                    .get(k.saturating_sub(1))
+                    .map_or(0, |l| l.range.end);
+                end..end
+            },
+            |l| l.range.clone(),
+        ))
     }
 }
 
