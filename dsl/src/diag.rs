@@ -210,9 +210,9 @@ impl SourceFile {
     /// The full report: header, `--> file:line:col`, the line, a caret under the text, and
     /// what was expected. Plain text (no colour), so that it reads the same in a log.
     ///
-    /// Only the lines the diagnostic points at are read (see [`excerpt`] for the escaping of
-    /// control characters and the window on long lines), so the cost does not grow with
-    /// the file.
+    /// Only the lines the diagnostic points at are read (the private `excerpt` module
+    /// escapes control characters and cuts long lines to a window), so the cost does not
+    /// grow with the file.
     pub fn render(&self, d: &Diagnostic) -> String {
         let text = self.text.as_str();
         let clamp = |s: Span| {

@@ -73,7 +73,7 @@ pub(crate) fn needs_escape(c: char, next: Option<char>) -> bool {
     }
 }
 
-/// `text` with every character that [`needs_escape`] written as `\u{…}`.
+/// `text` with every character that a terminal would act on or not show written as `\u{…}`.
 pub fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let mut it = text.chars().peekable();
