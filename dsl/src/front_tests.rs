@@ -342,13 +342,16 @@ fn a_wrong_output_path_into_a_failed_block_is_still_reported() {
 fn quoted_lines_far_apart_are_marked_apart() {
     // Two definitions five lines apart: both quoted, a `.` between, the lines between not.
     let src = "model m\nparam e = 1\nparam f = 2\nparam g = 3\nparam h = 4\nparam e = 5\n";
-    let text = errors("far.flex", src).render();
+    let all = errors("far.flex", src).render();
+    // The first diagnostic only (the missing chain follows).
+    let text = all.split("\n\nerror").next().unwrap_or_default();
     let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
     assert_eq!(quoted, ["2 | param e = 1", "6 | param e = 5"], "{text}");
     assert!(text.lines().any(|l| l.trim() == "."), "{text}");
     // One line apart: the line between is quoted, as codespan does for a whole file.
     let src = "model m\nparam e = 1\nparam f = 2\nparam e = 5\n";
-    let text = errors("near.flex", src).render();
+    let all = errors("near.flex", src).render();
+    let text = all.split("\n\nerror").next().unwrap_or_default();
     let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
     assert_eq!(
         quoted,
