@@ -210,9 +210,9 @@ impl SourceFile {
     /// The full report: header, `--> file:line:col`, the line, a caret under the text, and
     /// what was expected. Plain text (no colour), so that it reads the same in a log.
     ///
-    /// Only the lines the diagnostic points at are read (see [`excerpt`] for the escaping of
-    /// control characters and the window on long lines), so the cost does not grow with
-    /// the file.
+    /// Only the lines the diagnostic points at are read (the private `excerpt` module
+    /// escapes control characters and cuts long lines to a window), so the cost does not
+    /// grow with the file.
     pub fn render(&self, d: &Diagnostic) -> String {
         let text = self.text.as_str();
         let clamp = |s: Span| {
@@ -330,15 +330,23 @@ impl fmt::Display for Diagnostic {
     }
 }
 
-/// "did you mean `x`?" for a misspelt name: the closest candidate within edit distance 2.
+/// "did you mean `x`?" for a misspelt name: the closest candidate, if it is close — at most
+/// two edits, and at most one edit per three characters of the longer word (so `lenght` is
+/// `length`, but `rpm` is not `rad`: two of three letters differ).
 pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<String> {
+    let n = name.chars().count();
     candidates
         .into_iter()
+        // Lengths two apart are two edits apart: skip the distance (many candidates).
+        .filter(|c| c.chars().count().abs_diff(n) <= 2)
         .map(|c| (edit_distance(name, c), c))
-        .filter(|(d, c)| *d <= 2 && *d < c.len().max(2))
+        .filter(|&(d, c)| {
+            let longer = name.chars().count().max(c.chars().count());
+            d <= 2 && 3 * d <= longer + 1 && d < c.chars().count().max(2)
+        })
         .min()
         .map(|(_, c)| format!("did you mean `{c}`?"))
 }
@@ -377,5 +385,16 @@ mod tests {
             Some("did you mean `length`?")
         );
         assert_eq!(did_you_mean("zzz", ["length", "mass"]), None);
+        // Two of three letters differ: not a misspelling.
+        assert_eq!(did_you_mean("rpm", ["rad", "m", "s"]), None);
+        assert_eq!(did_you_mean("q", ["u", "v"]), None);
+        assert_eq!(
+            did_you_mean("kgg", ["kg", "g"]).as_deref(),
+            Some("did you mean `kg`?")
+        );
+        assert_eq!(
+            did_you_mean("EJ", ["EI"]).as_deref(),
+            Some("did you mean `EI`?")
+        );
     }
 }

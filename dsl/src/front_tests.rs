@@ -50,11 +50,14 @@ fn a_chain_of_60000_parameters_resolves_without_recursion() {
         src.push_str(&format!("param c{i} = c{}\n", i + 1));
     }
     src.push_str(&format!("param c{n} = c1\n"));
+    src.push_str(ARM);
     let e = on_small_stack(move || errors("cycle.flex", &src).render());
     assert!(
-        e.contains("depend on each other in a cycle: c1 → c2 → "),
-        "{e}"
+        e.contains("depend on each other in a cycle: c1 → c2 → c3 → c4 → c5 → c6 → c7 → … → c60000 → c1 (60000 parameters)\n"),
+        "{}", &e[..e.len().min(2000)]
     );
+    // The rendering names and points at a few members, not 60,000.
+    assert!(e.len() < 2_000, "{} bytes", e.len());
     assert!(e.contains("1 error found"), "{}", &e[e.len() - 200..]);
 }
 
@@ -132,11 +135,9 @@ fn garbage_renders_at_most_fifty_diagnostics_and_counts_the_rest() {
     let e = errors("garbage.flex", &src);
     assert_eq!(e.diagnostics.len(), 20_000);
     let text = e.render();
-    assert_eq!(
-        text.matches("\nerror").count() + 1,
-        51,
-        "50 shown and the count"
-    );
+    // 50 shown: the first starts the text, each later one follows a blank line.
+    assert!(text.starts_with("error"), "{}", &text[..200]);
+    assert_eq!(text.matches("\n\nerror").count() + 1, 50, "50 shown");
     assert!(
         text.contains("… and 19950 more errors (only the first 50 are shown)"),
         "{text}"
@@ -228,7 +229,19 @@ fn a_dimension_error_points_at_the_definition_and_the_use() {
     let d = e.diagnostics.errors().next().expect("one error");
     assert_eq!(e.source.line_col(d.span.start), (2, 12), "{}", e.render());
     assert_eq!(d.related.len(), 1);
-    assert_eq!(e.source.line_col(d.related[0].0.start).0, 3);
+    // ARM starts with a blank line: the link, and its `EI = EI`, is on line 4.
+    assert_eq!(
+        e.source.line_col(d.related[0].0.start),
+        (4, 50),
+        "{}",
+        e.render()
+    );
+    assert!(
+        d.message
+            .contains("`EI` must have dimension N*m^2, found kg"),
+        "{}",
+        d.message
+    );
 }
 
 #[test]
@@ -265,8 +278,85 @@ fn messages_say_what_was_expected() {
     let text = errors("else.flex", src).render();
     assert!(text.contains("syntax error: expected `else`"), "{text}");
 
-    // `[rpm]` is an angular speed.
+    // `[rpm]` is not a unit of the spec's language: say so and how to write the speed,
+    // and do not guess `rad` (two of its three letters differ).
     let src = format!("model m\nparam w = 3000 [rpm]\n{ARM}");
+    let text = errors("rpm.flex", &src).render();
+    assert!(
+        text.contains("`rpm` (revolutions per minute) is not a unit of the language"),
+        "{text}"
+    );
+    assert!(
+        text.contains("`X [rpm]` is `(X * 2*pi/60) [rad/s]`"),
+        "{text}"
+    );
+    assert!(!text.contains("did you mean"), "{text}");
+    assert!(text.contains("--> rpm.flex:2:17"), "{text}");
+    // What the help says to write is 3000 rpm: 100π rad/s.
+    let src = format!("model m\nparam w = (3000 * 2*pi/60) [rad/s]\n{ARM}");
     let l = load_str("rpm.flex", &src).unwrap_or_else(|e| panic!("{}", e.render()));
     assert!((l.model.params[0].value - 100.0 * std::f64::consts::PI).abs() < 1e-12);
+    // A close misspelling is still suggested, with the list.
+    let text = errors("kgg.flex", &format!("model m\nparam w = 3 [kgg]\n{ARM}")).render();
+    assert!(
+        text.contains("did you mean `kg`? (the units are kg g m"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_wrong_output_path_into_a_failed_block_is_still_reported() {
+    // The link fails its own check (no joints); the output's path is wrong whatever the
+    // link's values, so both are reported in the one run.
+    let src = format!(
+        "model m{}input u = motor.torque\noutput y = blade.tip.angle\noutput z = motor.speed\n",
+        ARM.replace("joints = 2", "joints = 0")
+            .replace("inertia = 1 [kg*m^2]", "inertia = 1 [kg]")
+    );
+    let e = errors("path.flex", &src);
+    let text = e.render();
+    assert_eq!(e.diagnostics.errors().count(), 4, "{text}");
+    assert!(
+        text.contains("`blade.tip.angle` is not a valid link path"),
+        "{text}"
+    );
+    assert!(
+        text.contains("`motor.speed` is not a valid actuator path"),
+        "{text}"
+    );
+    // A correct path into the failed link adds nothing.
+    let src = src
+        .replace("blade.tip.angle", "blade.tip.slope")
+        .replace("motor.speed", "motor.angle");
+    assert_eq!(errors("path.flex", &src).diagnostics.errors().count(), 2);
+    // An output that reads an input's name is an error, not a silent failure.
+    let src = format!("model m{ARM}input u = motor.torque\noutput y = u.angle\n");
+    let text = errors("input.flex", &src).render();
+    assert!(
+        text.contains("`u` is an input, not a link or actuator"),
+        "{text}"
+    );
+}
+
+#[test]
+fn quoted_lines_far_apart_are_marked_apart() {
+    // Two definitions five lines apart: both quoted, a `.` between, the lines between not.
+    let src = "model m\nparam e = 1\nparam f = 2\nparam g = 3\nparam h = 4\nparam e = 5\n";
+    let all = errors("far.flex", src).render();
+    // The first diagnostic only (the missing chain follows).
+    let text = all.split("\n\nerror").next().unwrap_or_default();
+    let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
+    assert_eq!(quoted, ["2 | param e = 1", "6 | param e = 5"], "{text}");
+    assert!(text.lines().any(|l| l.trim() == "."), "{text}");
+    // One line apart: the line between is quoted, as codespan does for a whole file.
+    let src = "model m\nparam e = 1\nparam f = 2\nparam e = 5\n";
+    let all = errors("near.flex", src).render();
+    let text = all.split("\n\nerror").next().unwrap_or_default();
+    let quoted: Vec<&str> = text.lines().filter(|l| l.contains(" | param")).collect();
+    assert_eq!(
+        quoted,
+        ["2 | param e = 1", "3 | param f = 2", "4 | param e = 5"],
+        "{text}"
+    );
+    assert!(!text.lines().any(|l| l.trim() == "."), "{text}");
 }
