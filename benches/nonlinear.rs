@@ -85,7 +85,14 @@ fn max_diff(a: &Record, b: &Record, angles: usize) -> f64 {
 }
 
 /// One timed run, its work and its accuracy against `reference`.
-fn report(name: &str, c: &Case, integrator: Integrator, rtol: f64, reference: &Record, angles: usize) {
+fn report(
+    name: &str,
+    c: &Case,
+    integrator: Integrator,
+    rtol: f64,
+    reference: &Record,
+    angles: usize,
+) {
     let t0 = Instant::now();
     let r = c.run(integrator, rtol);
     let wall = t0.elapsed();
@@ -113,7 +120,11 @@ fn bench(cr: &mut Criterion) {
     for joints in [4, 10, 20] {
         let src = SWING.replace("joints = 4", &format!("joints = {joints}"));
         // Outputs q1, q2 (rad).
-        cases.push((format!("two-link swing {joints} joints/link"), load(&src), 2));
+        cases.push((
+            format!("two-link swing {joints} joints/link"),
+            load(&src),
+            2,
+        ));
     }
     // Output rotor (rad); the others are a rate and the tip slope.
     cases.push(("friction arm 25 joints".to_string(), load(FRICTION), 1));

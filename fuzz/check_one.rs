@@ -20,7 +20,10 @@ pub fn check_one(data: &[u8]) {
             let text = e.render();
             // Rendered with a location in the file (a long list may be summarised, so at
             // least one, not one per diagnostic).
-            assert!(text.contains("--> fuzz.flex:"), "no location rendered:\n{text}");
+            assert!(
+                text.contains("--> fuzz.flex:"),
+                "no location rendered:\n{text}"
+            );
         }
     }
 }

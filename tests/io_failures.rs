@@ -113,7 +113,11 @@ fn a_link_destination_keeps_the_link_and_replaces_its_target() {
     std::os::unix::fs::symlink("created.csv", d.join("dangling.csv")).expect("link");
     for name in ["link.csv", "dangling.csv"] {
         let out = simulate_csv("examples/seed_arm.flex", &d.join(name));
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let meta = std::fs::symlink_metadata(d.join(name)).expect("meta");
         assert!(meta.file_type().is_symlink(), "{name} is still a link");
     }
@@ -149,12 +153,19 @@ fn a_link_planted_at_a_guessable_temporary_name_is_not_followed() {
     let planted = d.join(format!(".o.csv.{}.tmp", child.id()));
     std::os::unix::fs::symlink(&victim, &planted).expect("plant");
     assert!(child.wait().expect("wait").success());
-    assert_eq!(std::fs::read_to_string(&victim).expect("victim"), "precious");
+    assert_eq!(
+        std::fs::read_to_string(&victim).expect("victim"),
+        "precious"
+    );
     let text = std::fs::read_to_string(d.join("o.csv")).expect("csv");
     assert!(text.starts_with(CSV_HEADER));
     assert_eq!(
         names(&d),
-        [planted.file_name().unwrap().to_string_lossy().as_ref(), "o.csv", "victim.txt"],
+        [
+            planted.file_name().unwrap().to_string_lossy().as_ref(),
+            "o.csv",
+            "victim.txt"
+        ],
         "only the planted link and the output"
     );
     let _ = std::fs::remove_dir_all(&d);
@@ -165,13 +176,24 @@ fn a_link_planted_at_a_guessable_temporary_name_is_not_followed() {
 fn a_device_or_a_fifo_is_written_and_never_replaced() {
     use std::os::unix::fs::FileTypeExt;
     let out = simulate_csv("examples/seed_arm.flex", std::path::Path::new("/dev/null"));
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let meta = std::fs::symlink_metadata("/dev/null").expect("meta");
-    assert!(meta.file_type().is_char_device(), "/dev/null is still a device");
+    assert!(
+        meta.file_type().is_char_device(),
+        "/dev/null is still a device"
+    );
 
     let d = scratch("fifo");
     let fifo = d.join("f.csv");
-    if !Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+    if !Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success())
+    {
         return;
     }
     // Nobody reads: refused at once, not waited on.
@@ -197,7 +219,12 @@ fn a_device_or_a_fifo_is_written_and_never_replaced() {
     let text = reader.join().expect("reader");
     assert!(text.starts_with(CSV_HEADER));
     assert_eq!(text.lines().count(), 2002);
-    assert!(std::fs::symlink_metadata(&fifo).expect("meta").file_type().is_fifo());
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .expect("meta")
+            .file_type()
+            .is_fifo()
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -212,7 +239,11 @@ fn an_output_that_is_the_model_is_refused_and_the_model_kept() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("which this run reads"), "{err}");
-    assert_eq!(std::fs::read(&model).expect("read"), before, "the model is untouched");
+    assert_eq!(
+        std::fs::read(&model).expect("read"),
+        before,
+        "the model is untouched"
+    );
     assert_eq!(names(&d), ["m.flex"]);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -234,14 +265,22 @@ fn a_failing_output_leaves_every_other_as_it_was() {
         assert!(err.contains("afile"), "the path is named: {err}");
         assert!(!err.contains("wrote"), "{err}");
     }
-    assert_eq!(std::fs::read_to_string(d.join("old.csv")).expect("old"), "old");
-    assert_eq!(names(&d), ["afile", "old.csv"], "new.csv not made, no temporary left");
+    assert_eq!(
+        std::fs::read_to_string(d.join("old.csv")).expect("old"),
+        "old"
+    );
+    assert_eq!(
+        names(&d),
+        ["afile", "old.csv"],
+        "new.csv not made, no temporary left"
+    );
 
     // The second Bode plot's name is taken by a folder: the first is not written either.
     let p = d.join("P");
     std::fs::create_dir_all(p.join("bode_torque_load_angle.svg")).expect("blocker");
     let mut c = flexdyn();
-    c.args(["analyze", "examples/seed_arm.flex", "--plot"]).arg(&p);
+    c.args(["analyze", "examples/seed_arm.flex", "--plot"])
+        .arg(&p);
     let out = run(c, Duration::from_secs(60));
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bode_torque_load_angle.svg"));
@@ -249,9 +288,13 @@ fn a_failing_output_leaves_every_other_as_it_was() {
     // Unblocked, both are written: the test above failed for the blocker's sake alone.
     std::fs::remove_dir(p.join("bode_torque_load_angle.svg")).expect("unblock");
     let mut c = flexdyn();
-    c.args(["analyze", "examples/seed_arm.flex", "--plot"]).arg(&p);
+    c.args(["analyze", "examples/seed_arm.flex", "--plot"])
+        .arg(&p);
     assert!(run(c, Duration::from_secs(60)).status.success());
-    assert_eq!(names(&p), ["bode_torque_load_angle.svg", "bode_torque_rotor.svg"]);
+    assert_eq!(
+        names(&p),
+        ["bode_torque_load_angle.svg", "bode_torque_rotor.svg"]
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -304,8 +347,16 @@ fn csv_into_a_missing_folder_creates_it() {
     let d = scratch("folder");
     let csv = d.join("out").join("deeper").join("x.csv");
     let out = simulate_csv("examples/seed_arm.flex", &csv);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(std::fs::read_to_string(&csv).expect("csv").starts_with(CSV_HEADER));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        std::fs::read_to_string(&csv)
+            .expect("csv")
+            .starts_with(CSV_HEADER)
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -317,7 +368,11 @@ fn the_csv_time_column_holds_clean_decimals() {
     let d = scratch("times");
     let csv = d.join("t.csv");
     let out = simulate_csv("examples/seed_arm.flex", &csv);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).expect("csv");
     let decimal = |k: usize| {
         let s = format!("{}.{:03}", k / 1000, k % 1000);
@@ -332,6 +387,9 @@ fn the_csv_time_column_holds_clean_decimals() {
         }
     }
     assert_eq!(text.lines().count(), 2002);
-    assert!(ugly_products > 100, "the test sees the case it is about: {ugly_products}");
+    assert!(
+        ugly_products > 100,
+        "the test sees the case it is about: {ugly_products}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -6,8 +6,8 @@ mod excerpt;
 pub use crate::ast::Span;
 use codespan_reporting::diagnostic::{Diagnostic as Report, Label};
 use codespan_reporting::term::{self, Chars, Config};
-pub use excerpt::{MAX_SHOWN_CHARS, escape};
 use excerpt::{Excerpt, LineTable};
+pub use excerpt::{MAX_SHOWN_CHARS, escape};
 use std::fmt;
 use std::sync::OnceLock;
 
@@ -249,7 +249,12 @@ impl SourceFile {
         }
         .with_message(escape(&d.message))
         .with_labels(labels)
-        .with_notes(d.help.iter().map(|h| format!("help: {}", escape(h))).collect());
+        .with_notes(
+            d.help
+                .iter()
+                .map(|h| format!("help: {}", escape(h)))
+                .collect(),
+        );
         let config = Config {
             chars: Chars::ascii(),
             ..Config::default()
@@ -282,7 +287,8 @@ impl SourceFile {
                 rest.iter().filter(|d| d.is_error()).count(),
                 rest.iter().filter(|d| !d.is_error()).count(),
             );
-            let count = |n: usize, what: &str| format!("{n} more {what}{}", if n == 1 { "" } else { "s" });
+            let count =
+                |n: usize, what: &str| format!("{n} more {what}{}", if n == 1 { "" } else { "s" });
             let what = match (e, w) {
                 (0, w) => count(w, "warning"),
                 (e, 0) => count(e, "error"),

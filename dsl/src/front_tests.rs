@@ -51,7 +51,10 @@ fn a_chain_of_60000_parameters_resolves_without_recursion() {
     }
     src.push_str(&format!("param c{n} = c1\n"));
     let e = on_small_stack(move || errors("cycle.flex", &src).render());
-    assert!(e.contains("depend on each other in a cycle: c1 → c2 → "), "{e}");
+    assert!(
+        e.contains("depend on each other in a cycle: c1 → c2 → "),
+        "{e}"
+    );
     assert!(e.contains("1 error found"), "{}", &e[e.len() - 200..]);
 }
 
@@ -62,8 +65,14 @@ fn nesting_past_the_bounds_is_a_located_error_that_states_the_limit() {
             format!("{}1{}", "(".repeat(100_000), ")".repeat(100_000)),
             "brackets nested more than 32 deep",
         ),
-        (vec!["b"; 100_000].join("+"), "more than 256 operators in a row"),
-        (vec!["b"; 100_000].join("^"), "more than 256 `^` in one statement"),
+        (
+            vec!["b"; 100_000].join("+"),
+            "more than 256 operators in a row",
+        ),
+        (
+            vec!["b"; 100_000].join("^"),
+            "more than 256 `^` in one statement",
+        ),
         (
             format!("{}0", "if b > 0 then 1 else ".repeat(100_000)),
             "more than 256 `if` in one statement",
@@ -72,13 +81,24 @@ fn nesting_past_the_bounds_is_a_located_error_that_states_the_limit() {
             format!("{}0", "if b > 0 then 1 else ".repeat(300)),
             "more than 256 `if` in one statement",
         ),
-        (format!("{}b", "-".repeat(100_000)), "more than 256 prefix operators"),
+        (
+            format!("{}b", "-".repeat(100_000)),
+            "more than 256 prefix operators",
+        ),
     ];
     for (expr, want) in cases {
         let src = format!("model m\nparam b = 1\nparam a = {expr}\n");
         let text = on_small_stack(move || errors("deep.flex", &src).render());
-        assert!(text.contains(want), "{want}: {}", &text[..text.len().min(600)]);
-        assert!(text.contains("--> deep.flex:3:"), "{}", &text[..600.min(text.len())]);
+        assert!(
+            text.contains(want),
+            "{want}: {}",
+            &text[..text.len().min(600)]
+        );
+        assert!(
+            text.contains("--> deep.flex:3:"),
+            "{}",
+            &text[..600.min(text.len())]
+        );
         // The quoted line is cut to a window, not echoed 100,000 characters long.
         assert!(text.len() < 2_000, "{} bytes", text.len());
     }
@@ -100,7 +120,9 @@ fn a_byte_order_mark_is_skipped_and_columns_stay_right() {
     assert!(text.contains("--> bom.flex:2:14"), "{text}");
     assert!(!text.contains('\u{feff}'), "{text}");
     let bytes = [b"\xef\xbb\xbf".as_slice(), b"model m\n\xff\n"].concat();
-    let e = crate::load_bytes("bom.flex", &bytes).err().map(|e| e.render());
+    let e = crate::load_bytes("bom.flex", &bytes)
+        .err()
+        .map(|e| e.render());
     assert!(e.is_some_and(|t| t.contains("bom.flex:2:1")));
 }
 
@@ -110,9 +132,20 @@ fn garbage_renders_at_most_fifty_diagnostics_and_counts_the_rest() {
     let e = errors("garbage.flex", &src);
     assert_eq!(e.diagnostics.len(), 20_000);
     let text = e.render();
-    assert_eq!(text.matches("\nerror").count() + 1, 51, "50 shown and the count");
-    assert!(text.contains("… and 19950 more errors (only the first 50 are shown)"), "{text}");
-    assert!(text.ends_with("garbage.flex: 20000 errors found\n"), "{}", &text[text.len() - 200..]);
+    assert_eq!(
+        text.matches("\nerror").count() + 1,
+        51,
+        "50 shown and the count"
+    );
+    assert!(
+        text.contains("… and 19950 more errors (only the first 50 are shown)"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("garbage.flex: 20000 errors found\n"),
+        "{}",
+        &text[text.len() - 200..]
+    );
     // The last shown is line 51, found by the line table.
     assert!(text.contains("--> garbage.flex:51:1"), "{text}");
 }
@@ -125,7 +158,10 @@ fn control_characters_are_shown_escaped_with_aligned_carets() {
         "model m\nparam mc = 6.1 \u{1b}]0;title\u{7}\u{1b}[2J [kg]\n",
     );
     let text = e.render();
-    assert!(!text.chars().any(|c| c.is_control() && c != '\n'), "{text:?}");
+    assert!(
+        !text.chars().any(|c| c.is_control() && c != '\n'),
+        "{text:?}"
+    );
     assert!(text.contains("\\u{1b}]0;title\\u{7}\\u{1b}[2J"), "{text}");
     assert!(text.contains("--> esc.flex:2:16"), "{text}");
     // The caret is under the escaped ESC: column 16 of the line, after the `2 | ` gutter.
@@ -148,7 +184,9 @@ fn control_characters_are_shown_escaped_with_aligned_carets() {
             .iter()
             .position(|l| l.starts_with("2 | "))
             .expect("quoted line");
-        let caret = lines[at + 1].find('^').unwrap_or_else(|| panic!("{bad:?}: {text}"));
+        let caret = lines[at + 1]
+            .find('^')
+            .unwrap_or_else(|| panic!("{bad:?}: {text}"));
         assert_eq!(&lines[at][caret..caret + esc.len()], esc, "{bad:?}: {text}");
     }
 }
@@ -169,7 +207,12 @@ fn nine_mistakes_in_several_blocks_are_reported_in_one_run() {
     let marked: Vec<usize> = src
         .lines()
         .enumerate()
-        .filter(|(_, l)| l.contains("# ") && l.split("# ").nth(1).is_some_and(|c| c.starts_with(char::is_numeric)))
+        .filter(|(_, l)| {
+            l.contains("# ")
+                && l.split("# ")
+                    .nth(1)
+                    .is_some_and(|c| c.starts_with(char::is_numeric))
+        })
         .map(|(i, _)| i + 1)
         .collect();
     assert_eq!(lines, marked, "{}", e.render());
@@ -177,7 +220,10 @@ fn nine_mistakes_in_several_blocks_are_reported_in_one_run() {
 
 #[test]
 fn a_dimension_error_points_at_the_definition_and_the_use() {
-    let src = format!("model m\nparam EI = 77 [kg]\n{}", ARM.replace("EI = 1 [N*m^2]", "EI = EI"));
+    let src = format!(
+        "model m\nparam EI = 77 [kg]\n{}",
+        ARM.replace("EI = 1 [N*m^2]", "EI = EI")
+    );
     let e = errors("dim.flex", &src);
     let d = e.diagnostics.errors().next().expect("one error");
     assert_eq!(e.source.line_col(d.span.start), (2, 12), "{}", e.render());
@@ -209,7 +255,10 @@ fn messages_say_what_was_expected() {
     assert!(text.contains("--> brace.flex:2:12"), "{text}");
     assert!(!text.contains("expected a name"), "{text}");
     // The actuator after it was parsed and checked: its wrong inertia is reported too.
-    assert!(text.contains("`inertia` must have dimension kg*m^2"), "{text}");
+    assert!(
+        text.contains("`inertia` must have dimension kg*m^2"),
+        "{text}"
+    );
 
     // A missing `else`.
     let src = "model m\nparam a = if 1 > 0 then 2\n";

@@ -480,7 +480,7 @@ fn syntax_error(
             expected.retain(|e| e == "an operator" || e == "a comparison" || e == "`and`/`or`");
             expected.insert(0, format!("`{k}`"));
         }
-                if pos == 0 {
+        if pos == 0 {
             expected = vec![
                 "a statement (model, param, link, actuator, payload, chain, gravity, input, output or experiment)"
                     .into(),

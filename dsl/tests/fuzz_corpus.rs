@@ -64,7 +64,9 @@ fn unescape(s: &str) -> Vec<u8> {
     while i < b.len() {
         if b[i] == b'\\'
             && b.get(i + 1) == Some(&b'x')
-            && let Some(v) = s.get(i + 2..i + 4).and_then(|h| u8::from_str_radix(h, 16).ok())
+            && let Some(v) = s
+                .get(i + 2..i + 4)
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
         {
             out.push(v);
             i += 4;
@@ -100,7 +102,16 @@ const MAX_LEN: usize = 4096; // as fuzz/run.sh's -max_len
 
 /// Values where numerics break: extremes, zero, signs, malformed literals.
 const NUMBERS: &[&[u8]] = &[
-    b"0", b"-1", b"1e300", b"1e-300", b"1e999", b"1e-400", b"-0", b".5", b"1e", b"99999999999999999999",
+    b"0",
+    b"-1",
+    b"1e300",
+    b"1e-300",
+    b"1e999",
+    b"1e-400",
+    b"-0",
+    b".5",
+    b"1e",
+    b"99999999999999999999",
 ];
 
 /// One to four stacked mutations of `input`, in the manner of libFuzzer's mutators.
@@ -145,7 +156,8 @@ fn mutate(rng: &mut Rng, input: &[u8], corpus: &[(String, Vec<u8>)], dict: &[Vec
             7 => v.truncate(at),
             8 => {
                 // Swap two lines.
-                let mut lines: Vec<Vec<u8>> = v.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect();
+                let mut lines: Vec<Vec<u8>> =
+                    v.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect();
                 if lines.len() > 1 {
                     let (i, j) = (rng.below(lines.len()), rng.below(lines.len()));
                     lines.swap(i, j);
@@ -219,7 +231,10 @@ fn mutations_of_the_corpus() {
         if r.is_err() {
             let keep = target.join(format!("fuzz-crash-{seed}-{i}.flex"));
             std::fs::write(&keep, &input).expect("keep the crash");
-            panic!("iteration {i} (seed {seed}) fails the fuzz property: {}", keep.display());
+            panic!(
+                "iteration {i} (seed {seed}) fails the fuzz property: {}",
+                keep.display()
+            );
         }
         // libFuzzer's -timeout=1, with room for a loaded machine and opt-level 1.
         if took > Duration::from_secs(10) {

@@ -36,10 +36,7 @@ use std::sync::Mutex;
 /// The identity of an existing file: device and inode (or the canonical path off Unix), the
 /// same for every name of it (links, `./`, hard links).
 #[derive(Clone, Debug, PartialEq, Eq)]
-struct Identity(
-    #[cfg(unix)] (u64, u64),
-    #[cfg(not(unix))] PathBuf,
-);
+struct Identity(#[cfg(unix)] (u64, u64), #[cfg(not(unix))] PathBuf);
 
 #[cfg(unix)]
 fn identity_of(m: &fs::Metadata, _path: &Path) -> Option<Identity> {
@@ -320,9 +317,9 @@ impl Outputs {
                 }
             };
             if let Ready::Rename { target, .. } = &r {
-                let twin = ready.iter().find(|(_, o)| {
-                    matches!(o, Ready::Rename { target: t, .. } if same_place(t, target))
-                });
+                let twin = ready.iter().find(
+                    |(_, o)| matches!(o, Ready::Rename { target: t, .. } if same_place(t, target)),
+                );
                 if let Some((j, _)) = twin {
                     let other = self.staged[*j].path.display().to_string();
                     ready.push((i, r));
@@ -443,8 +440,9 @@ fn temporary(
     let name = target
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let (temp, mut file) =
-        create_exclusive(folder_of(target), &mut || format!(".{name}.{}.tmp", random_suffix()))?;
+    let (temp, mut file) = create_exclusive(folder_of(target), &mut || {
+        format!(".{name}.{}.tmp", random_suffix())
+    })?;
     let written = (|| {
         if let Some(p) = permissions {
             file.set_permissions(p)?;
@@ -568,7 +566,11 @@ mod tests {
             .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
             .collect();
         left.sort();
-        assert_eq!(left, ["afile", "old.csv"], "no temporary or new folder is left");
+        assert_eq!(
+            left,
+            ["afile", "old.csv"],
+            "no temporary or new folder is left"
+        );
         let _ = fs::remove_dir_all(&d);
     }
 

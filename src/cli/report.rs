@@ -412,7 +412,10 @@ pub fn command(l: &flexdyn::Loaded, file: &Path, out: Option<&Path>) -> Result<P
     let page = html(&l.model, &l.source.name)?;
     let out = out.map_or_else(|| default_output(file), Path::to_path_buf);
     if out.file_name().is_none() {
-        return Err(Failure::Usage(format!("-o {}: not a file name", out.display())));
+        return Err(Failure::Usage(format!(
+            "-o {}: not a file name",
+            out.display()
+        )));
     }
     let mut files = super::output::Outputs::new();
     files.stage(&out, page);

@@ -156,9 +156,7 @@ impl Checker {
                             let mut d = Diagnostic::error(
                                 f.name.span,
                                 format!("unknown field `{n}` in experiment `{}`", id.name),
-                                format!(
-                                    "expected an experiment field: {inputs_text}"
-                                ),
+                                format!("expected an experiment field: {inputs_text}"),
                             );
                             if let Some(h) = did_you_mean(n, allowed) {
                                 d = d.with_help(h);

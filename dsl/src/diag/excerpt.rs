@@ -46,7 +46,9 @@ impl LineTable {
 
     /// 0-based line of a byte offset.
     pub(crate) fn line(&self, offset: usize) -> usize {
-        self.starts.partition_point(|&s| s <= offset).saturating_sub(1)
+        self.starts
+            .partition_point(|&s| s <= offset)
+            .saturating_sub(1)
     }
 
     /// Byte range of a 0-based line, without its `\n`.
@@ -106,7 +108,12 @@ pub(crate) struct Excerpt<'a> {
 
 impl<'a> Excerpt<'a> {
     /// The excerpt that shows `spans` (byte ranges of `file`, on char boundaries).
-    pub(crate) fn new(name: &'a str, file: &str, table: &LineTable, spans: &[Range<usize>]) -> Self {
+    pub(crate) fn new(
+        name: &'a str,
+        file: &str,
+        table: &LineTable,
+        spans: &[Range<usize>],
+    ) -> Self {
         // Lines to show: those where a label starts or ends, and a short label's lines between.
         let mut wanted: Vec<usize> = Vec::new();
         for s in spans {

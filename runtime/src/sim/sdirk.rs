@@ -91,9 +91,21 @@ pub(crate) fn tableau() -> ([f64; 5], [[f64; 5]; 5], [f64; 5], [f64; 5]) {
 
 /// Newton iterations per stage before the step is retried.
 const MAX_NEWTON: usize = 7;
-/// Newton's stopping test: the estimated remaining error below this fraction of the local
-/// tolerance.
-const NEWTON_TOL: f64 = 0.03;
+/// A step whose Newton iterations contracted more slowly than this has the Jacobian
+/// refreshed before the next one: a refresh costs 2n evaluations, an iteration one, and at
+/// this rate a stale matrix costs some three extra iterations per stage.
+const REFRESH_RATE: f64 = 0.1;
+
+/// Newton's stopping test: the estimated remaining error below this fraction κ of the local
+/// tolerance, `κ = max(10ε/rtol, min(0.03, √rtol))` (Hairer's SDIRK4 and RADAU5).
+///
+/// Why not a fixed 0.03: the stage derivatives are recovered as `(V − v̂)/(hγ)` and the
+/// solution combines them with weights up to |a₅ⱼ|/γ ≈ 31, so a Newton error δ in V
+/// reaches the new state as some 30 δ: at κ = 0.03 the iteration error, not the truncation
+/// error, set the global error (≈ 350 rtol on the test pendulum, against ≈ rtol at √rtol).
+fn newton_tol(rtol: f64) -> f64 {
+    (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt()))
+}
 
 /// The SDIRK4 stepper over a [`MassForce`] system.
 pub struct Sdirk<'a, S: MassForce> {
@@ -115,6 +127,14 @@ pub struct Sdirk<'a, S: MassForce> {
     cj: DMatrix<f64>,
     jac_fresh: bool,
     have_jac: bool,
+    /// Newton's contraction rate estimate carried between stages and steps (for the first
+    /// iteration's stopping test) and the worst one of the last attempt.
+    eta: f64,
+    worst_rate: f64,
+    /// Newton's stopping fraction κ of the tolerance ([`newton_tol`]), and its iterations
+    /// per stage ([`MAX_NEWTON`]).
+    kappa: f64,
+    max_newton: usize,
     /// LU of G for the step size `lu_h`.
     lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     lu_h: f64,
@@ -178,6 +198,10 @@ pub fn sdirk4<'a, S: MassForce>(
         cj: DMatrix::zeros(n, n),
         jac_fresh: false,
         have_jac: false,
+        eta: 1.0,
+        worst_rate: 0.0,
+        kappa: newton_tol(tol.rtol),
+        max_newton: MAX_NEWTON,
         lu: None,
         lu_h: 0.0,
         facmax: 5.0,
@@ -252,10 +276,7 @@ impl<S: MassForce> Sdirk<'_, S> {
             return false;
         }
         let a = self.a.clone();
-        if !self
-            .sys
-            .tangent(t, &q, &v, &a, &mut self.kt, &mut self.cj)
-        {
+        if !self.sys.tangent(t, &q, &v, &a, &mut self.kt, &mut self.cj) {
             // Forward differences of r(q, v) = M(q) a − f(q, v): one-sided, step √ε·scale
             // (the Jacobian only steers Newton's convergence).
             let f0 = self.f.clone();
@@ -295,6 +316,7 @@ impl<S: MassForce> Sdirk<'_, S> {
         self.have_jac = true;
         self.jac_fresh = true;
         self.lu = None;
+        self.eta = 1.0;
         true
     }
 
@@ -338,6 +360,7 @@ impl<S: MassForce> Sdirk<'_, S> {
         let mut r = DVector::zeros(n);
         let mut m = DMatrix::zeros(n, n);
         let mut f = vec![0.0; n];
+        self.worst_rate = 0.0;
         for st in 0..5 {
             qh.copy_from_slice(&q0);
             vh.copy_from_slice(&v0);
@@ -350,16 +373,25 @@ impl<S: MassForce> Sdirk<'_, S> {
                     }
                 }
             }
-            // Start from the previous stage's acceleration.
-            let a_guess = if st == 0 { &self.a } else { &self.as_[st - 1] };
+            // Newton starts from the acceleration extrapolated linearly to the stage time:
+            // through (0, a₀) and the previous stage, or for the first stage through the
+            // previous step's ends (an O(h²) guess, where a₀ alone is O(h)).
+            let (tb, ab) = if st == 0 {
+                (self.t_prev - self.t, &self.a_prev)
+            } else {
+                (C[st - 1] * h, &self.as_[st - 1])
+            };
+            let w = if tb != 0.0 { C[st] * h / tb } else { 0.0 };
             for i in 0..n {
-                vcur[i] = vh[i] + hg * a_guess[i];
+                let a_guess = self.a[i] + w * (ab[i] - self.a[i]);
+                vcur[i] = vh[i] + hg * a_guess;
             }
             let ts = self.t + C[st] * h;
+            let (kappa, max_newton) = (self.kappa, self.max_newton);
             let mut prev_norm = f64::INFINITY;
             let mut rate: f64 = 0.5;
             let mut converged = false;
-            for it in 0..MAX_NEWTON {
+            for it in 0..max_newton {
                 for i in 0..n {
                     qs[i] = qh[i] + hg * vcur[i];
                 }
@@ -391,18 +423,27 @@ impl<S: MassForce> Sdirk<'_, S> {
                 }
                 if it > 0 {
                     rate = norm / prev_norm;
+                    self.worst_rate = self.worst_rate.max(rate);
                     if rate >= 0.99 {
                         return None;
                     }
+                    self.eta = rate / (1.0 - rate);
                 }
-                if (it > 0 && rate / (1.0 - rate) * norm <= NEWTON_TOL) || norm <= 1e-3 * NEWTON_TOL
-                {
+                // The first iteration is judged by the last known contraction (Hairer's
+                // η = max(η_old, ·)^0.8), later ones by this stage's. The floor is 1e-3, not
+                // ε: an iteration that reached rounding measures a rate of 0, which would
+                // let every later first iterate pass unchecked.
+                let eta = if it == 0 {
+                    self.eta.max(1e-3).powf(0.8)
+                } else {
+                    self.eta
+                };
+                if eta * norm <= kappa {
                     converged = true;
                     break;
                 }
                 // Too slow to converge within the iterations left.
-                if it > 0 && rate.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - rate) * norm > NEWTON_TOL
-                {
+                if it > 0 && rate.powi((max_newton - 1 - it) as i32) / (1.0 - rate) * norm > kappa {
                     return None;
                 }
                 prev_norm = norm;
@@ -441,7 +482,8 @@ impl<S: MassForce> Sdirk<'_, S> {
         let mut err = 0.0;
         for i in 0..n {
             let e_q = eq[i] + hg * rhs[i];
-            err += (e_q / self.scale(i, y_new)).powi(2) + (rhs[i] / self.scale(n + i, y_new)).powi(2);
+            err +=
+                (e_q / self.scale(i, y_new)).powi(2) + (rhs[i] / self.scale(n + i, y_new)).powi(2);
         }
         let err = (err / (2 * n) as f64).sqrt();
         if !err.is_finite() || y_new.iter().any(|x| !x.is_finite()) {
@@ -493,6 +535,8 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
             // Refactor G unless h is within 0.1 % of the factored one (same matrix, to rounding
             // of the step-size choice, which the error control does not need).
             if self.lu.is_none() || (h - self.lu_h).abs() > 1e-3 * h {
+                // (Within 0.1 % the factored matrix serves: it only steers Newton; the step
+                // itself is taken with h, so a step never passes t_end.)
                 if !self.factor(h) {
                     if !self.jac_fresh && self.refresh_jacobian() && self.factor(h) {
                         // fine: a fresh Jacobian was invertible
@@ -504,7 +548,6 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
                     }
                 }
             }
-            let h = self.lu_h;
             match self.attempt(h, &mut y_new, &mut a_new) {
                 None => {
                     // Newton did not converge: a fresh Jacobian first, then a smaller step.
@@ -530,6 +573,10 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
                         self.a.copy_from_slice(&a_new);
                         self.accepted += 1;
                         self.jac_fresh = false;
+                        if self.worst_rate > REFRESH_RATE {
+                            // Slow contraction: the matrix is stale for where the motion is.
+                            self.have_jac = false;
+                        }
                         let grow = fac.clamp(0.2, self.facmax);
                         let truncated = h < self.h;
                         if truncated {
@@ -582,8 +629,7 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
                 + h3 * y1[i]
                 + h * h4 * y1[n + i]
                 + h * h * h5 * a1[i];
-            out[n + i] =
-                c00 * y0[n + i] + h * c10 * a0[i] + c01 * y1[n + i] + h * c11 * a1[i];
+            out[n + i] = c00 * y0[n + i] + h * c10 * a0[i] + c01 * y1[n + i] + h * c11 * a1[i];
         }
         Ok(())
     }
@@ -705,8 +751,10 @@ mod tests {
         };
         let a = integrate(&Pendulum, &y0, 5.0, loose);
         let b = integrate(&Pendulum, &y0, 5.0, tight);
-        assert!((a[0] - b[0]).abs() < 1e-6, "{} vs {}", a[0], b[0]);
-        assert!((a[1] - b[1]).abs() < 1e-5, "{} vs {}", a[1], b[1]);
+        // The global error within 2·rtol (measured: 1.0e-9 rad, 2.7e-9 rad/s; with Newton
+        // stopped at 0.03 of the tolerance it was 3.5e-6 rad).
+        assert!((a[0] - b[0]).abs() < 2e-8, "{} vs {}", a[0], b[0]);
+        assert!((a[1] - b[1]).abs() < 2e-8, "{} vs {}", a[1], b[1]);
     }
 
     /// A stiff damped oscillator `q̈ + c q̇ + k q = 0`, k = 1e8, c = 2e4 (critically damped,
@@ -774,5 +822,97 @@ mod tests {
             // Cubic Hermite for v: error ≤ h⁴/384·max|v⁗| = 0.5⁴/384·120.
             assert!((out[1] - p(t)[1]).abs() < 0.5f64.powi(4) / 384.0 * 120.0 + 1e-14);
         }
+    }
+
+    /// A manufactured solution `q*(t) = sin 2t + t²/2` of a nonlinear, time-dependent system:
+    /// `M(q) = 2 + cos q`, `f(t, q, v) = M(q) q̈*(t) − 4 (q − q*) − (v − v*)`, so that q*
+    /// solves it exactly from consistent initial values.
+    struct Manufactured;
+    impl Manufactured {
+        fn exact(t: f64) -> [f64; 3] {
+            let (s, c) = (2.0 * t).sin_cos();
+            [s + 0.5 * t * t, 2.0 * c + t, 1.0 - 4.0 * s]
+        }
+    }
+    impl MassForce for Manufactured {
+        fn dof(&self) -> usize {
+            1
+        }
+        fn mass_force(
+            &self,
+            t: f64,
+            q: &[f64],
+            v: &[f64],
+            m: &mut DMatrix<f64>,
+            f: &mut [f64],
+        ) -> bool {
+            m[(0, 0)] = 2.0 + q[0].cos();
+            self.force(t, q, v, f)
+        }
+        fn force(&self, t: f64, q: &[f64], v: &[f64], f: &mut [f64]) -> bool {
+            let [qs, vs, acc] = Self::exact(t);
+            f[0] = (2.0 + q[0].cos()) * acc - 4.0 * (q[0] - qs) - (v[0] - vs);
+            true
+        }
+    }
+
+    /// `steps` steps of fixed size to `t_end` (fresh Jacobian and factorization each step,
+    /// no error control), with the largest error estimate met.
+    fn fixed_steps<S: MassForce>(sys: &S, y0: &[f64], t_end: f64, steps: usize) -> (Vec<f64>, f64) {
+        // The tolerance here only sets Newton's stopping test (κ·1e-9 ≈ 3e-14).
+        let tol = Tolerances {
+            rtol: 1e-9,
+            atol: 1e-9,
+        };
+        let mut s = sdirk4(sys, 0.0, y0, t_end, tol, 0.0).expect("start");
+        // Newton to convergence, however many iterations the coarse steps need.
+        s.max_newton = 50;
+        let h = t_end / steps as f64;
+        let n = sys.dof();
+        let (mut y_new, mut a_new) = (vec![0.0; 2 * n], vec![0.0; n]);
+        let mut est: f64 = 0.0;
+        for k in 0..steps {
+            assert!(s.refresh_jacobian() && s.factor(h));
+            est = est.max(
+                s.attempt(h, &mut y_new, &mut a_new)
+                    .expect("Newton converges"),
+            );
+            s.t = (k + 1) as f64 * h;
+            s.y.copy_from_slice(&y_new);
+            s.a.copy_from_slice(&a_new);
+        }
+        (s.y.clone(), est)
+    }
+
+    #[test]
+    fn global_error_falls_as_h_to_the_fourth() {
+        // Fixed steps h = 1/8, 1/16, 1/32 over [0, 2] against the closed form: the observed
+        // order log2(e(h)/e(h/2)) must be 4 ± 0.4 (an order-3 or wrongly weighted tableau
+        // gives ≤ 3; the stage times c enter through f's time dependence).
+        let [q0, v0, _] = Manufactured::exact(0.0);
+        let [q2, v2, _] = Manufactured::exact(2.0);
+        let errs: Vec<f64> = [16, 32, 64]
+            .iter()
+            .map(|&k| {
+                let (y, _) = fixed_steps(&Manufactured, &[q0, v0], 2.0, k);
+                (y[0] - q2).abs().max((y[1] - v2).abs())
+            })
+            .collect();
+        for w in errs.windows(2) {
+            let p = (w[0] / w[1]).log2();
+            assert!(
+                (p - 4.0).abs() < 0.4,
+                "observed order {p:.2} from errors {errs:?}"
+            );
+        }
+        // And the embedded estimate (an order-3 solution's error, local: h⁴) falls by ≈ 16
+        // per halving as well.
+        let e1 = fixed_steps(&Manufactured, &[q0, v0], 2.0, 16).1;
+        let e2 = fixed_steps(&Manufactured, &[q0, v0], 2.0, 32).1;
+        let p = (e1 / e2).log2();
+        assert!(
+            (p - 4.0).abs() < 0.6,
+            "estimate's order {p:.2} ({e1:e} → {e2:e})"
+        );
     }
 }
