@@ -96,8 +96,14 @@ pub struct NonlinearOptions {
     pub checks: usize,
     /// Most friction events in a run (default 100 000).
     pub max_events: usize,
-    /// Step budget: accepted plus rejected steps of the whole run (default 2 000 000); the
-    /// run stops with [`SimError::Stopped`] when it is spent.
+    /// Step budget: accepted plus rejected steps of the whole run beyond one per sample
+    /// (every sample ends a step; default 200 000). The run stops with
+    /// [`SimError::Stopped`] when it is spent.
+    ///
+    /// Why this figure: at rtol 1e-8 the issue-17 benchmarks (two-link swings of up to 42
+    /// dof, a 25-joint stick-slip run) take a few thousand steps, while a run whose
+    /// solution runs away (a motor driven to 1e8 rad/s, where the arm's rotating-frame
+    /// modes need steps of 1e-8 s) would otherwise go on until the wall-time budget.
     pub max_steps: usize,
     /// Wall-time budget of the run (default 60 s; `None`: unbounded).
     pub max_wall: Option<std::time::Duration>,
@@ -111,7 +117,7 @@ impl Default for NonlinearOptions {
             tol: Tolerances::default(),
             checks: 4,
             max_events: 100_000,
-            max_steps: 2_000_000,
+            max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
             integrator: Integrator::Sdirk4,
         }
@@ -856,13 +862,15 @@ fn run_inner<M: Mechanics>(
                 let (a, b, _) = stepper.counts();
                 track.steps = rec.stats.steps + rec.stats.rejected + a + b;
                 track.t = stepper.t();
-                if track.steps >= options.max_steps {
+                let budget = options.max_steps.saturating_add(count);
+                if track.steps >= budget {
                     return Err(SimError::Stopped {
                         steps: track.steps,
                         time: track.t,
                         end,
                         reason: format!(
-                            "the step budget of {} steps is spent (NonlinearOptions::max_steps)",
+                            "the step budget of {budget} steps ({} beyond one per sample, \
+                             NonlinearOptions::max_steps) is spent",
                             options.max_steps
                         ),
                     });

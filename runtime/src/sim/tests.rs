@@ -153,3 +153,115 @@ fn a_finite_time_blow_up_is_reported_with_its_time() {
     };
     assert!((time - 1.0).abs() < 1e-2, "{err:?}");
 }
+
+/// An undamped oscillator q̈ = −ω² q, ω = 100 rad/s: some 30 steps a period.
+struct Fast;
+
+impl Mechanics for Fast {
+    fn dof(&self) -> usize {
+        1
+    }
+    fn outputs(&self) -> usize {
+        1
+    }
+    fn mass(&self, _q: &[f64], m: &mut nalgebra::DMatrix<f64>) {
+        m[(0, 0)] = 1.0;
+    }
+    fn forces(&self, q: &[f64], _qd: &[f64], _u: &[f64], f: &mut [f64]) {
+        f[0] = -1e4 * q[0];
+    }
+    fn output(&self, q: &[f64], _qd: &[f64], y: &mut [f64]) {
+        y[0] = q[0];
+    }
+}
+
+#[test]
+fn a_spent_step_budget_stops_the_run_and_says_how_far_it_got() {
+    // 160 periods over 10 s, sampled each second (11 samples): thousands of steps, so a
+    // budget of 100 beyond the samples (111) is spent early in the run.
+    let inputs = Steps {
+        times: vec![],
+        values: vec![0.0],
+    };
+    let options = NonlinearOptions {
+        max_steps: 100,
+        ..NonlinearOptions::default()
+    };
+    let err = nonlinear::run(
+        &Fast,
+        &[],
+        &inputs,
+        &[1.0],
+        &[0.0],
+        Grid { dt: 1.0, count: 11 },
+        options,
+        &mut |_| {},
+        None,
+    )
+    .expect_err("the budget stops the run");
+    match &err {
+        SimError::Stopped {
+            steps, time, end, ..
+        } => {
+            assert_eq!(*steps, 111);
+            assert!(*time > 0.0 && *time < 2.0, "{err}");
+            assert_eq!(*end, 10.0);
+        }
+        other => panic!("unexpected error {other:?}"),
+    }
+    let msg = err.to_string();
+    assert!(msg.starts_with("stopped after 111 steps at t = "), "{msg}");
+    assert!(msg.contains("of 10 s: the step budget of 111 steps"), "{msg}");
+}
+
+/// q̈ = q̇², q̇(0) = 1: q̇ = 1/(1 − t) blows up at t = 1.
+struct Runaway;
+
+impl Mechanics for Runaway {
+    fn dof(&self) -> usize {
+        1
+    }
+    fn outputs(&self) -> usize {
+        1
+    }
+    fn mass(&self, _q: &[f64], m: &mut nalgebra::DMatrix<f64>) {
+        m[(0, 0)] = 1.0;
+    }
+    fn forces(&self, _q: &[f64], qd: &[f64], _u: &[f64], f: &mut [f64]) {
+        f[0] = qd[0] * qd[0];
+    }
+    fn output(&self, q: &[f64], _qd: &[f64], y: &mut [f64]) {
+        y[0] = q[0];
+    }
+}
+
+#[test]
+fn a_blow_up_stops_the_default_integrator_soon_with_its_time() {
+    // Sampled at 0.5 s, so the steps near t = 1 are the integrator's own choice.
+    let inputs = Steps {
+        times: vec![],
+        values: vec![0.0],
+    };
+    let err = nonlinear::run(
+        &Runaway,
+        &[],
+        &inputs,
+        &[0.0],
+        &[1.0],
+        Grid { dt: 0.5, count: 5 },
+        NonlinearOptions::default(),
+        &mut |_| {},
+        None,
+    )
+    .expect_err("no solution past t = 1");
+    match &err {
+        SimError::Stopped { steps, time, .. } => {
+            assert!((time - 1.0).abs() < 1e-3, "{err}");
+            // Giving up is quick: the step size halves to rounding in some tens of tries
+            // per step, not millions of steps.
+            assert!(*steps < 5_000, "{err}");
+        }
+        other => panic!("unexpected error {other:?}"),
+    }
+}
+
