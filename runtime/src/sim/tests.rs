@@ -211,7 +211,10 @@ fn a_spent_step_budget_stops_the_run_and_says_how_far_it_got() {
     }
     let msg = err.to_string();
     assert!(msg.starts_with("stopped after 111 steps at t = "), "{msg}");
-    assert!(msg.contains("of 10 s: the step budget of 111 steps"), "{msg}");
+    assert!(
+        msg.contains("of 10 s: the step budget of 111 steps"),
+        "{msg}"
+    );
 }
 
 /// q̈ = q̇², q̇(0) = 1: q̇ = 1/(1 − t) blows up at t = 1.
@@ -264,4 +267,3 @@ fn a_blow_up_stops_the_default_integrator_soon_with_its_time() {
         other => panic!("unexpected error {other:?}"),
     }
 }
-
