@@ -1,6 +1,7 @@
 //! Simulation stage, nonlinear models with dry friction:
 //! `M(q) q̈ = f(t, q, q̇) + Σ_e φ_e w_e`, `f = B u − h(q, q̇) − D q̇ − K q − ∂V_g/∂q`,
-//! integrated by Radau IIA (order 5, [`super::ode::radau5`]) with event location.
+//! integrated by SDIRK4 on the second-order structure ([`super::sdirk`], the default) or
+//! Radau IIA (order 5, [`super::ode::radau5`], [`Integrator::Radau5`]) with event location.
 //!
 //! **Dry friction as a switched system.** Each friction element e acts on the rate
 //! `s_e = w_eᵀ q̇` (the rotor's rate relative to its stator; `w_e` is the generalised force of
