@@ -1,7 +1,7 @@
 //! Simulation stage, nonlinear models with dry friction:
 //! `M(q) q̈ = f(t, q, q̇) + Σ_e φ_e w_e`, `f = B u − h(q, q̇) − D q̇ − K q − ∂V_g/∂q`,
-//! integrated by SDIRK4 on the second-order structure ([`super::sdirk`], the default) or
-//! Radau IIA (order 5, [`super::ode::radau5`], [`Integrator::Radau5`]) with event location.
+//! integrated by Radau IIA (order 5, [`super::ode::radau5`], the default) or SDIRK4 on the
+//! second-order structure ([`super::sdirk`], [`Integrator::Sdirk4`]) with event location.
 //!
 //! **Dry friction as a switched system.** Each friction element e acts on the rate
 //! `s_e = w_eᵀ q̇` (the rotor's rate relative to its stator; `w_e` is the generalised force of
@@ -77,15 +77,22 @@ pub enum Contact {
 }
 
 /// Which stiff integrator a nonlinear run uses.
+///
+/// Radau5 stays the default: on the two-link swings of `benches/nonlinear.rs` at rtol 1e-8
+/// it is 4–5× faster than SDIRK4 as SDIRK4 stands (0.35 s against 1.6 s at 10 dof, 3.1 s
+/// against 12.5 s at 22 dof), although SDIRK4 is the more accurate at that setting (3e-9 rad
+/// against 2.5e-5 rad from a 100× tighter run): SDIRK4's tolerance acts per step and it
+/// evaluates M(q) at every Newton iteration. Until it wins at matched accuracy it is the
+/// option, not the default.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Integrator {
-    /// Our SDIRK4 on the second-order structure ([`super::sdirk`]): Newton at size n,
-    /// nalgebra LU reused while the step size holds (the default).
+    /// The `differential-equations` crate's Radau5 on the generic 2n system (its tolerance
+    /// is RADAU5's global convention; the default).
     #[default]
-    Sdirk4,
-    /// The `differential-equations` crate's Radau5 on the generic 2n system (kept to
-    /// compare against; its tolerance is RADAU5's global convention).
     Radau5,
+    /// Our SDIRK4 on the second-order structure ([`super::sdirk`]): Newton at size n,
+    /// nalgebra LU reused while the step size holds.
+    Sdirk4,
 }
 
 /// Settings of a nonlinear run.
@@ -108,7 +115,7 @@ pub struct NonlinearOptions {
     pub max_steps: usize,
     /// Wall-time budget of the run (default 60 s; `None`: unbounded).
     pub max_wall: Option<std::time::Duration>,
-    /// The integrator (default [`Integrator::Sdirk4`]).
+    /// The integrator (default [`Integrator::Radau5`]).
     pub integrator: Integrator,
 }
 
@@ -120,7 +127,7 @@ impl Default for NonlinearOptions {
             max_events: 100_000,
             max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
-            integrator: Integrator::Sdirk4,
+            integrator: Integrator::Radau5,
         }
     }
 }
