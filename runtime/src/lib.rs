@@ -1,6 +1,7 @@
 //! Numerical stage of the pipeline: evaluated matrices in; state space, linear analysis and
 //! the exact transcendental solution out. The runtime never parses text.
 
+#![warn(missing_docs)]
 // Unit tests compare with nalgebra's own decompositions freely.
 #![cfg_attr(test, allow(clippy::disallowed_methods))]
 

@@ -171,14 +171,13 @@ pub fn symmetric_eigen(what: &'static str, a: DMatrix<f64>) -> Result<SymmetricE
     let a = symmetric(what, METHOD, a)?;
     let dim = a.nrows();
     let max_iter = max_iterations(dim);
-    let e = SymmetricEigen::try_new(a, f64::EPSILON, max_iter).ok_or(
-        DecompError::NoConvergence {
+    let e =
+        SymmetricEigen::try_new(a, f64::EPSILON, max_iter).ok_or(DecompError::NoConvergence {
             what,
             method: METHOD,
             dim,
             max_iter,
-        },
-    )?;
+        })?;
     if !e.eigenvalues.iter().all(|x| x.is_finite()) {
         return Err(DecompError::NonFiniteResult {
             what,
@@ -251,7 +250,11 @@ impl<T: ComplexField> Lu<T> {
 }
 
 /// A⁻¹B by LU in one call.
-pub fn solve<T: ComplexField>(what: &'static str, a: DMatrix<T>, b: &DMatrix<T>) -> Result<DMatrix<T>> {
+pub fn solve<T: ComplexField>(
+    what: &'static str,
+    a: DMatrix<T>,
+    b: &DMatrix<T>,
+) -> Result<DMatrix<T>> {
     lu(what, a)?.solve(b)
 }
 
@@ -273,9 +276,10 @@ pub fn schur(what: &'static str, a: DMatrix<f64>, max_iter: usize) -> Result<Sch
 pub fn inverse(what: &'static str, a: DMatrix<f64>) -> Result<DMatrix<f64>> {
     const METHOD: &str = "inverse";
     check_square(what, METHOD, &a)?;
-    let inv = a
-        .try_inverse()
-        .ok_or(DecompError::Singular { what, method: METHOD })?;
+    let inv = a.try_inverse().ok_or(DecompError::Singular {
+        what,
+        method: METHOD,
+    })?;
     result_finite(what, METHOD, &inv)?;
     Ok(inv)
 }
@@ -291,9 +295,15 @@ mod tests {
             symmetric_eigen("K", e.clone()),
             Err(DecompError::Empty { what: "K", .. })
         ));
-        assert!(matches!(cholesky("M", e.clone()), Err(DecompError::Empty { .. })));
+        assert!(matches!(
+            cholesky("M", e.clone()),
+            Err(DecompError::Empty { .. })
+        ));
         assert!(matches!(lu("A", e.clone()), Err(DecompError::Empty { .. })));
-        assert!(matches!(schur("A", e.clone(), 300), Err(DecompError::Empty { .. })));
+        assert!(matches!(
+            schur("A", e.clone(), 300),
+            Err(DecompError::Empty { .. })
+        ));
         assert!(matches!(inverse("A", e), Err(DecompError::Empty { .. })));
     }
 
@@ -309,7 +319,10 @@ mod tests {
         );
         let mut b = DMatrix::<f64>::identity(2, 2);
         b[(0, 0)] = f64::INFINITY;
-        assert!(matches!(cholesky("M", b), Err(DecompError::NonFinite { row: 1, col: 1, .. })));
+        assert!(matches!(
+            cholesky("M", b),
+            Err(DecompError::NonFinite { row: 1, col: 1, .. })
+        ));
     }
 
     #[test]
@@ -336,7 +349,10 @@ mod tests {
             Err(DecompError::NonFiniteResult { .. })
         ));
         let singular = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
-        assert!(matches!(inverse("A", singular), Err(DecompError::Singular { .. })));
+        assert!(matches!(
+            inverse("A", singular),
+            Err(DecompError::Singular { .. })
+        ));
     }
 
     #[test]
@@ -353,7 +369,10 @@ mod tests {
         assert!((ev[0] - 1.0).abs() < 1e-15 && (ev[1] - 3.0).abs() < 1e-15);
         let l = cholesky("A", a.clone()).unwrap().l();
         assert!((l[(0, 0)] - 2f64.sqrt()).abs() < 1e-15);
-        let x = lu("A", a).unwrap().solve_vector(&DVector::from_vec(vec![3.0, 3.0])).unwrap();
+        let x = lu("A", a)
+            .unwrap()
+            .solve_vector(&DVector::from_vec(vec![3.0, 3.0]))
+            .unwrap();
         assert!((x[0] - 1.0).abs() < 1e-15 && (x[1] - 1.0).abs() < 1e-15);
     }
 }

@@ -121,10 +121,11 @@ pub trait MechanicalModel {
             - self.damping() * &qdv
             - self.stiffness() * qv
             - self.gravity(q);
-        let chol = crate::linalg::cholesky("mass matrix M(q)", self.mass(q)).map_err(|e| match e {
-            crate::linalg::DecompError::NonFinite { .. } => ModelError::NotFinite,
-            _ => ModelError::SingularMass,
-        })?;
+        let chol =
+            crate::linalg::cholesky("mass matrix M(q)", self.mass(q)).map_err(|e| match e {
+                crate::linalg::DecompError::NonFinite { .. } => ModelError::NotFinite,
+                _ => ModelError::SingularMass,
+            })?;
         Ok(chol.solve(&rhs))
     }
 

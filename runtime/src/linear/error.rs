@@ -94,7 +94,9 @@ pub enum LinearError {
 /// Map a checked decomposition's breakdown (not positive definite, singular, not converged)
 /// to the stage's own error `old`, and pass its input checks (empty, non-finite,
 /// asymmetric) through as [`LinearError::Decomposition`].
-pub(crate) fn breakdown(old: LinearError) -> impl FnOnce(crate::linalg::DecompError) -> LinearError {
+pub(crate) fn breakdown(
+    old: LinearError,
+) -> impl FnOnce(crate::linalg::DecompError) -> LinearError {
     use crate::linalg::DecompError as E;
     move |e| match e {
         E::NotPositiveDefinite { .. } | E::Singular { .. } | E::NoConvergence { .. } => old,

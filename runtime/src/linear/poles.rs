@@ -22,7 +22,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::modal::{Modal, generalized_eigen};
-use super::{C64, Result, eig};
+use super::{C64, LinearError, Result, eig};
 
 /// Off-diagonal modal damping below `MODAL_DECOUPLING_REL_TOL · max|Dm|` is treated as zero
 /// (it is rounding noise of `ΦᵀDΦ`); its effect on the poles is of the same order.
@@ -103,19 +103,58 @@ pub(crate) fn is_diagonal(dm: &DMatrix<f64>) -> bool {
 }
 
 /// Roots of `s² + d s + ω² = 0` (`d ≥ 0` typical): complex `−d/2 ± i·sqrt((ω − d/2)(ω + d/2))`
-/// when `d/2 < ω`; otherwise real `r₁ = −(d/2 + sqrt((d/2 − ω)(d/2 + ω)))`, `r₂ = ω²/r₁`
-/// (no cancellation); `ω = 0` gives `0` and `−d`.
+/// when `d/2 < ω`; otherwise real `r₁ = −(d/2 + sqrt((d/2 − ω)(d/2 + ω)))`,
+/// `r₂ = ω²/r₁` (no cancellation); `ω = 0` gives `0` and `−d`. A product that would
+/// overflow is split (`√a·√b`, `ω·(ω/r₁)`), so the roots are finite whenever they are
+/// representable (`d = 1e300` gave `−∞` from `(d/2)²`).
 pub(crate) fn quadratic_roots(d: f64, w: f64) -> (C64, C64) {
     let h = 0.5 * d;
     if w == 0.0 {
         return (C64::new(0.0, 0.0), C64::new(-d, 0.0));
     }
+    // √(ab) from the product while it is finite (exact cases stay exact), else √a·√b.
+    let sqrt_product = |a: f64, b: f64| {
+        let p = a * b;
+        if p.is_finite() {
+            p.sqrt()
+        } else {
+            a.sqrt() * b.sqrt()
+        }
+    };
     if h.abs() < w {
-        let im = ((w - h) * (w + h)).sqrt();
+        let im = sqrt_product(w - h, w + h);
         (C64::new(-h, im), C64::new(-h, -im))
     } else {
-        let r1 = -(h + ((h - w) * (h + w)).sqrt().copysign(h));
-        (C64::new(r1, 0.0), C64::new(w * w / r1, 0.0))
+        let ha = h.abs();
+        let r1 = -(h + sqrt_product(ha - w, ha + w).copysign(h));
+        let w2 = w * w;
+        let r2 = if w2.is_finite() {
+            w2 / r1
+        } else {
+            w * (w / r1)
+        };
+        (C64::new(r1, 0.0), C64::new(r2, 0.0))
+    }
+}
+
+/// Every pole finite, or [`LinearError::NonFiniteResult`] naming the first that is not:
+/// a pole list is printed, so it must never carry ±∞ or NaN.
+pub(crate) fn check_poles_finite(poles: &[C64], what: &'static str) -> Result<()> {
+    match poles
+        .iter()
+        .position(|p| !(p.re.is_finite() && p.im.is_finite()))
+    {
+        None => Ok(()),
+        Some(i) => Err(LinearError::NonFiniteResult {
+            what,
+            detail: format!(
+                "pole {} of {} is {} {:+}i (the model's matrices span too many orders of magnitude)",
+                i + 1,
+                poles.len(),
+                poles[i].re,
+                poles[i].im
+            ),
+        }),
     }
 }
 
@@ -138,6 +177,7 @@ pub(crate) fn poles_from_modal(
         eig::eigenvalues(&scaled_first_order(modal, dm), "modal first-order matrix")?
     };
     sort_canonical(&mut poles);
+    check_poles_finite(&poles, "poles")?;
     Ok(poles)
 }
 
@@ -157,6 +197,7 @@ pub(crate) fn second_order_poles(
     if !is_diagonal(&dm) {
         polish_poles(m, d, k, &mut poles);
     }
+    check_poles_finite(&poles, "poles")?;
     Ok((modal, dm, poles))
 }
 

@@ -277,6 +277,10 @@ impl LinearSim {
         }
         let count = grid.count.max(1);
         let end = grid.time(count - 1);
+        // A pole of an input (1/(t − 1), log t, tan) is located before the run and refused,
+        // instead of being propagated into ∞ samples or stepped over between samples.
+        // (The samples themselves are checked as they are recorded.)
+        super::singular::check_inputs(inputs, 0.0, end, &[])?;
         let switches = inputs.switches(0.0, end);
         // Input scale for the interpolation tolerance: the largest |u_j| at the samples.
         let mut u = vec![0.0; m];
@@ -313,29 +317,34 @@ impl LinearSim {
         };
         let mut q = DVector::zeros(n);
         let mut qd = DVector::zeros(n);
-        let mut record = |rec: &mut Record, t: f64, z: &DVector<f64>, u: &mut [f64]| {
-            rec.t.push(t);
-            let y = &self.c * z;
-            for i in 0..p {
-                rec.y[i].push(y[i]);
-            }
-            inputs.eval(t, u);
-            if let Some(f) = &self.feedback {
-                for j in 0..m {
-                    u[j] += (0..p).map(|i| f[(j, i)] * y[i]).sum::<f64>();
+        let mut record =
+            |rec: &mut Record, t: f64, z: &DVector<f64>, u: &mut [f64]| -> Result<()> {
+                rec.t.push(t);
+                let y = &self.c * z;
+                for i in 0..p {
+                    rec.y[i].push(y[i]);
                 }
-            }
-            for j in 0..m {
-                rec.u[j].push(u[j]);
-            }
-            if let Some(obs) = observe.as_mut() {
-                q.gemv(1.0, &self.phi_s, &z.rows(0, n), 0.0);
-                qd.gemv(1.0, &self.phi, &z.rows(n, n), 0.0);
-                obs(t, q.as_slice(), qd.as_slice());
-            }
-        };
+                inputs.eval(t, u);
+                if let Some(j) = u.iter().position(|x| !x.is_finite()) {
+                    return Err(SimError::InputPole { input: j, time: t });
+                }
+                if let Some(f) = &self.feedback {
+                    for j in 0..m {
+                        u[j] += (0..p).map(|i| f[(j, i)] * y[i]).sum::<f64>();
+                    }
+                }
+                for j in 0..m {
+                    rec.u[j].push(u[j]);
+                }
+                if let Some(obs) = observe.as_mut() {
+                    q.gemv(1.0, &self.phi_s, &z.rows(0, n), 0.0);
+                    qd.gemv(1.0, &self.phi, &z.rows(n, n), 0.0);
+                    obs(t, q.as_slice(), qd.as_slice());
+                }
+                Ok(())
+            };
         let mut ubuf = vec![0.0; m];
-        record(&mut rec, 0.0, &z, &mut ubuf);
+        record(&mut rec, 0.0, &z, &mut ubuf)?;
         let mut next_switch = 0;
         let report_every = (count / 200).max(1);
         for k in 0..count - 1 {
@@ -360,7 +369,7 @@ impl LinearSim {
             if z.iter().any(|x| !x.is_finite()) {
                 return Err(SimError::NonFiniteState { time: b });
             }
-            record(&mut rec, b, &z, &mut ubuf);
+            record(&mut rec, b, &z, &mut ubuf)?;
             if k % report_every == 0 {
                 progress((k + 1) as f64 / (count - 1) as f64);
             }
@@ -466,13 +475,20 @@ impl Stepping<'_> {
             }
             checked.push((tau, u.clone()));
         }
-        // Not below 64ε relative: the interpolation's own rounding.
+        // Not below 64ε relative: the interpolation's own rounding. Nor below what the
+        // time itself resolves: u at a float t is known only to |u'|·ulp(t), so a fast input
+        // late in a run (sin 2π·1 MHz·t past t = 0.125 s: |u'|·ulp(t) ≈ 2e-10) can never be
+        // followed to 1e-10 however short the piece; the floor 8ε·|t|·|u'| (u' from the
+        // interpolant, 8 covering the rounded nodes' Lebesgue constant) accepts it there.
         let rtol = self.sim.options.rtol.max(64.0 * f64::EPSILON);
         let mut ok = true;
         for (tau, u) in &checked {
+            let t = a + tau * h;
             for j in 0..m {
                 let approx = horner(&coeffs[j], *tau);
-                if (approx - u[j]).abs() > rtol * self.scale[j] {
+                let slope = horner_derivative(&coeffs[j], *tau).abs() / h;
+                let floor = 8.0 * f64::EPSILON * t.abs() * slope;
+                if (approx - u[j]).abs() > (rtol * self.scale[j]).max(floor) {
                     ok = false;
                 }
             }
@@ -527,9 +543,150 @@ fn horner(c: &[f64], x: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, ci| acc * x + ci)
 }
 
+/// d/dx of the polynomial with ascending coefficients `c`.
+fn horner_derivative(c: &[f64], x: f64) -> f64 {
+    c.iter()
+        .enumerate()
+        .skip(1)
+        .rev()
+        .fold(0.0, |acc, (k, ck)| acc * x + k as f64 * ck)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `sin(ω t)` on `[on, off)`, 0 elsewhere (switches at `on` and `off`).
+    struct Burst {
+        omega: f64,
+        on: f64,
+        off: f64,
+    }
+
+    impl Inputs for Burst {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&self, t: f64, out: &mut [f64]) {
+            out[0] = if t >= self.on && t < self.off {
+                (self.omega * t).sin()
+            } else {
+                0.0
+            };
+        }
+        fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+            [self.on, self.off]
+                .into_iter()
+                .filter(|&s| s > t0 && s < t1)
+                .collect()
+        }
+        fn constant_near(&self, t: f64) -> bool {
+            !(t > self.on && t < self.off)
+        }
+    }
+
+    /// One law of time, no switches, never constant.
+    struct Law(fn(f64) -> f64);
+
+    impl Inputs for Law {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&self, t: f64, out: &mut [f64]) {
+            out[0] = (self.0)(t);
+        }
+        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
+            Vec::new()
+        }
+        fn constant_near(&self, _: f64) -> bool {
+            false
+        }
+    }
+
+    /// A free unit mass, x'' = u, output x.
+    fn free_mass() -> LinearSim {
+        let one = DMatrix::from_element(1, 1, 1.0);
+        let zero = DMatrix::zeros(1, 1);
+        let sys = SecondOrder::new(
+            one.clone(),
+            zero.clone(),
+            zero.clone(),
+            one.clone(),
+            one,
+            zero,
+        )
+        .unwrap();
+        LinearSim::new(&sys, LinearOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn a_fast_input_late_in_a_run_is_followed_to_what_the_time_resolves() {
+        // sin(100 t) over the last 10 ms before t = 1e6 s: ulp(t) = 1.2e-10 s, so u(t) is
+        // defined only to 1.2e-8 and the 1e-10 tolerance alone was unreachable (the run
+        // failed with InputTooRough). Reference: from rest at t₀, x(t₀ + τ) =
+        // [sin ωt₀ − sin ωt + ωτ cos ωt₀]/ω²; tolerance 1e-6 of its size (the input's own
+        // 1e-8 uncertainty, integrated, is ~1e-8 of it).
+        let (omega, end) = (100.0, 1e6);
+        let on = end - 0.01;
+        let input = Burst {
+            omega,
+            on,
+            off: 2.0 * end,
+        };
+        let grid = Grid { dt: end, count: 2 };
+        let rec = free_mass()
+            .run(&input, &[0.0], &[0.0], grid, &mut |_| {}, None)
+            .unwrap();
+        let tau = end - on;
+        let want = ((omega * on).sin() - (omega * end).sin() + omega * tau * (omega * on).cos())
+            / (omega * omega);
+        let got = rec.y[0][1];
+        assert!(want.abs() > 1e-6, "{want}");
+        assert!((got - want).abs() <= 1e-6 * want.abs(), "{got} vs {want}");
+    }
+
+    #[test]
+    fn inputs_with_poles_are_refused_with_their_time() {
+        let grid = Grid {
+            dt: 0.001,
+            count: 2001,
+        };
+        let pole = |f: fn(f64) -> f64| match free_mass().run(
+            &Law(f),
+            &[0.0],
+            &[0.0],
+            grid,
+            &mut |_| {},
+            None,
+        ) {
+            Err(SimError::InputPole { input: 0, time }) => time,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(pole(|t| 1.0 / (t - 1.0)), 1.0);
+        assert_eq!(pole(f64::ln), 0.0);
+        assert_eq!(pole(|t| t.powi(-2)), 0.0);
+        assert!((pole(|t| (std::f64::consts::PI * t / 0.5).tan()) - 0.25).abs() < 1e-12);
+        // A smooth input crossing zero at every sample (sin 2π·500 Hz·t sampled each 1 ms) is
+        // neither a pole nor too rough.
+        let rec = free_mass()
+            .run(
+                &Law(|t| (2.0 * std::f64::consts::PI * 500.0 * t).sin()),
+                &[0.0],
+                &[0.0],
+                grid,
+                &mut |_| {},
+                None,
+            )
+            .unwrap();
+        // x(t) = t/ω − sin(ωt)/ω² from rest: at t = 2 s, 2/ω to 1e-9 relative.
+        let w = 2.0 * std::f64::consts::PI * 500.0;
+        let want = 2.0 / w - (w * 2.0).sin() / (w * w);
+        assert!(
+            (rec.y[0][2000] - want).abs() <= 1e-9 * want,
+            "{} vs {want}",
+            rec.y[0][2000]
+        );
+    }
 
     #[test]
     fn interpolation_coefficients_reproduce_a_quintic() {

@@ -252,10 +252,7 @@ impl<S: MassForce> Sdirk<'_, S> {
             return false;
         }
         let a = self.a.clone();
-        if !self
-            .sys
-            .tangent(t, &q, &v, &a, &mut self.kt, &mut self.cj)
-        {
+        if !self.sys.tangent(t, &q, &v, &a, &mut self.kt, &mut self.cj) {
             // Forward differences of r(q, v) = M(q) a − f(q, v): one-sided, step √ε·scale
             // (the Jacobian only steers Newton's convergence).
             let f0 = self.f.clone();
@@ -401,7 +398,8 @@ impl<S: MassForce> Sdirk<'_, S> {
                     break;
                 }
                 // Too slow to converge within the iterations left.
-                if it > 0 && rate.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - rate) * norm > NEWTON_TOL
+                if it > 0
+                    && rate.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - rate) * norm > NEWTON_TOL
                 {
                     return None;
                 }
@@ -441,7 +439,8 @@ impl<S: MassForce> Sdirk<'_, S> {
         let mut err = 0.0;
         for i in 0..n {
             let e_q = eq[i] + hg * rhs[i];
-            err += (e_q / self.scale(i, y_new)).powi(2) + (rhs[i] / self.scale(n + i, y_new)).powi(2);
+            err +=
+                (e_q / self.scale(i, y_new)).powi(2) + (rhs[i] / self.scale(n + i, y_new)).powi(2);
         }
         let err = (err / (2 * n) as f64).sqrt();
         if !err.is_finite() || y_new.iter().any(|x| !x.is_finite()) {
@@ -582,8 +581,7 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
                 + h3 * y1[i]
                 + h * h4 * y1[n + i]
                 + h * h * h5 * a1[i];
-            out[n + i] =
-                c00 * y0[n + i] + h * c10 * a0[i] + c01 * y1[n + i] + h * c11 * a1[i];
+            out[n + i] = c00 * y0[n + i] + h * c10 * a0[i] + c01 * y1[n + i] + h * c11 * a1[i];
         }
         Ok(())
     }

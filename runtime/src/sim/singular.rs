@@ -25,9 +25,14 @@ pub const POLE_FACTOR: f64 = 1e8;
 /// The first input that is not finite, or has a pole, on `[t0, t1]`, looking at the scan
 /// points and at `samples` (the run's sample times): `Err(SimError::InputPole)` with that
 /// input's index and the time. Feedback laws (which read the outputs) are not scanned.
-pub fn check_inputs(inputs: &dyn Inputs, t0: f64, t1: f64, samples: &[f64]) -> Result<(), SimError> {
+pub fn check_inputs(
+    inputs: &dyn Inputs,
+    t0: f64,
+    t1: f64,
+    samples: &[f64],
+) -> Result<(), SimError> {
     let m = inputs.count();
-    if m == 0 || inputs.reads_outputs() || !(t1 >= t0) {
+    if m == 0 || inputs.reads_outputs() || t1.is_nan() || t0.is_nan() || t1 < t0 {
         return Ok(());
     }
     let mut times: Vec<f64> = (0..=SCAN)
@@ -60,7 +65,9 @@ pub fn check_inputs(inputs: &dyn Inputs, t0: f64, t1: f64, samples: &[f64]) -> R
                 inputs.eval(tb, &mut u);
                 let ub = u[j];
                 let near = ua.abs().min(ub.abs());
-                if !(ua.is_finite() && ub.is_finite()) || near > POLE_FACTOR * typical.max(f64::MIN_POSITIVE) {
+                if !(ua.is_finite() && ub.is_finite())
+                    || near > POLE_FACTOR * typical.max(f64::MIN_POSITIVE)
+                {
                     return Err(SimError::InputPole { input: j, time: tb });
                 }
             }
@@ -137,7 +144,10 @@ mod tests {
 
     #[test]
     fn zero_crossings_and_jumps_are_not_poles() {
-        assert_eq!(pole_time(|t| (2.0 * std::f64::consts::PI * 500.0 * t).sin()), None);
+        assert_eq!(
+            pole_time(|t| (2.0 * std::f64::consts::PI * 500.0 * t).sin()),
+            None
+        );
         assert_eq!(pole_time(|t| if t < 0.3 { 8.0 } else { -8.0 }), None);
         assert_eq!(pole_time(|t| t - 1.0 / 3.0), None);
         assert_eq!(pole_time(|t| 1e-300 * (t - 0.7)), None);

@@ -344,3 +344,23 @@ fn error_messages_are_informative() {
         "Schur of a 4x4 matrix did not converge within 300 iterations"
     );
 }
+
+#[test]
+fn quadratics_with_huge_coefficients_do_not_overflow() {
+    use crate::linear::poles::quadratic_roots;
+    // s² + 1e300 s + 4 = 0: roots −1e300 and −4e-300 (product 4, sum −1e300), not −∞.
+    let (a, b) = quadratic_roots(1e300, 2.0);
+    assert!((a.re + 1e300).abs() <= 1e285 && a.im == 0.0, "{a}");
+    assert!((b.re + 4e-300).abs() <= 1e-314 && b.im == 0.0, "{b}");
+    // s² + 1e300 s + 1e304 (ω = 1e152, ω² overflows nothing but (d/2)² does): r₂ = −1e4.
+    let (a, b) = quadratic_roots(1e300, 1e152);
+    assert!((a.re + 1e300).abs() <= 1e285, "{a}");
+    assert!((b.re + 1e4).abs() <= 1e-11, "{b}");
+    // Underdamped with ω = 1e200 (ω² overflows): −d/2 ± i·ω·√(1 − (d/2ω)²).
+    let (a, _) = quadratic_roots(1e199, 1e200);
+    assert!((a.re + 5e198).abs() <= 1e184, "{a}");
+    assert!(
+        (a.im - 1e200 * (1.0 - 0.0025f64).sqrt()).abs() <= 1e186,
+        "{a}"
+    );
+}
