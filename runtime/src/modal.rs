@@ -182,14 +182,93 @@ fn free_coordinates(k: &DMatrix<f64>) -> Vec<usize> {
 struct Flexible {
     /// Indices of the elastic coordinates F (the rest, R, are structurally free).
     elastic: Vec<usize>,
+    /// How many of the lowest modes are rigid-body modes over F ([`rigid_modes`]); their
+    /// ω² is exactly 0.
+    null: usize,
     omega2: Vec<f64>,
     /// Column k: M̃ zₖ.
     mz: DMatrix<f64>,
 }
 
-/// Relative size under which an eigenvalue of (K, M) counts as a rigid-body zero when no
-/// coordinate is structurally free.
-const RIGID_TOL: f64 = 1e-12;
+/// The rigid-mode rule's tolerance, per degree of freedom: an eigenvalue μ̂ of the
+/// equilibrated stiffness (see [`rigid_modes`]) with `|μ̂| ≤ RIGID_MODE_REL_TOL · n · max|μ̂|`
+/// is indistinguishable from zero at working precision (a symmetric eigensolver's absolute
+/// error is ≈ n·ε·‖K̂‖), so its direction is a rigid-body mode. The same figure bounds the
+/// rounding of the reduced eigenproblem's ω² in [`crate::linear::modal_analysis`].
+pub const RIGID_MODE_REL_TOL: f64 = 16.0 * f64::EPSILON;
+
+/// The rigid-body modes of a stiffness matrix: the one rule that both this module and
+/// [`crate::linear`] use to tell a rigid-body mode from a slow flexible one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RigidModes {
+    /// Coordinates whose row and column of K are exactly zero (structurally free: θ of ritz
+    /// and elements, η₀ of assumed modes), ascending.
+    pub free_coordinates: Vec<usize>,
+    /// Null directions of K over the other coordinates (a chain of absolute angles on a free
+    /// rotor has one, along (1, 1, …, 1)).
+    pub null_directions: usize,
+}
+
+impl RigidModes {
+    /// How many rigid-body modes the model has.
+    pub fn count(&self) -> usize {
+        self.free_coordinates.len() + self.null_directions
+    }
+}
+
+/// The rigid-body modes of K (M plays no part: a rigid-body motion stores no elastic energy,
+/// whatever its inertia).
+///
+/// Rule: the structurally free coordinates R (zero row and column, or a row and column of
+/// rounding size 16ε·n·max|K| with a diagonal ≤ 0), plus, over the rest F,
+/// the eigenvalues μ̂ of the diagonally equilibrated K̂ = Δ^{-½} K_FF Δ^{-½}
+/// (Δ = diag K_FF) with `|μ̂| ≤` [`RIGID_MODE_REL_TOL`]` · |F| · max|μ̂|`.
+///
+/// Why equilibrated: K̂ does not change when a coordinate changes unit (K → SKS for
+/// diagonal S gives the same K̂), so the rule does not depend on metres vs millimetres,
+/// radians vs arc lengths, kilograms vs grams; K's own eigenvalues do (a coordinate in a
+/// unit 10⁵ times too large shrinks its stiffness by 10¹⁰ and a slow flexible mode with
+/// it), and so do (K, M)'s (a relative threshold on ω² cannot separate the rigid mode from
+/// a genuine low one when ω_max/ω₁ is 10⁷). max|μ̂| is between 1 and |F|.
+pub fn rigid_modes(k: &DMatrix<f64>) -> Result<RigidModes, ModalError> {
+    let n = k.nrows();
+    check_square("stiffness", k, n)?;
+    let mut free_coordinates = free_coordinates(k);
+    // A coordinate whose diagonal is not positive: K is indefinite, unless its whole row is
+    // rounding of K's largest entry (then it is free, like an exactly zero row).
+    let rounding = RIGID_MODE_REL_TOL * n as f64 * k.amax();
+    for i in 0..n {
+        if !free_coordinates.contains(&i) && k[(i, i)] <= 0.0 {
+            if k.row(i).amax() <= rounding && k.column(i).amax() <= rounding {
+                free_coordinates.push(i);
+            } else {
+                return Err(ModalError::StiffnessIndefinite(k[(i, i)]));
+            }
+        }
+    }
+    free_coordinates.sort_unstable();
+    let elastic: Vec<usize> = (0..n).filter(|i| !free_coordinates.contains(i)).collect();
+    let nf = elastic.len();
+    if nf == 0 {
+        return Ok(RigidModes {
+            free_coordinates,
+            null_directions: 0,
+        });
+    }
+    let diag: Vec<f64> = elastic.iter().map(|&i| k[(i, i)]).collect();
+    let scale: Vec<f64> = diag.iter().map(|d| 1.0 / d.sqrt()).collect();
+    let k_hat = DMatrix::from_fn(nf, nf, |i, j| {
+        let v = 0.5 * (k[(elastic[i], elastic[j])] + k[(elastic[j], elastic[i])]);
+        v * scale[i] * scale[j]
+    });
+    let eig = linalg::symmetric_eigen("equilibrated stiffness", k_hat)?;
+    let top = eig.eigenvalues.amax();
+    let tol = RIGID_MODE_REL_TOL * nf as f64 * top;
+    Ok(RigidModes {
+        free_coordinates,
+        null_directions: eig.eigenvalues.iter().filter(|mu| mu.abs() <= tol).count(),
+    })
+}
 
 fn sorted_eigen(
     what: &'static str,
@@ -216,7 +295,7 @@ fn sorted_eigen(
 /// M̃ = M_FF − M_FR M_RR⁻¹ M_RF (the mass the elastic coordinates see when the rigid-body
 /// motion is free). This needs no threshold to tell the rigid mode from a low flexible one
 /// (which a relative threshold cannot do when ω_max/ω₁ is 10⁷, as for 2000 elements).
-/// Without structural zeros, eigenvalues ≤ 1e-12·max are taken as rigid.
+/// K's null directions over F ([`rigid_modes`]) are the lowest modes, with ω² = 0.
 ///
 /// Both sides are solved, on the diagonally equilibrated pair S M̃ S, S K_FF S
 /// (S = diag(1/√M̃ᵢᵢ); eigenvalues unchanged):
@@ -233,7 +312,8 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     let n = m.nrows();
     check_square("mass", m, n)?;
     check_square("stiffness", k, n)?;
-    let rigid = free_coordinates(k);
+    let rigid_modes = rigid_modes(k)?;
+    let rigid = rigid_modes.free_coordinates;
     let elastic: Vec<usize> = (0..n).filter(|i| !rigid.contains(i)).collect();
     let nf = elastic.len();
     let sub = |a: &DMatrix<f64>, r: &[usize], c: &[usize]| {
@@ -269,6 +349,7 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
         // Every coordinate is free (K = 0, or underflowed to 0): no flexible mode.
         return Ok(Flexible {
             elastic,
+            null: 0,
             omega2: Vec::new(),
             mz: DMatrix::zeros(0, 0),
         });
@@ -281,9 +362,16 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
         .and_then(|y| l.solve_lower_triangular(&y.transpose()))
         .ok_or(ModalError::MassNotPositiveDefinite)?;
     let (mut omega2, v) = sorted_eigen("mass-side reduced stiffness L⁻¹KL⁻ᵀ", a, true)?;
+    let null = rigid_modes.null_directions.min(nf);
     let top = omega2.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
-    if let Some(&neg) = omega2.iter().find(|&&w| w < -RIGID_TOL * top) {
+    // The `null` lowest are K's null directions (ω² = 0 up to rounding, of either sign);
+    // a negative ω² among the others beyond the eigensolver's rounding is indefiniteness.
+    let rounding = RIGID_MODE_REL_TOL * nf as f64 * top;
+    if let Some(&neg) = omega2[null..].iter().find(|&&w| w < -rounding) {
         return Err(ModalError::StiffnessIndefinite(neg));
+    }
+    for w in &mut omega2[..null] {
+        *w = 0.0;
     }
     let mut mz = unscale(&l * v);
 
@@ -301,7 +389,7 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
             let low = omega2[0].max(0.0);
             let middle = (low * top).sqrt();
             let ru = unscale(&r * u);
-            for j in 0..nf {
+            for j in null..nf {
                 if omega2[j] < middle && mu[j] > 0.0 {
                     omega2[j] = 1.0 / mu[j];
                     mz.set_column(j, &(ru.column(j) * mu[j].sqrt()));
@@ -311,6 +399,7 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     }
     Ok(Flexible {
         elastic,
+        null,
         omega2,
         mz,
     })
@@ -323,13 +412,8 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
 /// well-scaled bases; a badly conditioned basis of shapes loses cond(basis)·1e-16.
 pub fn natural_frequencies(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Vec<f64>, ModalError> {
     let f = flexible(m, k)?;
-    let top = f.omega2.iter().fold(0.0f64, |a, &b| a.max(b));
     let mut w: Vec<f64> = vec![0.0; m.nrows() - f.elastic.len()];
-    w.extend(
-        f.omega2
-            .iter()
-            .map(|&x| if x <= RIGID_TOL * top { 0.0 } else { x.sqrt() }),
-    );
+    w.extend(f.omega2.iter().map(|&x| x.max(0.0).sqrt()));
     Ok(w)
 }
 
@@ -358,11 +442,10 @@ pub fn modal_damping(
         return Ok(out);
     }
     let f = flexible(m, k)?;
-    let top = f.omega2.iter().fold(0.0f64, |a, &b| a.max(b));
     let mut coeff = vec![0.0; f.omega2.len()];
     let mut flex = 0;
-    for (c, &w2) in coeff.iter_mut().zip(&f.omega2) {
-        if w2 > RIGID_TOL * top {
+    for (c, &w2) in coeff.iter_mut().zip(&f.omega2).skip(f.null) {
+        if w2 > 0.0 {
             let z = ratios.get(flex).or(ratios.last()).copied().unwrap_or(0.0);
             *c = 2.0 * z * w2.sqrt();
             flex += 1;

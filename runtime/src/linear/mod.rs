@@ -26,7 +26,7 @@
 //! | --- | --- | --- |
 //! | symmetry of `M`, `D`, `K` | `1e-10 · max abs(a_ij)` | [`SYMMETRY_REL_TOL`] |
 //! | Cholesky pivot of `M` | `> 1e-12 · M_jj` | [`MASS_PIVOT_REL_TOL`] |
-//! | rigid mode: `abs(ω²)` clamped to 0 below | `16ε · n · max ω²` | [`RIGID_MODE_REL_TOL`] |
+//! | rigid mode: eigenvalue of the equilibrated `K` (`crate::modal::rigid_modes`) below; `ω²` rounding | `16ε · n · max` | [`RIGID_MODE_REL_TOL`] |
 //! | modal damping treated as diagonal | off-diagonal `≤ 64ε · max abs(Dm)` | [`poles::MODAL_DECOUPLING_REL_TOL`] |
 //! | Markov parameter / `c M⁻¹ b` treated as zero | `1e-10` × its rounding scale | [`zeros::RELATIVE_DEGREE_REL_TOL`] |
 //! | colocation `c ∥ b` | unit vectors equal to `64ε` | [`zeros::COLOCATION_TOL`] |
@@ -47,10 +47,11 @@ pub mod zeros;
 #[cfg(test)]
 mod tests;
 
+pub use crate::modal::RIGID_MODE_REL_TOL;
 pub use analysis::{Analysis, SisoAnalysis};
 pub use error::LinearError;
 pub use freq::{Bode, bode, frequency_response};
-pub use modal::{Modal, RIGID_MODE_REL_TOL, modal_analysis};
+pub use modal::{Modal, modal_analysis};
 pub use model::{MASS_PIVOT_REL_TOL, SYMMETRY_REL_TOL, SecondOrder, StateSpace};
 pub use poles::{Mode, modes_from_poles, sort_canonical};
 pub use poly::{Polynomial, TransferFunction};

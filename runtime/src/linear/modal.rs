@@ -4,17 +4,10 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::linalg;
 
-use super::eig::schur_max_iter;
 use super::error::breakdown;
 use super::{LinearError, Result, SecondOrder};
 
-/// Rigid-mode tolerance, per degree of freedom: an eigenvalue `λ = ω²` with
-/// `|λ| ≤ RIGID_MODE_REL_TOL · n · max|λ|` is indistinguishable from zero at working
-/// precision (the symmetric eigensolver's absolute error is `≈ n·ε·‖L⁻¹KL⁻ᵀ‖`) and is
-/// clamped to exactly 0 (a rigid-body mode); `λ` below `−tolerance` is a
-/// [`LinearError::NotSemidefinite`] error. `16ε·n` keeps a 1e-12 spread of `λ`
-/// (frequencies 1…1e6 rad/s) clear of the clamp for `n` up to a few hundred.
-pub const RIGID_MODE_REL_TOL: f64 = 16.0 * f64::EPSILON;
+use crate::modal::RIGID_MODE_REL_TOL;
 
 /// Undamped natural frequencies and mass-normalised mode shapes.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,7 +21,8 @@ pub struct Modal {
     pub shapes: DMatrix<f64>,
     /// Number of modes clamped to `λ = 0`.
     pub rigid_modes: usize,
-    /// Absolute clamp tolerance on `λ` that was applied.
+    /// Rounding bound `RIGID_MODE_REL_TOL · n · max λ` of the reduced eigenproblem: a `λ`
+    /// below its negative is a [`LinearError::NotSemidefinite`] error.
     pub tolerance: f64,
 }
 
@@ -63,7 +57,6 @@ pub(crate) fn generalized_eigen(
         }
     }
     super::model::check_result_finite("reduced stiffness L⁻¹KL⁻ᵀ", &kt)?;
-    let max_iter = schur_max_iter(n);
     let eig = linalg::symmetric_eigen("reduced stiffness L⁻¹KL⁻ᵀ", kt).map_err(breakdown(
         LinearError::DecompositionFailed {
             what: "symmetric eigen of L⁻¹KL⁻ᵀ",
@@ -75,11 +68,11 @@ pub(crate) fn generalized_eigen(
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     let lmax = eig.eigenvalues.amax();
     let tolerance = RIGID_MODE_REL_TOL * n as f64 * lmax;
-    // How many rigid-body modes there are is a property of K alone (its null space), and
-    // K's own spectrum separates it by many decades; the reduced pencil cannot: its absolute
+    // How many rigid-body modes there are is a property of K alone (its null space, by the
+    // equilibrated rule of crate::modal::rigid_modes); the reduced pencil cannot tell: its absolute
     // error n·ε·λ_max swamps a genuine low mode of a stiff chain (a 200-joint chain's
     // 17.5 rad/s mode, a 100-joint chain's 2.9 rad/s colocated zero).
-    let rigid_count = stiffness_null_dimension(k, max_iter)?;
+    let rigid_count = stiffness_null_dimension(k)?;
     let mut eigenvalues = DVector::zeros(n);
     let mut v = DMatrix::zeros(n, n);
     let mut rigid_modes = 0;
@@ -118,19 +111,23 @@ pub(crate) fn generalized_eigen(
     })
 }
 
-/// dim null(K): eigenvalues of K itself at most `RIGID_MODE_REL_TOL · n · max|μ|`.
-fn stiffness_null_dimension(k: &DMatrix<f64>, max_iter: usize) -> Result<usize> {
-    let n = k.nrows();
-    let eig = linalg::symmetric_eigen("stiffness K", k.clone()).map_err(breakdown(
-        LinearError::DecompositionFailed {
-            what: "symmetric eigen of K",
-            dim: n,
-            max_iter,
-        },
-    ))?;
-    let mmax = eig.eigenvalues.amax();
-    let tol = RIGID_MODE_REL_TOL * n as f64 * mmax;
-    Ok(eig.eigenvalues.iter().filter(|mu| mu.abs() <= tol).count())
+/// dim null(K) by the one rigid-mode rule, [`crate::modal::rigid_modes`] (structurally free
+/// coordinates plus the null directions of the equilibrated K).
+fn stiffness_null_dimension(k: &DMatrix<f64>) -> Result<usize> {
+    use crate::modal::ModalError;
+    match crate::modal::rigid_modes(k) {
+        Ok(r) => Ok(r.count()),
+        Err(ModalError::Decomposition(e)) => Err(LinearError::Decomposition(e)),
+        Err(ModalError::StiffnessIndefinite(d)) => Err(LinearError::NotSemidefinite {
+            name: "stiffness",
+            eigenvalue: d,
+            tolerance: 0.0,
+        }),
+        Err(other) => Err(LinearError::NonFiniteResult {
+            what: "rigid-mode count",
+            detail: other.to_string(),
+        }),
+    }
 }
 
 /// Subspace iteration for the flexible modes the dense reduction cannot resolve (λ within

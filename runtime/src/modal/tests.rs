@@ -312,3 +312,135 @@ fn typed_errors() {
         .is_err()
     );
 }
+
+/// The seed arm by lumped(joints = 3) (motor angle and three part angles, absolute, SI):
+/// the M the pipeline assembles for examples/seed_arm.flex (seven digits) and K = k·(path
+/// Laplacian), k = EI/(l/3) = 143.4783 N·m/rad; plus `ks` to ground on the motor angle.
+fn seed_lumped(ks: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let m = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            0.7025169, 0.9227408, 0.8237069, 0.2525614, //
+            0.9227408, 2.693947, 2.471121, 0.7576842, //
+            0.8237069, 2.471121, 2.396845, 0.7576842, //
+            0.2525614, 0.7576842, 0.7576842, 0.2498105,
+        ],
+    );
+    let k = 143.4783;
+    let mut kk = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            k,
+            -k,
+            0.0,
+            0.0, //
+            -k,
+            2.0 * k,
+            -k,
+            0.0, //
+            0.0,
+            -k,
+            2.0 * k,
+            -k, //
+            0.0,
+            0.0,
+            -k,
+            k,
+        ],
+    );
+    kk[(0, 0)] += ks;
+    (m, kk)
+}
+
+/// The same arm in grams and millimetres, its part angles replaced by the arc lengths
+/// sᵢ = rᵢθᵢ (mm) of the part tips: q = T⁻¹q′, M′ = 1e9·T⁻¹MT⁻¹, K′ = 1e9·T⁻¹KT⁻¹ with
+/// T = diag(1, 537, 1073, 1610) (energy in g·mm²/s² = 1e-9 J). Its entries span 1e5…1e11.
+fn in_mm_and_g(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let t = [1.0, 537.0, 1073.0, 1610.0];
+    DMatrix::from_fn(4, 4, |i, j| 1e9 * a[(i, j)] / (t[i] * t[j]))
+}
+
+fn second_order(m: &DMatrix<f64>, k: &DMatrix<f64>) -> crate::linear::SecondOrder {
+    let mut b = DMatrix::zeros(4, 1);
+    b[(0, 0)] = 1.0;
+    crate::linear::SecondOrder::new(
+        m.clone(),
+        DMatrix::zeros(4, 4),
+        k.clone(),
+        b.clone(),
+        b.transpose(),
+        DMatrix::zeros(1, 4),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_rigid_mode_rule_does_not_depend_on_units() {
+    // Free rotor: one rigid mode, along (1, 1, 1, 1), in SI and in mm/g/arc lengths; the
+    // flexible frequencies are invariant under the change of units and coordinates (to the
+    // conditioning of the transformed pencil, 1e-12 relative).
+    let (m, k) = seed_lumped(0.0);
+    let (m2, k2) = (in_mm_and_g(&m), in_mm_and_g(&k));
+    for kk in [&k, &k2] {
+        assert_eq!(rigid_modes(kk).unwrap().count(), 1);
+    }
+    let w = natural_frequencies(&m, &k).unwrap();
+    let w2 = natural_frequencies(&m2, &k2).unwrap();
+    assert_eq!((w[0], w2[0]), (0.0, 0.0));
+    for i in 1..4 {
+        assert!(w[i] > 1.0 && rel(w2[i], w[i]) < 1e-12, "{w:?} vs {w2:?}");
+    }
+    for (mm, kk) in [(&m, &k), (&m2, &k2)] {
+        let modal = crate::linear::modal_analysis(&second_order(mm, kk)).unwrap();
+        assert_eq!(modal.rigid_modes, 1);
+        assert!(rel(modal.frequencies[1], w[1]) < 1e-12);
+    }
+
+    // A shoulder spring ks = 1e-10·k to ground: no rigid mode, in either units, and the slow
+    // mode is the rotor swinging on it as a rigid body, ω₀² = ks/(1ᵀM1) to O(ks/k) = 1e-10
+    // (K[0][0] = k + ks holds ks to 1e-6). ω₀²/ω_max² = 2e-14: the former (K, M) rule,
+    // ω² ≤ 1e-12·max ω², took this mode for a rigid one and gave it no modal damping.
+    let ks = 1e-10 * 143.4783;
+    let (m, k) = seed_lumped(ks);
+    let (m2, k2) = (in_mm_and_g(&m), in_mm_and_g(&k));
+    let ones = DVector::from_element(4, 1.0);
+    let slow = (ks / ones.dot(&(&m * &ones))).sqrt();
+    for (mm, kk) in [(&m, &k), (&m2, &k2)] {
+        assert_eq!(rigid_modes(kk).unwrap().count(), 0);
+        let w = natural_frequencies(mm, kk).unwrap();
+        assert!(rel(w[0], slow) < 1e-5, "{} vs {slow}", w[0]);
+        let modal = crate::linear::modal_analysis(&second_order(mm, kk)).unwrap();
+        assert_eq!(modal.rigid_modes, 0);
+        assert!(
+            rel(modal.frequencies[0], slow) < 1e-5,
+            "{} vs {slow}",
+            modal.frequencies[0]
+        );
+        // Modal damping reaches the slow mode too (it is flexible): ζ = 0.01 on every mode.
+        // (Poles by the structured linear path: the companion form's ε·ω_max² error is 1e-3
+        // of this slow pole's real part.)
+        let d = modal_damping(mm, kk, &DMatrix::zeros(4, 4), &[0.01]).unwrap();
+        let mut sys = second_order(mm, kk);
+        sys = crate::linear::SecondOrder::new(
+            sys.m().clone(),
+            d,
+            sys.k().clone(),
+            sys.b().clone(),
+            sys.cq().clone(),
+            sys.cv().clone(),
+        )
+        .unwrap();
+        let an = crate::linear::Analysis::new(sys).unwrap();
+        let modes = crate::linear::modes_from_poles(an.poles());
+        assert_eq!(modes.len(), 4);
+        // ζ to 1e-5 relative on the slow mode (what K resolves of ks), 1e-9 on the others.
+        for (i, mode) in modes.iter().enumerate() {
+            let zeta = mode.damping_ratio.unwrap();
+            let tol = if i == 0 { 1e-7 } else { 1e-11 };
+            assert!((zeta - 0.01).abs() < tol, "{modes:?}");
+        }
+        assert!(rel(modes[0].natural_frequency, slow) < 1e-5);
+    }
+}
