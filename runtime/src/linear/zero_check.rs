@@ -51,13 +51,31 @@ fn rmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
     DVector::from_fn(a.nrows(), |i, _| C64::new(re[i], im[i]))
 }
 
+/// ‖v‖₂ without overflow or underflow of the squares (scaled by the largest entry): a zero
+/// near 1e302 makes entries of Q(μ)x near 1e302, whose squares overflow.
+fn safe_norm<T: Copy>(v: impl Iterator<Item = T> + Clone, abs: impl Fn(T) -> f64) -> f64 {
+    let big = v.clone().map(&abs).fold(0.0, f64::max);
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    big * v.map(|x| (abs(x) / big).powi(2)).sum::<f64>().sqrt()
+}
+
+fn cnorm(v: &DVector<C64>) -> f64 {
+    safe_norm(v.iter().copied(), |z: C64| z.norm())
+}
+
+fn rnorm(a: &DMatrix<f64>) -> f64 {
+    safe_norm(a.iter().copied(), f64::abs)
+}
+
 fn cdot(y: &DVector<C64>, v: &DVector<C64>) -> C64 {
     y.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum()
 }
 
 impl Quadratic {
     pub(crate) fn new(a2: DMatrix<f64>, a1: DMatrix<f64>, a0: DMatrix<f64>) -> Self {
-        let (n2, n1, n0) = (a2.norm(), a1.norm(), a0.norm());
+        let (n2, n1, n0) = (rnorm(&a2), rnorm(&a1), rnorm(&a0));
         Self {
             a2,
             a1,
@@ -72,19 +90,6 @@ impl Quadratic {
         self.a0.nrows()
     }
 
-    fn alpha(&self, mu: C64) -> f64 {
-        let r = mu.norm();
-        r * r * self.n2 + r * self.n1 + self.n0
-    }
-
-    fn apply(&self, mu: C64, x: &DVector<C64>) -> DVector<C64> {
-        rmul(&self.a2, x) * (mu * mu) + rmul(&self.a1, x) * mu + rmul(&self.a0, x)
-    }
-
-    fn apply_derivative(&self, mu: C64, x: &DVector<C64>) -> DVector<C64> {
-        rmul(&self.a2, x) * (mu * 2.0) + rmul(&self.a1, x)
-    }
-
     fn eval(&self, mu: C64) -> DMatrix<C64> {
         let n = self.dim();
         DMatrix::from_fn(n, n, |i, j| {
@@ -92,13 +97,30 @@ impl Quadratic {
         })
     }
 
-    /// `(η + η₀)·κ` at `μ` with eigenvector approximations `x`, `y`.
+    /// `(η + η₀)·κ` at `μ` with eigenvector approximations `x`, `y`; `∞` when `yᴴQ′(μ)x`
+    /// vanishes (a multiple zero to working precision).
+    ///
+    /// Evaluated on `Q(σt)/σ` at `t = μ/σ`, σ the power of two nearest `|μ|` (the estimate is
+    /// a relative error, invariant under this change of variable): every term is then of
+    /// the size of the matrices themselves, so a zero at 1e302 (a joint damping of 1e300)
+    /// gets a finite estimate instead of one overflowing through `|μ|²`.
     pub(crate) fn error_estimate(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
-        let alpha = self.alpha(mu);
-        let (xn, yn) = (x.norm(), y.norm());
-        let eta = self.apply(mu, x).norm() / (alpha * xn);
+        let r = mu.norm();
+        let sigma = if r > 0.0 && r.is_finite() {
+            2f64.powi(r.log2().round() as i32)
+        } else {
+            1.0
+        };
+        let t = mu / sigma;
+        let rt = t.norm();
+        let (a2x, a1x, a0x) = (rmul(&self.a2, x), rmul(&self.a1, x), rmul(&self.a0, x));
+        let alpha = rt * rt * (sigma * self.n2) + rt * self.n1 + self.n0 / sigma;
+        let (xn, yn) = (cnorm(x), cnorm(y));
+        let q = &a2x * (t * t * sigma) + &a1x * t + &a0x * C64::new(1.0 / sigma, 0.0);
+        let eta = cnorm(&q) / (alpha * xn);
         let eta0 = 2.0 * f64::EPSILON;
-        let denom = mu.norm() * cdot(y, &self.apply_derivative(mu, x)).norm();
+        let dq = &a2x * (t * (2.0 * sigma)) + &a1x;
+        let denom = rt * cdot(y, &dq).norm();
         let est = (eta + eta0) * alpha * xn * yn / denom;
         if est.is_finite() { est } else { f64::INFINITY }
     }
@@ -552,4 +574,27 @@ pub(crate) fn numerically_singular(a: &DMatrix<f64>) -> Result<bool> {
         },
     )?;
     Ok(svd.singular_values.min() <= ORIGIN_TOL * n as f64 * an)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scalar(a2: f64, a1: f64, a0: f64) -> Quadratic {
+        let m = |v| DMatrix::from_element(1, 1, v);
+        Quadratic::new(m(a2), m(a1), m(a0))
+    }
+
+    #[test]
+    fn error_estimate_is_the_closed_form_and_does_not_overflow() {
+        let one = DVector::from_element(1, C64::new(1.0, 0.0));
+        // μ² + 3μ + 2 at its root −2: η = 0, α = 4 + 6 + 2 = 12, Q′(−2) = −1, so
+        // (η + 2ε)·α/(|μ|·|Q′|) = 2ε·6.
+        let est = scalar(1.0, 3.0, 2.0).error_estimate(C64::new(-2.0, 0.0), &one, &one);
+        assert!((est - 12.0 * f64::EPSILON).abs() <= 1e-3 * est, "{est:e}");
+        // μ² + 1e300 μ + 1 at its large root −1e300 (μ² overflows): α ≈ 2e600, |μ|·|Q′| ≈
+        // 1e600, so κ ≈ 2 and the estimate ≈ 4ε — finite, where it was ∞.
+        let est = scalar(1.0, 1e300, 1.0).error_estimate(C64::new(-1e300, 0.0), &one, &one);
+        assert!(est.is_finite() && est < 1e-14, "{est:e}");
+    }
 }

@@ -5,10 +5,13 @@
 //! integrated straight through it.
 //!
 //! **What is found.** (1) A NaN or ±∞ at a sample time or a scan point. (2) A sign change
-//! between scan points that bisection narrows to two adjacent floats where |u| is still
-//! larger than [`POLE_FACTOR`] times the input's typical size (the median of |u| over the
-//! scan): at a zero crossing of a continuous law the bracketing values are ~ε·|u′|·t, at a
-//! jump (a switch) they are the two sides of the jump, at an odd pole they grow like 1/ε.
+//! between scan points that bisection narrows to two adjacent floats and around which |u|
+//! falls by more than [`POLE_FACTOR`] on both sides within [`PROBE`] ulps: at an odd pole
+//! |u| ~ 1/|t − c| falls by ~1e9 there, while the two sides of a jump (a switch) keep their
+//! size and a zero crossing of a continuous law grows away from the pair. (A local test: a
+//! threshold against the law's typical size fails for a bang-bang law that is 0 most of
+//! the time, a threshold against the scan values around the sign change fails for a pole
+//! at a scan point, where tan(π/2) = 1.6e16 is finite.)
 //! Not found: an even pole (1/(t − c)²) that lies strictly between scan points and the
 //! samples — its values stay finite and of one sign there.
 
@@ -17,10 +20,13 @@ use super::{Inputs, SimError};
 /// Scan steps over a run (the same density as the switch scan of generated code).
 pub const SCAN: usize = 1 << 14;
 
-/// Ratio of |u| at a bisected sign change to the input's median size above which the
-/// sign change is a pole (the values on either side of a zero crossing or a jump are not
-/// larger than the law itself; near a pole they reach ~1/ε ≈ 4.5e15 times its size).
-pub const POLE_FACTOR: f64 = 1e8;
+/// Factor by which |u| must fall on both sides of a narrowed sign change, over [`PROBE`]
+/// widths of it, for the sign change to be a pole.
+pub const POLE_FACTOR: f64 = 1e3;
+
+/// Distance, in widths of the narrowed pair (adjacent floats), at which [`is_pole`] probes
+/// the input on each side: 2³⁰ ≈ 1e9 ulps, 6e-8 s at t = 0.25 s, far inside the scan step.
+pub const PROBE: f64 = (1u64 << 30) as f64;
 
 /// The first input that is not finite, or has a pole, on `[t0, t1]`, looking at the scan
 /// points and at `samples` (the run's sample times): `Err(SimError::InputPole)` with that
@@ -53,9 +59,6 @@ pub fn check_inputs(
         }
     }
     for (j, v) in values.iter().enumerate() {
-        let mut mags: Vec<f64> = v.iter().map(|x| x.abs()).collect();
-        mags.sort_by(f64::total_cmp);
-        let typical = mags[mags.len() / 2];
         for i in 1..times.len() {
             let (a, b) = (v[i - 1], v[i]);
             if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
@@ -64,9 +67,8 @@ pub fn check_inputs(
                 let ua = u[j];
                 inputs.eval(tb, &mut u);
                 let ub = u[j];
-                let near = ua.abs().min(ub.abs());
                 if !(ua.is_finite() && ub.is_finite())
-                    || near > POLE_FACTOR * typical.max(f64::MIN_POSITIVE)
+                    || is_pole(inputs, j, (ta, ua), (tb, ub), (t0, t1), &mut u)
                 {
                     return Err(SimError::InputPole { input: j, time: tb });
                 }
@@ -74,6 +76,30 @@ pub fn check_inputs(
         }
     }
     Ok(())
+}
+
+/// Whether the sign change narrowed to `(ta, tb)` is a pole: |u| falls by more than
+/// [`POLE_FACTOR`] on both sides over [`PROBE`] times the pair's width (a simple pole's
+/// 1/(t − c) falls by ~1e9 there, even 1/√|t − c| by 3e4; the two sides of a jump stay the
+/// size they are, a zero crossing grows away from the pair).
+fn is_pole(
+    inputs: &dyn Inputs,
+    j: usize,
+    (ta, ua): (f64, f64),
+    (tb, ub): (f64, f64),
+    (t0, t1): (f64, f64),
+    u: &mut [f64],
+) -> bool {
+    let d = PROBE
+        * (tb - ta)
+            .max(f64::EPSILON * ta.abs().max(tb.abs()))
+            .max(f64::MIN_POSITIVE);
+    let mut falls = |t: f64, value: f64| {
+        let t = t.clamp(t0, t1);
+        inputs.eval(t, u);
+        u[j].is_finite() && value.abs() > POLE_FACTOR * u[j].abs()
+    };
+    falls(ta - d, ua) && falls(tb + d, ub)
 }
 
 /// Narrow a sign change of input `j` on (a, b) to two adjacent floats (or a non-finite
@@ -149,6 +175,17 @@ mod tests {
             None
         );
         assert_eq!(pole_time(|t| if t < 0.3 { 8.0 } else { -8.0 }), None);
+        // The seed's bang-bang: 0 over most of the run (median 0), two sign changes.
+        let bang = |t: f64| {
+            if t < 0.2 {
+                8.0
+            } else if t < 0.4 {
+                -8.0
+            } else {
+                0.0
+            }
+        };
+        assert_eq!(pole_time(bang), None);
         assert_eq!(pole_time(|t| t - 1.0 / 3.0), None);
         assert_eq!(pole_time(|t| 1e-300 * (t - 0.7)), None);
     }
