@@ -191,10 +191,17 @@ impl ExactBeam {
         Ok(self.ir + self.rho * self.l.powi(3) / 3.0 + self.mc * self.l * self.l + self.jc)
     }
 
-    /// √(EI/ρl⁴) (rad/s), so that ω = λ² × this.
+    /// √(EI/ρl⁴) (rad/s), so that ω = λ² × this. Formed as √(EI/ρ)/l², which is finite
+    /// whenever the result is (l = 1e-9 m, EI = 1e300 N·m²: EI/ρl⁴ overflows, the scale is
+    /// 8.6e167 rad/s); an unrepresentable scale is an error, not ∞.
     pub fn frequency_scale(&self) -> Result<f64, ExactError> {
         self.nondimensional()?;
-        Ok((self.ei / (self.rho * self.l.powi(4))).sqrt())
+        let scale = (self.ei / self.rho).sqrt() / (self.l * self.l);
+        if scale.is_finite() && scale > 0.0 {
+            Ok(scale)
+        } else {
+            Err(ExactError::NonFinite("frequency scale √(EI/ρl⁴)"))
+        }
     }
 
     /// The pole characteristic function F(λ)/cosh λ (for J_c = 0, the dissertation's

@@ -620,3 +620,19 @@ fn invalid_parameters_are_typed_errors() {
     assert!(seed().characteristic_scaled(f64::INFINITY).is_err());
     assert!(seed().pole_lambdas(0).unwrap().is_empty());
 }
+
+#[test]
+fn frequency_scale_is_finite_where_ei_over_rho_l4_overflows() {
+    // l = 1e-9 m, EI = 1e300 N·m²: EI/ρl⁴ = 7e335 overflows, √(EI/ρl⁴) = 8.6e167 does not.
+    // Checked in logarithms: 2 ln w + ln ρ + 4 ln l − ln EI = 0.
+    let b = ExactBeam::new(0.37568, 1.35, 1e-9, 1e300, 6.1).unwrap();
+    let w = b.frequency_scale().unwrap();
+    let residual = 2.0 * w.ln() + 1.35f64.ln() + 4.0 * 1e-9f64.ln() - 1e300f64.ln();
+    assert!(residual.abs() < 1e-12, "{w:e}: {residual:e}");
+    let om = b.pole_frequencies(3).unwrap();
+    assert!(om.iter().all(|x| x.is_finite() && *x > 1e160), "{om:?}");
+    assert!(om.windows(2).all(|p| p[0] < p[1]), "{om:?}");
+    // Past the range of f64 it is an error, not ∞.
+    let b = ExactBeam::new(0.37568, 1e-300, 1e-160, 1e300, 6.1);
+    assert!(b.and_then(|b| b.frequency_scale()).is_err());
+}

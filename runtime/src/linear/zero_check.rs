@@ -90,10 +90,25 @@ impl Quadratic {
         self.a0.nrows()
     }
 
+    /// The power of two nearest `|μ|` (1 for μ = 0 or non-finite): `Q(σt)/σ` at `t = μ/σ`
+    /// has terms of the size of the coefficient matrices, where `μ²A₂` may overflow.
+    fn scale_of(mu: C64) -> f64 {
+        let r = mu.norm();
+        if r > 0.0 && r.is_finite() {
+            2f64.powi(r.log2().round() as i32)
+        } else {
+            1.0
+        }
+    }
+
+    /// `Q(μ)/σ` ([`Quadratic::scale_of`]): the same null vectors as `Q(μ)`, no overflow.
     fn eval(&self, mu: C64) -> DMatrix<C64> {
         let n = self.dim();
+        let sigma = Self::scale_of(mu);
+        let t = mu / sigma;
+        let (c2, c0) = (t * t * sigma, 1.0 / sigma);
         DMatrix::from_fn(n, n, |i, j| {
-            mu * mu * self.a2[(i, j)] + mu * self.a1[(i, j)] + self.a0[(i, j)]
+            c2 * self.a2[(i, j)] + t * self.a1[(i, j)] + self.a0[(i, j)] * c0
         })
     }
 
@@ -105,12 +120,7 @@ impl Quadratic {
     /// the size of the matrices themselves, so a zero at 1e302 (a joint damping of 1e300)
     /// gets a finite estimate instead of one overflowing through `|μ|²`.
     pub(crate) fn error_estimate(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
-        let r = mu.norm();
-        let sigma = if r > 0.0 && r.is_finite() {
-            2f64.powi(r.log2().round() as i32)
-        } else {
-            1.0
-        };
+        let sigma = Self::scale_of(mu);
         let t = mu / sigma;
         let rt = t.norm();
         let (a2x, a1x, a0x) = (rmul(&self.a2, x), rmul(&self.a1, x), rmul(&self.a0, x));
@@ -209,15 +219,30 @@ impl Quadratic {
 }
 
 /// Two steps of `x ← A⁻¹x / ‖·‖_∞` from `start`; `None` if the LU breaks down.
+///
+/// A is first scaled by a power of two to largest entry ~1 (the same null vectors): the
+/// complex divisions of the LU solve form |pivot|², which underflows for a pivot below
+/// 1e-154 (A = Q(μ) at an exact zero near 1e300 is 7e-301) and gave ∞ instead of a vector.
 fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C64>> {
-    let lu = crate::linalg::lu("zero-check inverse iteration matrix", a.clone()).ok()?;
+    let big = a.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let scale = if big > 0.0 && big.is_finite() {
+        2f64.powi(-(big.log2().round() as i32))
+    } else {
+        1.0
+    };
+    let lu = crate::linalg::lu(
+        "zero-check inverse iteration matrix",
+        a * C64::new(scale, 0.0),
+    )
+    .ok()?;
     let mut x = start.clone();
     for _ in 0..2 {
         x = match lu.solve_vector(&x) {
             Ok(v) => v,
-            Err(crate::linalg::DecompError::NonFiniteResult { .. }) => return None,
             Err(_) => {
-                // Exactly singular at working precision: μ is exact; any null vector works.
+                // Singular at working precision (an exactly zero pivot, or one so small that
+                // the solve overflows): μ is exact; the smallest pivot's unit vector is then
+                // a null vector of the triangular factor's leading part.
                 let mut e = DVector::zeros(x.len());
                 let u = lu.u();
                 let k = (0..u.nrows())
@@ -230,7 +255,8 @@ fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C
         if !(s.is_finite() && s > 0.0) {
             return None;
         }
-        x /= C64::new(s, 0.0);
+        // (By the real 1/s: dividing by a complex s forms s², which overflows past 1e154.)
+        x *= C64::new(1.0 / s, 0.0);
     }
     Some(x)
 }
@@ -286,7 +312,7 @@ fn normalised(mut x: DVector<C64>) -> Option<DVector<C64>> {
     if !(s.is_finite() && s > 0.0) {
         return None;
     }
-    x /= C64::new(s, 0.0);
+    x *= C64::new(1.0 / s, 0.0);
     Some(x)
 }
 
@@ -595,6 +621,10 @@ mod tests {
         // μ² + 1e300 μ + 1 at its large root −1e300 (μ² overflows): α ≈ 2e600, |μ|·|Q′| ≈
         // 1e600, so κ ≈ 2 and the estimate ≈ 4ε — finite, where it was ∞.
         let est = scalar(1.0, 1e300, 1.0).error_estimate(C64::new(-1e300, 0.0), &one, &one);
+        assert!(est.is_finite() && est < 1e-14, "{est:e}");
+        // And through the dense refinement, whose Q(μ) = μ²A₂ + … overflowed before the LU.
+        let (mu, est) = scalar(1.0, 1e300, 1.0).refine_dense(C64::new(-1e300, 0.0), 1e299);
+        assert!((mu.re + 1e300).abs() <= 1e286, "{mu:e}");
         assert!(est.is_finite() && est < 1e-14, "{est:e}");
     }
 }
