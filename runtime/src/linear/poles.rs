@@ -266,7 +266,7 @@ pub(crate) fn polish_pole(
         if !(s.is_finite() && s > 0.0) {
             return None;
         }
-        x *= C64::new(1.0 / s, 0.0);
+        x.apply(|z| *z /= s);
     }
     let form = |a: &DMatrix<f64>| -> C64 {
         let mut acc = C64::new(0.0, 0.0);

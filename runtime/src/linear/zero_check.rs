@@ -223,6 +223,9 @@ impl Quadratic {
 /// A is first scaled by a power of two to largest entry ~1 (the same null vectors): the
 /// complex divisions of the LU solve form |pivot|², which underflows for a pivot below
 /// 1e-154 (A = Q(μ) at an exact zero near 1e300 is 7e-301) and gave ∞ instead of a vector.
+/// If A is singular to working precision (a zero pivot, or a solve that overflows), μ is
+/// exact and A + 4ε·I is solved instead (LAPACK's perturbation of inverse iteration): its
+/// solution is the near-null vector, where a coordinate unit vector is not.
 fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C64>> {
     let big = a.iter().map(|z| z.norm()).fold(0.0, f64::max);
     let scale = if big > 0.0 && big.is_finite() {
@@ -230,35 +233,27 @@ fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C
     } else {
         1.0
     };
-    let lu = crate::linalg::lu(
-        "zero-check inverse iteration matrix",
-        a * C64::new(scale, 0.0),
-    )
-    .ok()?;
-    let mut x = start.clone();
-    for _ in 0..2 {
-        x = match lu.solve_vector(&x) {
-            Ok(v) => v,
-            Err(_) => {
-                // Singular at working precision (an exactly zero pivot, or one so small that
-                // the solve overflows): μ is exact; the smallest pivot's unit vector is then
-                // a null vector of the triangular factor's leading part.
-                let mut e = DVector::zeros(x.len());
-                let u = lu.u();
-                let k = (0..u.nrows())
-                    .min_by(|&i, &j| u[(i, i)].norm().total_cmp(&u[(j, j)].norm()))?;
-                e[k] = C64::new(1.0, 0.0);
-                return Some(e);
+    let scaled = a.map(|z| z * scale);
+    let iterate = |m: DMatrix<C64>| -> Option<DVector<C64>> {
+        let lu = crate::linalg::lu("zero-check inverse iteration matrix", m).ok()?;
+        let mut x = start.clone();
+        for _ in 0..2 {
+            x = lu.solve_vector(&x).ok()?;
+            let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            if !(s.is_finite() && s > 0.0) {
+                return None;
             }
-        };
-        let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
-        if !(s.is_finite() && s > 0.0) {
-            return None;
+            // (By the real s, part by part: dividing by a complex s forms s², which
+            // overflows past 1e154; multiplying by 1/s overflows below 1e-308.)
+            x.apply(|z| *z /= s);
         }
-        // (By the real 1/s: dividing by a complex s forms s², which overflows past 1e154.)
-        x *= C64::new(1.0 / s, 0.0);
-    }
-    Some(x)
+        Some(x)
+    };
+    iterate(scaled.clone()).or_else(|| {
+        let n = scaled.nrows();
+        let shift = C64::new(4.0 * f64::EPSILON, 0.0);
+        iterate(scaled + DMatrix::from_diagonal_element(n, n, shift))
+    })
 }
 
 /// Solves `(H − θI)x = r` for upper Hessenberg `H` (entries below the subdiagonal
@@ -312,7 +307,7 @@ fn normalised(mut x: DVector<C64>) -> Option<DVector<C64>> {
     if !(s.is_finite() && s > 0.0) {
         return None;
     }
-    x *= C64::new(1.0 / s, 0.0);
+    x.apply(|z| *z /= s);
     Some(x)
 }
 
