@@ -49,6 +49,12 @@ pub enum ModalError {
         "modal damping is given but the model has no flexible mode: the stiffness matrix is zero (underflow at these parameter values?)"
     )]
     NoFlexibleMode,
+    /// A flexible mode's ω² is below the smallest normal double (2.2e-308 rad²/s²): it has
+    /// lost its precision, and so would every pole and zero computed from it.
+    #[error(
+        "a natural frequency underflows (ω² = {0:e} rad²/s², below the range of double precision): the stiffness is too small for the inertia at these parameter values"
+    )]
+    FrequencyUnderflow(f64),
     /// A checked decomposition refused its input or broke down.
     #[error(transparent)]
     Decomposition(#[from] crate::linalg::DecompError),
@@ -373,6 +379,9 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
     for w in &mut omega2[..null] {
         *w = 0.0;
     }
+    if let Some(&w) = omega2[null..].iter().find(|w| **w < f64::MIN_POSITIVE) {
+        return Err(ModalError::FrequencyUnderflow(w));
+    }
     let mut mz = unscale(&l * v);
 
     // Stiffness side, for the modes below the geometric middle of the spectrum.
@@ -384,7 +393,9 @@ fn flexible(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Result<Flexible, ModalError> 
         let b = r
             .solve_lower_triangular(&m_eq)
             .and_then(|y| r.solve_lower_triangular(&y.transpose()));
-        if let Some(b) = b {
+        // An accuracy refinement only: skipped when R⁻¹MR⁻ᵀ overflows (a stiffness that has
+        // underflowed to subnormal numbers), the mass side's values then stand.
+        if let Some(b) = b.filter(|b| b.iter().all(|x| x.is_finite())) {
             let (mu, u) = sorted_eigen("stiffness-side reduced mass R⁻¹MR⁻ᵀ", b, false)?;
             let low = omega2[0].max(0.0);
             let middle = (low * top).sqrt();

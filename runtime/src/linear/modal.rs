@@ -100,6 +100,20 @@ pub(crate) fn generalized_eigen(
     }
     refine_low_modes(m, k, &mut eigenvalues, &mut shapes, rigid_modes, tolerance)?;
     refine_eigenvalues(m, k, &mut eigenvalues, &shapes);
+    // A flexible ω² below the smallest normal double has lost its precision (K tiny against
+    // M: l = 1e6 m with EI = 1e-300); every pole built on it would be noise.
+    if let Some(&lam) = eigenvalues
+        .iter()
+        .skip(rigid_modes)
+        .find(|l| **l < f64::MIN_POSITIVE)
+    {
+        return Err(LinearError::NonFiniteResult {
+            what: "natural frequencies",
+            detail: format!(
+                "ω² = {lam:e} rad²/s² underflows (below the range of double precision): the stiffness is too small for the inertia"
+            ),
+        });
+    }
     let frequencies = eigenvalues.map(f64::sqrt);
     super::model::check_result_finite("mode shapes", &shapes)?;
     Ok(Modal {
