@@ -17,23 +17,33 @@ pub enum DecompError {
     /// A 0×0 (or 0-column) matrix where the method needs at least one row.
     #[error("{method} of {what}: the matrix is empty (the model has no such coordinates)")]
     Empty {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
     },
     /// Not square.
     #[error("{method} of {what}: the matrix is {rows}x{cols}, not square")]
     NotSquare {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
+        /// Its rows.
         rows: usize,
+        /// Its columns.
         cols: usize,
     },
     /// A NaN or infinite entry in the input.
     #[error("{method} of {what}: entry ({row}, {col}) is not finite")]
     NonFinite {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
+        /// Row of the entry (1-based).
         row: usize,
+        /// Column of the entry (1-based).
         col: usize,
     },
     /// Not symmetric beyond [`SYMMETRY_REL_TOL`] of its largest entry.
@@ -41,33 +51,49 @@ pub enum DecompError {
         "{method} of {what}: the matrix is not symmetric (|a[{row},{col}] - a[{col},{row}]| = {deviation:e})"
     )]
     NotSymmetric {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
+        /// Row of the entry (1-based).
         row: usize,
+        /// Column of the entry (1-based).
         col: usize,
+        /// `|a_ij − a_ji|`.
         deviation: f64,
     },
     /// Cholesky found a pivot ≤ 0: the matrix is not (numerically) positive definite.
     #[error("Cholesky of {what} broke down: the matrix is not positive definite")]
-    NotPositiveDefinite { what: &'static str },
+    NotPositiveDefinite {
+        /// The quantity decomposed.
+        what: &'static str,
+    },
     /// LU (or the inverse) found an exactly zero pivot.
     #[error("{method} of {what} broke down: the matrix is singular")]
     Singular {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
     },
     /// An iterative method stopped at its iteration limit.
     #[error("{method} of {what} ({dim}x{dim}) did not converge within {max_iter} iterations")]
     NoConvergence {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
+        /// Dimension of the matrix.
         dim: usize,
+        /// The iteration limit.
         max_iter: usize,
     },
     /// The method ran but its result overflowed.
     #[error("{method} of {what} gave a non-finite result (overflow)")]
     NonFiniteResult {
+        /// The quantity decomposed (as the caller names it).
         what: &'static str,
+        /// The decomposition.
         method: &'static str,
     },
 }

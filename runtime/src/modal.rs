@@ -26,6 +26,7 @@ use crate::linalg;
 /// Errors of the modal tools. No function returns NaN instead.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModalError {
+    /// The exact eigenfunctions (assumed modes) could not be computed.
     #[error(transparent)]
     Exact(#[from] ExactError),
     /// Matrices of different or non-square sizes.
@@ -69,7 +70,9 @@ pub struct BeamParams {
     pub cr: f64,
     /// Mass per unit length.
     pub rho: f64,
+    /// Link length (m).
     pub l: f64,
+    /// Bending stiffness EI (N·m²).
     pub ei: f64,
     /// Payload mass.
     pub mc: f64,
@@ -82,8 +85,11 @@ pub struct BeamParams {
 /// What an output row measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ModalOutput {
+    /// The rotor (hub) angle (rad).
     RotorAngle,
+    /// The tip's transverse position (m).
     TipPosition,
+    /// The tip's slope (rad).
     TipSlope,
 }
 
@@ -94,15 +100,19 @@ pub struct AssumedModes {
     pub modes: Vec<Mode>,
     /// I_T (kg·m²), the modal mass of every mode.
     pub total_inertia: f64,
+    /// M = I_T·I.
     pub mass: DMatrix<f64>,
+    /// K = diag(I_T ωₖ²), 0 for the rigid mode.
     pub stiffness: DMatrix<f64>,
     /// Rotor viscous friction in modal coordinates, cr θⱼθₖ.
     pub damping: DMatrix<f64>,
     /// (N+1)×1: n θₖ.
     pub input: DMatrix<f64>,
-    /// 1×(N+1) rows: Σ θₖ, Σ yₖ(l), Σ yₖ'(l).
+    /// 1×(N+1): Σ θₖ, the rotor angle row.
     pub rotor_angle: DMatrix<f64>,
+    /// 1×(N+1): Σ yₖ(l), the tip position row.
     pub tip_position: DMatrix<f64>,
+    /// 1×(N+1): Σ yₖ'(l), the tip slope row.
     pub tip_slope: DMatrix<f64>,
 }
 

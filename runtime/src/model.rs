@@ -18,21 +18,32 @@ use crate::sim::nonlinear::Dry;
 /// Why a model could not be evaluated, linearised or analysed.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ModelError {
+    /// A vector or matrix the model returned has the wrong size.
     #[error("{what} has {found} entries, expected {expected}")]
     Length {
+        /// Which quantity.
         what: &'static str,
+        /// The size the model declares.
         expected: usize,
+        /// The size returned.
         found: usize,
     },
+    /// M(q) is not positive definite.
     #[error("the mass matrix is not positive definite (it cannot be inverted)")]
     SingularMass,
+    /// Gravity acts at q = 0, so there is no linearisation about rest.
     #[error(
         "rest (q = 0) is not an equilibrium: gravity exerts a generalised force of {force} there; \
          linearisation about rest needs an equilibrium"
     )]
-    NotAnEquilibrium { force: f64 },
+    NotAnEquilibrium {
+        /// The largest generalised gravity force at rest (N·m or N).
+        force: f64,
+    },
+    /// An eigenvalue iteration stopped at its limit.
     #[error("the eigenvalue iteration did not converge")]
     NoConvergence,
+    /// A matrix of the model has a NaN or infinite entry.
     #[error("a matrix has non-finite entries")]
     NotFinite,
     /// The modal tools failed: assumed modes at invalid parameters, or modal damping of a
@@ -51,9 +62,13 @@ const EQUILIBRIUM: f64 = 1e-12;
 /// [`StateSpace`] with sizes known at compile time (what generated code returns).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FixedStateSpace<const NX: usize, const NU: usize, const NY: usize> {
+    /// State matrix, x' = A x + B u.
     pub A: SMatrix<f64, NX, NX>,
+    /// Input matrix.
     pub B: SMatrix<f64, NX, NU>,
+    /// Output matrix, y = C x + D u.
     pub C: SMatrix<f64, NY, NX>,
+    /// Feedthrough matrix.
     pub D: SMatrix<f64, NY, NU>,
 }
 
@@ -257,12 +272,19 @@ pub fn fixed_state_space<const N: usize, const NX: usize, const NU: usize, const
 /// gravity; rest is an equilibrium only when it vanishes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FixedLinearModel<const N: usize, const NU: usize, const NY: usize> {
+    /// Mass matrix.
     pub M: SMatrix<f64, N, N>,
+    /// Damping matrix.
     pub D: SMatrix<f64, N, N>,
+    /// Stiffness matrix.
     pub K: SMatrix<f64, N, N>,
+    /// Input matrix (generalised force per unit input).
     pub B: SMatrix<f64, N, NU>,
+    /// Output rows on the coordinates.
     pub Cq: SMatrix<f64, NY, N>,
+    /// Output rows on the rates.
     pub Cv: SMatrix<f64, NY, N>,
+    /// Generalised gravity force (constant).
     pub g: SVector<f64, N>,
 }
 

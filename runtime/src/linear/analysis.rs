@@ -21,9 +21,13 @@ pub struct Analysis {
 /// Zeros and transfer function of one (input, output) pair.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SisoAnalysis {
+    /// Index of the input (column of B).
     pub input: usize,
+    /// Index of the output (row of Cq, Cv).
     pub output: usize,
+    /// The transmission zeros of the pair, with their error estimates.
     pub zeros: SisoZeros,
+    /// χ(s)/γ(s) built from the zeros, gain and poles (reported, never rooted).
     pub transfer_function: TransferFunction,
 }
 

@@ -37,9 +37,13 @@ pub struct SecondOrder {
 /// First-order model `x' = A x + B u`, `y = C x + D u` with `x = [q; q']`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateSpace {
+    /// State matrix `[[0, I], [−M⁻¹K, −M⁻¹D]]`.
     pub a: DMatrix<f64>,
+    /// Input matrix `[0; M⁻¹B]`.
     pub b: DMatrix<f64>,
+    /// Output matrix `[Cq, Cv]`.
     pub c: DMatrix<f64>,
+    /// Feedthrough (zero for mechanical outputs).
     pub d: DMatrix<f64>,
 }
 

@@ -93,7 +93,9 @@ impl Polynomial {
 /// `gain · Π(s − z_i)` (the zero polynomial when there is no transfer).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransferFunction {
+    /// χ(s), ascending powers.
     pub numerator: Polynomial,
+    /// γ(s), monic, ascending powers.
     pub denominator: Polynomial,
 }
 
