@@ -113,7 +113,7 @@ fn a_stiffness_that_overflows_fails_but_the_exact_solution_is_finite() {
     // printed `inf` frequencies and `null` imaginary parts.
     let text = edit(MODES, "param l   = 1.61 [m]", "param l   = 1e-9 [m]");
     let text = edit(&text, "param EI  = 77 [N*m^2]", "param EI  = 1e300 [N*m^2]");
-    fails_numerically("analyze", &text, &[], "not finite");
+    fails_numerically("analyze", &text, &[], "non-finite entry in the stiffness");
     let out = finite_result("analyze", &text, &["--method", "exact"]);
     assert!(out.contains("e16"), "{out}");
     finite_result("analyze", &text, &["--method", "exact", "--json"]);
