@@ -97,7 +97,9 @@ pub trait MechanicalModel {
     fn dof(&self) -> usize;
     /// Names of the n coordinates.
     fn coordinates(&self) -> &[&str];
+    /// Names of the inputs (the columns of B).
     fn inputs(&self) -> &[&str];
+    /// Names of the outputs (the rows of Cq, Cv).
     fn outputs(&self) -> &[&str];
     /// M(q), n×n.
     fn mass(&self, q: &[f64]) -> DMatrix<f64>;
