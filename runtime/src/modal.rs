@@ -206,12 +206,20 @@ struct Flexible {
     mz: DMatrix<f64>,
 }
 
-/// The rigid-mode rule's tolerance, per degree of freedom: an eigenvalue μ̂ of the
-/// equilibrated stiffness (see [`rigid_modes`]) with `|μ̂| ≤ RIGID_MODE_REL_TOL · n · max|μ̂|`
-/// is indistinguishable from zero at working precision (a symmetric eigensolver's absolute
-/// error is ≈ n·ε·‖K̂‖), so its direction is a rigid-body mode. The same figure bounds the
-/// rounding of the reduced eigenproblem's ω² in [`crate::linear::modal_analysis`].
+/// Rounding of a symmetric eigenproblem, per degree of freedom: its eigenvalues carry an
+/// absolute error ≈ n·ε·max|λ|; `RIGID_MODE_REL_TOL · n · max|λ|` bounds it (the reduced
+/// pencil's ω² in [`crate::linear::modal_analysis`], a negative ω² beyond it is an error).
 pub const RIGID_MODE_REL_TOL: f64 = 16.0 * f64::EPSILON;
+
+/// The rigid-mode rule's threshold: an eigenvalue μ̂ of the equilibrated stiffness (see
+/// [`rigid_modes`]) with `|μ̂| ≤ RIGID_STIFFNESS_REL_TOL · max|μ̂|` is a rigid-body
+/// direction. Not ε-sized: K is assembled (integrals of products of shape polynomials,
+/// element sums), and a null vector that is exact in exact arithmetic keeps the assembly's
+/// rounding — the seed's chapter V basis (φ₂'' = −φ₄'' − φ₅'') gives its rigid mode a
+/// frequency of 1.4e-6 rad/s against 157 rad/s. A flexible mode's share of the equilibrated
+/// stiffness is far above it: ≥ π²/(4N²) ≈ 1e-5 for an N = 500 joint chain, 2.5e-11 for a
+/// shoulder spring of 1e-10 of the joint stiffness (the module's test).
+pub const RIGID_STIFFNESS_REL_TOL: f64 = 1e-12;
 
 /// The rigid-body modes of a stiffness matrix: the one rule that both this module and
 /// [`crate::linear`] use to tell a rigid-body mode from a slow flexible one.
@@ -236,9 +244,9 @@ impl RigidModes {
 /// whatever its inertia).
 ///
 /// Rule: the structurally free coordinates R (zero row and column, or a row and column of
-/// rounding size 16ε·n·max|K| with a diagonal ≤ 0), plus, over the rest F,
+/// rounding size [`RIGID_MODE_REL_TOL`]`·n·max|K|` with a diagonal ≤ 0), plus, over the rest F,
 /// the eigenvalues μ̂ of the diagonally equilibrated K̂ = Δ^{-½} K_FF Δ^{-½}
-/// (Δ = diag K_FF) with `|μ̂| ≤` [`RIGID_MODE_REL_TOL`]` · |F| · max|μ̂|`.
+/// (Δ = diag K_FF) with `|μ̂| ≤` [`RIGID_STIFFNESS_REL_TOL`]` · max|μ̂|`.
 ///
 /// Why equilibrated: K̂ does not change when a coordinate changes unit (K → SKS for
 /// diagonal S gives the same K̂), so the rule does not depend on metres vs millimetres,
@@ -279,7 +287,7 @@ pub fn rigid_modes(k: &DMatrix<f64>) -> Result<RigidModes, ModalError> {
     });
     let eig = linalg::symmetric_eigen("equilibrated stiffness", k_hat)?;
     let top = eig.eigenvalues.amax();
-    let tol = RIGID_MODE_REL_TOL * nf as f64 * top;
+    let tol = RIGID_STIFFNESS_REL_TOL * top;
     Ok(RigidModes {
         free_coordinates,
         null_directions: eig.eigenvalues.iter().filter(|mu| mu.abs() <= tol).count(),

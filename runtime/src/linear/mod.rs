@@ -26,7 +26,8 @@
 //! | --- | --- | --- |
 //! | symmetry of `M`, `D`, `K` | `1e-10 · max abs(a_ij)` | [`SYMMETRY_REL_TOL`] |
 //! | Cholesky pivot of `M` | `> 1e-12 · M_jj` | [`MASS_PIVOT_REL_TOL`] |
-//! | rigid mode: eigenvalue of the equilibrated `K` (`crate::modal::rigid_modes`) below; `ω²` rounding | `16ε · n · max` | [`RIGID_MODE_REL_TOL`] |
+//! | rigid mode: eigenvalue of the equilibrated `K` below (`crate::modal::rigid_modes`) | `1e-12 · max` | `crate::modal::RIGID_STIFFNESS_REL_TOL` |
+//! | `ω²` rounding of the reduced pencil (negative beyond it: an error) | `16ε · n · max ω²` | [`RIGID_MODE_REL_TOL`] |
 //! | modal damping treated as diagonal | off-diagonal `≤ 64ε · max abs(Dm)` | [`poles::MODAL_DECOUPLING_REL_TOL`] |
 //! | Markov parameter / `c M⁻¹ b` treated as zero | `1e-10` × its rounding scale | [`zeros::RELATIVE_DEGREE_REL_TOL`] |
 //! | colocation `c ∥ b` | unit vectors equal to `64ε` | [`zeros::COLOCATION_TOL`] |
