@@ -51,13 +51,31 @@ fn rmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
     DVector::from_fn(a.nrows(), |i, _| C64::new(re[i], im[i]))
 }
 
+/// ‖v‖₂ without overflow or underflow of the squares (scaled by the largest entry): a zero
+/// near 1e302 makes entries of Q(μ)x near 1e302, whose squares overflow.
+fn safe_norm<T: Copy>(v: impl Iterator<Item = T> + Clone, abs: impl Fn(T) -> f64) -> f64 {
+    let big = v.clone().map(&abs).fold(0.0, f64::max);
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    big * v.map(|x| (abs(x) / big).powi(2)).sum::<f64>().sqrt()
+}
+
+fn cnorm(v: &DVector<C64>) -> f64 {
+    safe_norm(v.iter().copied(), |z: C64| z.norm())
+}
+
+fn rnorm(a: &DMatrix<f64>) -> f64 {
+    safe_norm(a.iter().copied(), f64::abs)
+}
+
 fn cdot(y: &DVector<C64>, v: &DVector<C64>) -> C64 {
     y.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum()
 }
 
 impl Quadratic {
     pub(crate) fn new(a2: DMatrix<f64>, a1: DMatrix<f64>, a0: DMatrix<f64>) -> Self {
-        let (n2, n1, n0) = (a2.norm(), a1.norm(), a0.norm());
+        let (n2, n1, n0) = (rnorm(&a2), rnorm(&a1), rnorm(&a0));
         Self {
             a2,
             a1,
@@ -72,33 +90,47 @@ impl Quadratic {
         self.a0.nrows()
     }
 
-    fn alpha(&self, mu: C64) -> f64 {
+    /// The power of two nearest `|μ|` (1 for μ = 0 or non-finite): `Q(σt)/σ` at `t = μ/σ`
+    /// has terms of the size of the coefficient matrices, where `μ²A₂` may overflow.
+    fn scale_of(mu: C64) -> f64 {
         let r = mu.norm();
-        r * r * self.n2 + r * self.n1 + self.n0
+        if r > 0.0 && r.is_finite() {
+            2f64.powi(r.log2().round() as i32)
+        } else {
+            1.0
+        }
     }
 
-    fn apply(&self, mu: C64, x: &DVector<C64>) -> DVector<C64> {
-        rmul(&self.a2, x) * (mu * mu) + rmul(&self.a1, x) * mu + rmul(&self.a0, x)
-    }
-
-    fn apply_derivative(&self, mu: C64, x: &DVector<C64>) -> DVector<C64> {
-        rmul(&self.a2, x) * (mu * 2.0) + rmul(&self.a1, x)
-    }
-
+    /// `Q(μ)/σ` ([`Quadratic::scale_of`]): the same null vectors as `Q(μ)`, no overflow.
     fn eval(&self, mu: C64) -> DMatrix<C64> {
         let n = self.dim();
+        let sigma = Self::scale_of(mu);
+        let t = mu / sigma;
+        let (c2, c0) = (t * t * sigma, 1.0 / sigma);
         DMatrix::from_fn(n, n, |i, j| {
-            mu * mu * self.a2[(i, j)] + mu * self.a1[(i, j)] + self.a0[(i, j)]
+            c2 * self.a2[(i, j)] + t * self.a1[(i, j)] + self.a0[(i, j)] * c0
         })
     }
 
-    /// `(η + η₀)·κ` at `μ` with eigenvector approximations `x`, `y`.
+    /// `(η + η₀)·κ` at `μ` with eigenvector approximations `x`, `y`; `∞` when `yᴴQ′(μ)x`
+    /// vanishes (a multiple zero to working precision).
+    ///
+    /// Evaluated on `Q(σt)/σ` at `t = μ/σ`, σ the power of two nearest `|μ|` (the estimate is
+    /// a relative error, invariant under this change of variable): every term is then of
+    /// the size of the matrices themselves, so a zero at 1e302 (a joint damping of 1e300)
+    /// gets a finite estimate instead of one overflowing through `|μ|²`.
     pub(crate) fn error_estimate(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
-        let alpha = self.alpha(mu);
-        let (xn, yn) = (x.norm(), y.norm());
-        let eta = self.apply(mu, x).norm() / (alpha * xn);
+        let sigma = Self::scale_of(mu);
+        let t = mu / sigma;
+        let rt = t.norm();
+        let (a2x, a1x, a0x) = (rmul(&self.a2, x), rmul(&self.a1, x), rmul(&self.a0, x));
+        let alpha = rt * rt * (sigma * self.n2) + rt * self.n1 + self.n0 / sigma;
+        let (xn, yn) = (cnorm(x), cnorm(y));
+        let q = &a2x * (t * t * sigma) + &a1x * t + &a0x * C64::new(1.0 / sigma, 0.0);
+        let eta = cnorm(&q) / (alpha * xn);
         let eta0 = 2.0 * f64::EPSILON;
-        let denom = mu.norm() * cdot(y, &self.apply_derivative(mu, x)).norm();
+        let dq = &a2x * (t * (2.0 * sigma)) + &a1x;
+        let denom = rt * cdot(y, &dq).norm();
         let est = (eta + eta0) * alpha * xn * yn / denom;
         if est.is_finite() { est } else { f64::INFINITY }
     }
@@ -187,30 +219,41 @@ impl Quadratic {
 }
 
 /// Two steps of `x ← A⁻¹x / ‖·‖_∞` from `start`; `None` if the LU breaks down.
+///
+/// A is first scaled by a power of two to largest entry ~1 (the same null vectors): the
+/// complex divisions of the LU solve form |pivot|², which underflows for a pivot below
+/// 1e-154 (A = Q(μ) at an exact zero near 1e300 is 7e-301) and gave ∞ instead of a vector.
+/// If A is singular to working precision (a zero pivot, or a solve that overflows), μ is
+/// exact and A + 4ε·I is solved instead (LAPACK's perturbation of inverse iteration): its
+/// solution is the near-null vector, where a coordinate unit vector is not.
 fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C64>> {
-    let lu = crate::linalg::lu("zero-check inverse iteration matrix", a.clone()).ok()?;
-    let mut x = start.clone();
-    for _ in 0..2 {
-        x = match lu.solve_vector(&x) {
-            Ok(v) => v,
-            Err(crate::linalg::DecompError::NonFiniteResult { .. }) => return None,
-            Err(_) => {
-                // Exactly singular at working precision: μ is exact; any null vector works.
-                let mut e = DVector::zeros(x.len());
-                let u = lu.u();
-                let k = (0..u.nrows())
-                    .min_by(|&i, &j| u[(i, i)].norm().total_cmp(&u[(j, j)].norm()))?;
-                e[k] = C64::new(1.0, 0.0);
-                return Some(e);
+    let big = a.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let scale = if big > 0.0 && big.is_finite() {
+        2f64.powi(-(big.log2().round() as i32))
+    } else {
+        1.0
+    };
+    let scaled = a.map(|z| z * scale);
+    let iterate = |m: DMatrix<C64>| -> Option<DVector<C64>> {
+        let lu = crate::linalg::lu("zero-check inverse iteration matrix", m).ok()?;
+        let mut x = start.clone();
+        for _ in 0..2 {
+            x = lu.solve_vector(&x).ok()?;
+            let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            if !(s.is_finite() && s > 0.0) {
+                return None;
             }
-        };
-        let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
-        if !(s.is_finite() && s > 0.0) {
-            return None;
+            // (By the real s, part by part: dividing by a complex s forms s², which
+            // overflows past 1e154; multiplying by 1/s overflows below 1e-308.)
+            x.apply(|z| *z /= s);
         }
-        x /= C64::new(s, 0.0);
-    }
-    Some(x)
+        Some(x)
+    };
+    iterate(scaled.clone()).or_else(|| {
+        let n = scaled.nrows();
+        let shift = C64::new(4.0 * f64::EPSILON, 0.0);
+        iterate(scaled + DMatrix::from_diagonal_element(n, n, shift))
+    })
 }
 
 /// Solves `(H − θI)x = r` for upper Hessenberg `H` (entries below the subdiagonal
@@ -264,7 +307,7 @@ fn normalised(mut x: DVector<C64>) -> Option<DVector<C64>> {
     if !(s.is_finite() && s > 0.0) {
         return None;
     }
-    x /= C64::new(s, 0.0);
+    x.apply(|z| *z /= s);
     Some(x)
 }
 
@@ -552,4 +595,31 @@ pub(crate) fn numerically_singular(a: &DMatrix<f64>) -> Result<bool> {
         },
     )?;
     Ok(svd.singular_values.min() <= ORIGIN_TOL * n as f64 * an)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scalar(a2: f64, a1: f64, a0: f64) -> Quadratic {
+        let m = |v| DMatrix::from_element(1, 1, v);
+        Quadratic::new(m(a2), m(a1), m(a0))
+    }
+
+    #[test]
+    fn error_estimate_is_the_closed_form_and_does_not_overflow() {
+        let one = DVector::from_element(1, C64::new(1.0, 0.0));
+        // μ² + 3μ + 2 at its root −2: η = 0, α = 4 + 6 + 2 = 12, Q′(−2) = −1, so
+        // (η + 2ε)·α/(|μ|·|Q′|) = 2ε·6.
+        let est = scalar(1.0, 3.0, 2.0).error_estimate(C64::new(-2.0, 0.0), &one, &one);
+        assert!((est - 12.0 * f64::EPSILON).abs() <= 1e-3 * est, "{est:e}");
+        // μ² + 1e300 μ + 1 at its large root −1e300 (μ² overflows): α ≈ 2e600, |μ|·|Q′| ≈
+        // 1e600, so κ ≈ 2 and the estimate ≈ 4ε — finite, where it was ∞.
+        let est = scalar(1.0, 1e300, 1.0).error_estimate(C64::new(-1e300, 0.0), &one, &one);
+        assert!(est.is_finite() && est < 1e-14, "{est:e}");
+        // And through the dense refinement, whose Q(μ) = μ²A₂ + … overflowed before the LU.
+        let (mu, est) = scalar(1.0, 1e300, 1.0).refine_dense(C64::new(-1e300, 0.0), 1e299);
+        assert!((mu.re + 1e300).abs() <= 1e286, "{mu:e}");
+        assert!(est.is_finite() && est < 1e-14, "{est:e}");
+    }
 }
