@@ -1,5 +1,8 @@
 //! `analyze` end to end: independent eigenvalue computations, mass-matrix definiteness, the
 //! tip-position output, the JSON schema, Bode plots and numerical failures.
+// The references here are computed independently of the runtime, with nalgebra's own
+// decompositions (the checked wrappers of runtime::linalg are what is under test).
+#![allow(clippy::disallowed_methods)]
 
 use flexdyn::analyze::analyze;
 use flexdyn::pipeline::linear_model;

@@ -1,6 +1,9 @@
 //! Closed-loop experiments: a PD law on the hub written in the file is the closed-loop
 //! linear system, checked against an independent solution of x' = (A + B F C) x + B u₀; a
 //! saturated law is integrated to its stated tolerance; an algebraic loop is refused.
+// The references here are computed independently of the runtime, with nalgebra's own
+// decompositions (the checked wrappers of runtime::linalg are what is under test).
+#![allow(clippy::disallowed_methods)]
 
 use flexdyn::nalgebra::{DMatrix, DVector};
 use flexdyn::simulate::{self, Mode, Settings};

@@ -4,6 +4,9 @@
 //! the command line builds (`flexdyn::pipeline::linear_model`) for every example and method,
 //! at the file's values and at changed parameters; and the seed's printed poles
 //! (reference-values.md, table 3.1).
+// The references here are computed independently of the runtime, with nalgebra's own
+// decompositions (the checked wrappers of runtime::linalg are what is under test).
+#![allow(clippy::disallowed_methods)]
 
 use flexdyn::dsl::derive::{Derived, derive};
 use flexdyn::dsl::sym::{Env, Expr};

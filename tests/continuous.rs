@@ -3,6 +3,9 @@
 //! giving equal frequencies, modal damping, and the seed's chapter V error reproduced.
 //!
 //! Run with `--nocapture` to see the convergence tables.
+// The references here are computed independently of the runtime, with nalgebra's own
+// decompositions (the checked wrappers of runtime::linalg are what is under test).
+#![allow(clippy::disallowed_methods)]
 
 use flexdyn::dsl::continuous::{Continuous, beam_values, linear_continuous};
 use flexdyn::dsl::sym::{Env, Expr};

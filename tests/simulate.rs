@@ -1,6 +1,9 @@
 //! Time simulation (issue 6): the linear runs against an independent closed form, energy
 //! conservation, dry friction against its analytic answers, the chapter-VI claims, and the
 //! command's files and failures.
+// The references here are computed independently of the runtime, with nalgebra's own
+// decompositions (the checked wrappers of runtime::linalg are what is under test).
+#![allow(clippy::disallowed_methods)]
 
 use flexdyn::nalgebra::{Complex, DMatrix, DVector};
 use flexdyn::runtime::sim::nonlinear::Mechanics;

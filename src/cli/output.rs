@@ -284,13 +284,13 @@ impl Outputs {
                 Err(e) => return Err(fail(e.to_string())),
                 Ok(m) => {
                     let id = identity_of(&m, &s.path);
-                    if let Some(id) = &id {
-                        if let Some(input) = read_by_this_run(id) {
-                            return Err(fail(format!(
-                                "it is {}, which this run reads; choose another name",
-                                input.display()
-                            )));
-                        }
+                    if let Some(id) = &id
+                        && let Some(input) = read_by_this_run(id)
+                    {
+                        return Err(fail(format!(
+                            "it is {}, which this run reads; choose another name",
+                            input.display()
+                        )));
                     }
                     let kind = m.file_type();
                     if m.is_file() && id.is_some() && id == stdout {

@@ -96,9 +96,9 @@ fn table(o: &mut String, attrs: &str, head: &[&str], rows: &[Vec<(String, bool)>
 
 fn figure(o: &mut String, svg: &str, caption: &str) {
     // The SVG's own XML prologue-free root element goes in as is.
-    let _ = write!(
+    let _ = writeln!(
         o,
-        "<figure>{}<figcaption>{}</figcaption></figure>\n",
+        "<figure>{}<figcaption>{}</figcaption></figure>",
         svg.trim(),
         esc(caption)
     );

@@ -35,37 +35,75 @@ mod tests;
 pub enum SimError {
     /// The integrator's step size fell below what the arithmetic can resolve.
     #[error("the step size became too small at t = {time} s (the integrator cannot proceed)")]
-    StepSizeTooSmall { time: f64 },
+    StepSizeTooSmall {
+        /// Simulated time, s.
+        time: f64,
+    },
     /// The state or an output became NaN or infinite.
     #[error("the state is no longer finite at t = {time} s")]
-    NonFiniteState { time: f64 },
+    NonFiniteState {
+        /// Simulated time, s.
+        time: f64,
+    },
     /// The integrator gave up for another reason.
     #[error("the integrator failed at t = {time} s: {reason}")]
-    IntegratorFailed { time: f64, reason: String },
+    IntegratorFailed {
+        /// Simulated time, s.
+        time: f64,
+        /// What went wrong, in words.
+        reason: String,
+    },
     /// The input could not be approximated to the tolerance even by tiny steps.
     #[error(
         "the input cannot be followed to the tolerance near t = {time} s (a discontinuity that was not located?)"
     )]
-    InputTooRough { time: f64 },
+    InputTooRough {
+        /// Simulated time, s.
+        time: f64,
+    },
     /// An input is not finite, or has a pole, near this time ([`singular::check_inputs`]).
     #[error("input {input} is not finite near t = {time} s (a pole or a value out of range)")]
-    InputPole { input: usize, time: f64 },
+    InputPole {
+        /// Index of the input (in the model's order).
+        input: usize,
+        /// Simulated time, s.
+        time: f64,
+    },
     /// An input value is NaN or infinite.
     #[error("input {input} is not finite at t = {time} s")]
-    NonFiniteInput { input: usize, time: f64 },
+    NonFiniteInput {
+        /// Index of the input (in the model's order).
+        input: usize,
+        /// Simulated time, s.
+        time: f64,
+    },
     /// The mode logic of dry friction found no consistent state.
     #[error("dry friction: {reason} at t = {time} s")]
-    Friction { time: f64, reason: String },
+    Friction {
+        /// Simulated time, s.
+        time: f64,
+        /// What went wrong, in words.
+        reason: String,
+    },
     /// More events than the limit (a Zeno-like accumulation of stick–slip switches).
     #[error("more than {limit} friction events by t = {time} s")]
-    TooManyEvents { time: f64, limit: usize },
+    TooManyEvents {
+        /// Simulated time, s.
+        time: f64,
+        /// The limit on friction events.
+        limit: usize,
+    },
     /// A nonlinear run that stopped before its end: a budget spent or an integrator that
     /// cannot proceed; says how far it got.
     #[error("stopped after {steps} steps at t = {time} s of {end} s: {reason}")]
     Stopped {
+        /// Accepted and rejected steps taken.
         steps: usize,
+        /// Simulated time, s.
         time: f64,
+        /// The run's end time, s.
         end: f64,
+        /// What went wrong, in words.
         reason: String,
     },
     /// The linear model could not be transformed (its modal analysis failed).
@@ -77,8 +115,11 @@ pub enum SimError {
     /// Sizes of arguments disagree.
     #[error("{what}: expected {expected} values, found {found}")]
     Shape {
+        /// The quantity concerned.
         what: &'static str,
+        /// Number of values expected.
         expected: usize,
+        /// Number of values given.
         found: usize,
     },
     /// The linear propagator was given a feedback law that is not affine in the outputs
@@ -90,7 +131,12 @@ pub enum SimError {
     NotAffine,
     /// A singular matrix where an invertible one is needed.
     #[error("{what} is singular at t = {time} s")]
-    Singular { what: &'static str, time: f64 },
+    Singular {
+        /// The quantity concerned.
+        what: &'static str,
+        /// Simulated time, s.
+        time: f64,
+    },
 }
 
 /// Result of this stage.

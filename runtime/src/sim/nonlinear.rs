@@ -71,6 +71,7 @@ pub struct Dry {
 /// The mode of one friction element.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Contact {
+    /// Stuck: the element's rate is held at zero by its constraint.
     Stuck,
     /// Slipping in direction σ = ±1 (friction −a·σ).
     Slip(f64),

@@ -308,6 +308,7 @@ pub struct Frozen {
 }
 
 impl Frozen {
+    /// Time at `t0`, advanced in steps of at most `chunk` seconds.
     pub fn new(t0: f64, chunk: f64) -> Self {
         Frozen {
             t: t0,

@@ -24,7 +24,7 @@ pub const SCAN: usize = 1 << 14;
 /// widths of it, for the sign change to be a pole.
 pub const POLE_FACTOR: f64 = 1e3;
 
-/// Distance, in widths of the narrowed pair (adjacent floats), at which [`is_pole`] probes
+/// Distance, in widths of the narrowed pair (adjacent floats), at which `is_pole` probes
 /// the input on each side: 2³⁰ ≈ 1e9 ulps, 6e-8 s at t = 0.25 s, far inside the scan step.
 pub const PROBE: f64 = (1u64 << 30) as f64;
 
