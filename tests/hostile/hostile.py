@@ -316,27 +316,27 @@ def gen_bounds(ex: dict[str, str]) -> list[Case]:
     cases = []
     sa, tl, sm = ex["seed_arm"], ex["two_link"], ex["seed_modes"]
     disc = "discretize = lumped(joints = 3)"
-    for n in ("0", "1", "64", "65", "200", "499", "500", "501", "100000", "1000000000",
+    for n in ("0", "1", "64", "65", "149", "150", "151", "500", "100000", "1000000000",
               "18446744073709551616", "-1", "2.5"):
         t = sa.replace(disc, f"discretize = lumped(joints = {n}, layout = uniform)")
         cases.append(model_case(f"bounds/lumped-joints-{n}/check", t, "check"))
-        if n in ("65", "200", "500"):
+        if n in ("65", "150", "151", "500"):
             cases.append(model_case(f"bounds/lumped-joints-{n}/analyze", t, "analyze",
-                                    quick=n == "500"))
+                                    quick=n in ("150", "500")))
         if n == "65":
             cases.append(model_case(f"bounds/lumped-joints-{n}/codegen", t, "codegen"))
-    for n in ("0", "1", "200", "500", "501", "1000000000000"):
+    for n in ("0", "1", "75", "76", "500", "1000000000000"):
         t = sa.replace(disc, f"discretize = elements({n})").replace(
             "joint_damping = 0.005 * cr", "modal_damping = [0.01]")
         cases.append(model_case(f"bounds/elements-{n}/check", t, "check"))
-        if n in ("200", "500"):
+        if n in ("75", "76", "500"):
             cases.append(model_case(f"bounds/elements-{n}/analyze", t, "analyze",
-                                    quick=n == "500"))
-    for n in ("0", "1", "199", "200", "201", "1000000"):
+                                    quick=n in ("75", "500")))
+    for n in ("0", "1", "99", "100", "101", "1000000"):
         t = sm.replace("modes(3)", f"modes({n})").replace(
             "modal_damping = [0.01, 0.01, 0.01]", "modal_damping = [0.01]")
         cases.append(model_case(f"bounds/modes-{n}/check", t, "check"))
-        if n == "200":
+        if n == "100":
             cases.append(model_case(f"bounds/modes-{n}/analyze", t, "analyze"))
     sr = ex["seed_ritz"]
     for d in ("0", "1", "2", "30", "31", "1000"):
@@ -357,7 +357,7 @@ def gen_bounds(ex: dict[str, str]) -> list[Case]:
             cases.append(Case(f"bounds/method-{m}/{verb}", argv, {"m.flex": tl.encode()},
                               inputs=["m.flex"], outputs=["o.csv"],
                               quick=m in ("lumped:400", "elements:600")))
-    for k in ("0", "200", "201", "100000"):
+    for k in ("0", "100", "101", "100000"):
         cases.append(Case(f"bounds/exact-modes-{k}/analyze",
                           ["analyze", "m.flex", "--method", "exact", "--modes", k],
                           {"m.flex": sm.encode()}, inputs=["m.flex"]))
