@@ -303,9 +303,9 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         }
     }
 
-    /// The full forces (with the slipping elements' friction) at `(t, s.q, s.q̇)` into `s.f`,
-    /// and the full mass matrix into `s.m` if asked.
-    fn load(&self, t: f64, s: &mut Scratch, with_mass: bool) {
+    /// The inputs (closed through the outputs if the law reads them) and the full forces
+    /// with the slipping elements' friction at `(t, s.q, s.q̇)`, into `s.u` and `s.f`.
+    fn forces_at(&self, t: f64, s: &mut Scratch) {
         let n = s.q.len();
         let tc = t.clamp(self.window.0, self.window.1);
         if self.inputs.reads_outputs() {
@@ -318,6 +318,12 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         for c in 0..n {
             s.f[c] += self.slip[c];
         }
+    }
+
+    /// The full forces (with the slipping elements' friction) at `(t, s.q, s.q̇)` into `s.f`,
+    /// and the full mass matrix into `s.m` if asked.
+    fn load(&self, t: f64, s: &mut Scratch, with_mass: bool) {
+        self.forces_at(t, s);
         if with_mass {
             self.mech.mass(&s.q, &mut s.m);
         }
@@ -377,17 +383,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// mass matrix is not positive definite (a non-finite state).
     fn dynamics(&self, t: f64, s: &mut Scratch) -> bool {
         let n = s.q.len();
-        let tc = t.clamp(self.window.0, self.window.1);
-        if self.inputs.reads_outputs() {
-            self.mech.output(&s.q, &s.qd, &mut s.y);
-            self.inputs.eval_closed(tc, &s.y, &mut s.u);
-        } else {
-            self.inputs.eval(tc, &mut s.u);
-        }
-        self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
-        for c in 0..n {
-            s.f[c] += self.slip[c];
-        }
+        self.forces_at(t, s);
         self.mech.mass(&s.q, &mut s.m);
         let nf = self.nf();
         if self.stuck.is_empty() {
