@@ -153,6 +153,8 @@ fn inputs_with_poles_fail_with_the_time_of_the_pole() {
         ("tan(pi*t/0.5 [s])", "t = 0.25"),
     ] {
         fails_numerically("simulate", &with_torque(law), &[], at);
+        // The nonlinear integrator locates them the same way before it starts.
+        fails_numerically("simulate", &with_torque(law), &["--nonlinear"], at);
     }
 }
 

@@ -778,6 +778,10 @@ fn run_inner<M: Mechanics>(
         Ok(())
     };
 
+    // A pole of an input (1/(t − 1), log t, tan) is located before the run and refused, as
+    // for linear runs, instead of the integrator's step size collapsing towards it. (Laws
+    // that read the outputs are left to the integrator's finiteness checks.)
+    super::singular::check_inputs(inputs, 0.0, end, &[])?;
     let mut q = q0.to_vec();
     let mut qd = qd0.to_vec();
     let mut u0 = vec![0.0; m];
