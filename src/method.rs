@@ -258,7 +258,7 @@ mod tests {
     fn bounds_and_typos_are_usage_errors() {
         for s in [
             "lumped:0",
-            "lumped:151",
+            "lumped:101",
             "ritz:1",
             "modes:x",
             "beam:3",

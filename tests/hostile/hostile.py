@@ -316,22 +316,22 @@ def gen_bounds(ex: dict[str, str]) -> list[Case]:
     cases = []
     sa, tl, sm = ex["seed_arm"], ex["two_link"], ex["seed_modes"]
     disc = "discretize = lumped(joints = 3)"
-    for n in ("0", "1", "64", "65", "149", "150", "151", "500", "100000", "1000000000",
+    for n in ("0", "1", "64", "65", "99", "100", "101", "500", "100000", "1000000000",
               "18446744073709551616", "-1", "2.5"):
         t = sa.replace(disc, f"discretize = lumped(joints = {n}, layout = uniform)")
         cases.append(model_case(f"bounds/lumped-joints-{n}/check", t, "check"))
-        if n in ("65", "150", "151", "500"):
+        if n in ("65", "100", "101", "500"):
             cases.append(model_case(f"bounds/lumped-joints-{n}/analyze", t, "analyze",
-                                    quick=n in ("150", "500")))
+                                    quick=n in ("100", "500")))
         if n == "65":
             cases.append(model_case(f"bounds/lumped-joints-{n}/codegen", t, "codegen"))
-    for n in ("0", "1", "75", "76", "500", "1000000000000"):
+    for n in ("0", "1", "50", "51", "500", "1000000000000"):
         t = sa.replace(disc, f"discretize = elements({n})").replace(
             "joint_damping = 0.005 * cr", "modal_damping = [0.01]")
         cases.append(model_case(f"bounds/elements-{n}/check", t, "check"))
-        if n in ("75", "76", "500"):
+        if n in ("50", "51", "500"):
             cases.append(model_case(f"bounds/elements-{n}/analyze", t, "analyze",
-                                    quick=n in ("75", "500")))
+                                    quick=n in ("50", "500")))
     for n in ("0", "1", "99", "100", "101", "1000000"):
         t = sm.replace("modes(3)", f"modes({n})").replace(
             "modal_damping = [0.01, 0.01, 0.01]", "modal_damping = [0.01]")
@@ -348,7 +348,7 @@ def gen_bounds(ex: dict[str, str]) -> list[Case]:
     t = ex["seed_ritz_shapes"].replace("[x^2, x^3, x^4]", f"[{shapes}]")
     cases.append(model_case("bounds/ritz-40-shapes/check", t, "check"))
     # --method past the file's bounds (item 6): the argument is at fault, no location needed.
-    for m in ("lumped:64", "lumped:400", "lumped:1200", "lumped:100000", "elements:600",
+    for m in ("lumped:59", "lumped:60", "lumped:400", "lumped:1200", "lumped:100000", "elements:600",
               "modes:1000", "ritz:100", "lumped:18446744073709551616"):
         for verb, argv in [("analyze", ["analyze", "m.flex", "--method", m]),
                            ("simulate", ["simulate", "m.flex", "--method", m, "--csv", "o.csv"])]:

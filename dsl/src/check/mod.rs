@@ -24,17 +24,17 @@ use std::collections::HashMap;
 
 /// Resource bounds, each enforced with an error that names it.
 pub mod limits {
-    //! The size bounds sit where a run stops being useful, measured with `analyze` of the
-    //! seed's arm (release build, one core of a 2-core machine, every pair's zeros): the
-    //! dense eigen- and zero problems grow like n⁴ there (one refinement solve per zero).
-    //! 100 joints take 1.5 s, 150 joints 7.4 s, 200 joints 30 s, 500 joints minutes;
-    //! elements(75) (151 dof) 6.3 s; modes(100) 2.7 s, modes(150) 12.8 s. A bound past them
+    //! The size bounds sit where a run stops being useful, measured with `analyze` (release
+    //! build, one core of a 2-core machine, every pair's zeros): the zeros' refinement grows
+    //! like n⁴ per input/output pair. The seed's arm (2 pairs): 100 joints 1.5 s, 150 joints
+    //! 7.4 s, 200 joints 30 s; elements(50) 2.8 s; modes(100) 2.7 s. The two-link example
+    //! (8 pairs) by `--method lumped:N`: 120 dof 13.6 s, 130 dof 20.8 s. A bound past them
     //! would only let a run look hung.
 
-    /// Fictitious joints per lumped link (150 joints: analysis in 7.4 s).
-    pub const MAX_JOINTS: usize = 150;
-    /// Beam elements per link (75 elements, 151 dof: 6.3 s).
-    pub const MAX_ELEMENTS: usize = 75;
+    /// Fictitious joints per lumped link (100 joints: analysis in 1.5 s).
+    pub const MAX_JOINTS: usize = 100;
+    /// Beam elements per link (50 elements, 101 dof: 2.8 s).
+    pub const MAX_ELEMENTS: usize = 50;
     /// Assumed modes per link (100 modes: 2.7 s).
     pub const MAX_MODES: usize = 100;
     /// Polynomial degree of `ritz(degree = D)` (rational Gram matrices grow fast past this).
@@ -44,8 +44,8 @@ pub mod limits {
     /// Output samples per experiment.
     pub const MAX_SAMPLES: usize = 10_000_000;
     /// Generalised coordinates of a whole model, whatever the method (`--method` included):
-    /// a 150-joint link with its hub and a few more.
-    pub const MAX_DOF: usize = 160;
+    /// a two-link arm of 120 dof with 8 input/output pairs analyses in 13.6 s.
+    pub const MAX_DOF: usize = 120;
     /// Midpoints layouts past this many joints degenerate (outer parts l/2^N): warn.
     pub const MIDPOINTS_WARN: usize = 6;
 }

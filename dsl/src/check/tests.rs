@@ -158,13 +158,13 @@ fn non_physical_values() {
 
 #[test]
 fn bounds_name_their_limit() {
-    let e = errors(&with("joints = 3", "joints = 151"));
-    assert!(e[0].contains("limit of 150 joints per link"), "{e:?}");
+    let e = errors(&with("joints = 3", "joints = 101"));
+    assert!(e[0].contains("limit of 100 joints per link"), "{e:?}");
     let e = errors(&with(
         "discretize = lumped(joints = 3)\n    joint_damping = 0.005 * cr",
-        "discretize = elements(76)",
+        "discretize = elements(51)",
     ));
-    assert!(e[0].contains("limit of 75 elements per link"), "{e:?}");
+    assert!(e[0].contains("limit of 50 elements per link"), "{e:?}");
     let e = errors(&with("sample = 0.001 [s]", "sample = 1e-7 [s]"));
     assert!(e[0].contains("limit of 10000000 samples"), "{e:?}");
 }
