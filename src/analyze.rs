@@ -231,22 +231,24 @@ fn flexible_modes(an: &Analysis) -> Vec<ModeJson> {
             .map(|p| p.re)
             .collect();
         for &k in by_damping.iter().take(overdamped) {
-            let w2 = modal.frequencies[k].powi(2);
+            // In logarithms and square roots: the product of two real poles of a heavily
+            // damped model (1e296 · 1e300) overflows where its root does not.
+            let ln_w2 = 2.0 * modal.frequencies[k].ln();
             let mut best: Option<(usize, usize, f64)> = None;
             for i in 0..real.len() {
                 for j in i + 1..real.len() {
-                    let d = ((real[i] * real[j]) / w2).ln().abs();
+                    let d = ((-real[i]).ln() + (-real[j]).ln() - ln_w2).abs();
                     if best.is_none_or(|b| d < b.2) {
                         best = Some((i, j, d));
                     }
                 }
             }
             let Some((i, j, _)) = best else { break };
-            let (a, b) = (real[i], real[j]);
-            let w = (a * b).sqrt();
+            let (a, b) = (-real[i], -real[j]);
+            let w = a.sqrt() * b.sqrt();
             modes.push(ModeJson {
                 frequency: w,
-                damping_ratio: -(a + b) / (2.0 * w),
+                damping_ratio: 0.5 * (a / w + b / w),
             });
             real.remove(j);
             real.remove(i);

@@ -210,6 +210,22 @@ fn an_overdamped_flexible_mode_stays_in_the_modes_table() {
     assert!(found, "{real:?} vs ω {w}, ζ {zeta}");
     let (_, text_out, _) = run(&["analyze"], &text);
     assert!(text_out.contains("overdamped"), "{text_out}");
+
+    // Poles near 1e300 (rotor friction 1e300 N·m·s/rad): the pair's product overflows, its
+    // frequency √|a|·√|b| and ratio do not.
+    let huge = seed_with(|s| s.replace("param cr  = 2.56", "param cr  = 1e300"));
+    let (ok, out, err) = run(&["analyze", "--json"], &huge);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    let modes = v["modes"].as_array().expect("modes");
+    assert!(!modes.is_empty(), "{out}");
+    for m in modes {
+        let (w, z) = (m["frequency"].as_f64(), m["damping_ratio"].as_f64());
+        assert!(
+            w.is_some_and(f64::is_finite) && z.is_some_and(|z| z > 1.0),
+            "{m}"
+        );
+    }
 }
 
 #[test]
