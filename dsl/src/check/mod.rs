@@ -23,14 +23,14 @@ use crate::units::{self, Dim};
 use std::collections::HashMap;
 
 /// Resource bounds, each enforced with an error that names it.
+///
+/// The size bounds sit where a run stops being useful, measured with `analyze` (release
+/// build, one core of a 2-core machine, every pair's zeros): the zeros' refinement grows
+/// like n⁴ per input/output pair. The seed's arm (2 pairs): 100 joints 1.5 s, 150 joints
+/// 7.4 s, 200 joints 30 s; elements(50) 2.8 s; modes(100) 2.7 s. The two-link example
+/// (8 pairs) by `--method lumped:N`: 120 dof 13.6 s, 130 dof 20.8 s. A bound past them
+/// would only let a run look hung.
 pub mod limits {
-    //! The size bounds sit where a run stops being useful, measured with `analyze` (release
-    //! build, one core of a 2-core machine, every pair's zeros): the zeros' refinement grows
-    //! like n⁴ per input/output pair. The seed's arm (2 pairs): 100 joints 1.5 s, 150 joints
-    //! 7.4 s, 200 joints 30 s; elements(50) 2.8 s; modes(100) 2.7 s. The two-link example
-    //! (8 pairs) by `--method lumped:N`: 120 dof 13.6 s, 130 dof 20.8 s. A bound past them
-    //! would only let a run look hung.
-
     /// Fictitious joints per lumped link (100 joints: analysis in 1.5 s).
     pub const MAX_JOINTS: usize = 100;
     /// Beam elements per link (50 elements, 101 dof: 2.8 s).
