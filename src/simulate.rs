@@ -174,6 +174,31 @@ pub fn default_mode(model: &Model) -> Mode {
     }
 }
 
+/// A simulation failure with the model's input names where the runtime knows only indices
+/// ("input `torque`", not "input 0").
+fn named(model: &Model) -> impl Fn(sim::SimError) -> Failure + '_ {
+    move |e| {
+        let name = |j: usize| {
+            model
+                .inputs
+                .get(j)
+                .map_or_else(|| format!("{j}"), |i| format!("`{}`", i.name))
+        };
+        match e {
+            sim::SimError::InputPole { input, time } => Failure::Numeric(format!(
+                "simulation failed: input {} is not finite near t = {time} s (a pole or a \
+                 value out of range)",
+                name(input)
+            )),
+            sim::SimError::NonFiniteInput { input, time } => Failure::Numeric(format!(
+                "simulation failed: input {} is not finite at t = {time} s",
+                name(input)
+            )),
+            other => Failure::from(other),
+        }
+    }
+}
+
 /// Run an experiment of a model.
 pub fn run(
     model: &Model,
@@ -229,7 +254,8 @@ pub fn run(
             let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
             let lin = LinearSim::new(&sys, LinearOptions::default())?;
             if !inputs.0.reads_outputs() {
-                lin.run(&inputs, &q0, &qd0, grid, progress, observe)?
+                lin.run(&inputs, &q0, &qd0, grid, progress, observe)
+                    .map_err(named(model))?
             } else if let Some(affine) = inputs.0.affine() {
                 // u = u₀(t) + F y: the closed loop is linear, and propagated exactly.
                 let f = DMatrix::from_fn(affine.f.len(), model.outputs.len(), |j, i| {
@@ -240,14 +266,9 @@ pub fn run(
                      exactly"
                         .into(),
                 );
-                lin.with_feedback(&f)?.run(
-                    &OpenLoop(affine.u0),
-                    &q0,
-                    &qd0,
-                    grid,
-                    progress,
-                    observe,
-                )?
+                lin.with_feedback(&f)?
+                    .run(&OpenLoop(affine.u0), &q0, &qd0, grid, progress, observe)
+                    .map_err(named(model))?
             } else {
                 let options = nonlinear_options(settings.tolerances);
                 notes.push(format!(
@@ -266,7 +287,8 @@ pub fn run(
                     options,
                     progress,
                     observe,
-                )?
+                )
+                .map_err(named(model))?
             }
         }
         Mode::Nonlinear => {
@@ -276,7 +298,7 @@ pub fn run(
             sim::nonlinear::run(
                 &mech, &mech.dry, &inputs, &q0, &qd0, grid, options, progress, observe,
             )
-            .map_err(Failure::from)?
+            .map_err(named(model))?
         }
     };
     let friction_levels = model

@@ -155,6 +155,8 @@ fn inputs_with_poles_fail_with_the_time_of_the_pole() {
         fails_numerically("simulate", &with_torque(law), &[], at);
         // The nonlinear integrator locates them the same way before it starts.
         fails_numerically("simulate", &with_torque(law), &["--nonlinear"], at);
+        // And the message names the input as the file does.
+        fails_numerically("simulate", &with_torque(law), &[], "input `torque`");
     }
 }
 
