@@ -303,6 +303,26 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         }
     }
 
+    /// `M N`, with `N = [I on F; R on P]` the basis of the stuck elements' constraints: the
+    /// free columns of M plus the pivot columns weighted by R.
+    fn mass_times_n(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = m.nrows();
+        let mut mn = DMatrix::zeros(n, self.nf());
+        for (j, &c) in self.free.iter().enumerate() {
+            for i in 0..n {
+                let mut v = m[(i, c)];
+                for (k, &p) in self.piv.iter().enumerate() {
+                    let rkj = self.r[(k, j)];
+                    if rkj != 0.0 {
+                        v += m[(i, p)] * rkj;
+                    }
+                }
+                mn[(i, j)] = v;
+            }
+        }
+        mn
+    }
+
     /// The inputs (closed through the outputs if the law reads them) and the full forces
     /// with the slipping elements' friction at `(t, s.q, s.q̇)`, into `s.u` and `s.f`.
     fn forces_at(&self, t: f64, s: &mut Scratch) {
@@ -349,21 +369,8 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             mr.copy_from(&s.m);
             return;
         }
-        let n = s.q.len();
         let nf = self.nf();
-        let mut mn = DMatrix::zeros(n, nf);
-        for (j, &c) in self.free.iter().enumerate() {
-            for i in 0..n {
-                let mut v = s.m[(i, c)];
-                for (k, &p) in self.piv.iter().enumerate() {
-                    let rkj = self.r[(k, j)];
-                    if rkj != 0.0 {
-                        v += s.m[(i, p)] * rkj;
-                    }
-                }
-                mn[(i, j)] = v;
-            }
-        }
+        let mn = self.mass_times_n(&s.m);
         for (i, &ci) in self.free.iter().enumerate() {
             for j in 0..nf {
                 mr[(i, j)] = mn[(ci, j)];
@@ -395,19 +402,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             return true;
         }
         // N = [I on F; R on P]: MN, NᵀMN and Nᵀf.
-        let mut mn = DMatrix::zeros(n, nf);
-        for (j, &c) in self.free.iter().enumerate() {
-            for i in 0..n {
-                let mut v = s.m[(i, c)];
-                for (k, &p) in self.piv.iter().enumerate() {
-                    let rkj = self.r[(k, j)];
-                    if rkj != 0.0 {
-                        v += s.m[(i, p)] * rkj;
-                    }
-                }
-                mn[(i, j)] = v;
-            }
-        }
+        let mn = self.mass_times_n(&s.m);
         let mut mr = DMatrix::zeros(nf, nf);
         let mut rhs = DVector::zeros(nf);
         for (i, &ci) in self.free.iter().enumerate() {
