@@ -3,18 +3,21 @@
 //!
 //! `deps[i]` lists the nodes that node `i` reads.
 
-/// Every cycle found by a depth-first search from node 0 upwards, each once, starting at the
-/// member the search met first.
-///
-/// The search keeps its own stack (no recursion): a chain of 60,000 parameters each read by
-/// the next is as deep as the graph gets, and must not overflow the thread's stack.
-pub(crate) fn cycles(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
+/// The one depth-first search behind [`cycles`] and [`order`], from node 0 upwards, with its
+/// own stack (no recursion): a chain of 60,000 parameters each read by the next is as deep as
+/// the graph gets, and must not overflow the thread's stack. `back(path, j)` is called for an
+/// edge into `j`, a node on the current `path` (a cycle); `finish(i)` when every node `i`
+/// reads is done (post-order).
+fn depth_first(
+    deps: &[Vec<usize>],
+    mut back: impl FnMut(&[usize], usize),
+    mut finish: impl FnMut(usize),
+) {
     let n = deps.len();
-    let mut state = vec![0u8; n]; // 0 new, 1 on stack, 2 done
+    let mut state = vec![0u8; n]; // 0 new, 1 on the path, 2 done
     let mut path: Vec<usize> = Vec::new();
     // The search's frames: a node and how many of its edges have been followed.
     let mut frames: Vec<(usize, usize)> = Vec::new();
-    let mut cycles = Vec::new();
     for root in 0..n {
         if state[root] != 0 {
             continue;
@@ -28,8 +31,7 @@ pub(crate) fn cycles(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
                 Some(&j) => {
                     frame.1 += 1;
                     if state[j] == 1 {
-                        let from = path.iter().position(|&k| k == j).unwrap_or(0);
-                        cycles.push(path[from..].to_vec());
+                        back(&path, j);
                     } else if state[j] == 0 {
                         state[j] = 1;
                         path.push(j);
@@ -40,44 +42,32 @@ pub(crate) fn cycles(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
                     frames.pop();
                     path.pop();
                     state[i] = 2;
+                    finish(i);
                 }
             }
         }
     }
+}
+
+/// Every cycle found by a depth-first search from node 0 upwards, each once, starting at the
+/// member the search met first.
+pub(crate) fn cycles(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
+    let mut cycles = Vec::new();
+    depth_first(
+        deps,
+        |path, j| {
+            let from = path.iter().position(|&k| k == j).unwrap_or(0);
+            cycles.push(path[from..].to_vec());
+        },
+        |_| {},
+    );
     cycles
 }
 
 /// Every node once, each after the nodes it reads (on a cycle, in the order met).
-///
-/// Post-order of a depth-first search with its own stack, like [`cycles`].
 pub(crate) fn order(deps: &[Vec<usize>]) -> Vec<usize> {
-    let n = deps.len();
-    let mut done = vec![false; n];
-    let mut order = Vec::with_capacity(n);
-    let mut frames: Vec<(usize, usize)> = Vec::new();
-    for root in 0..n {
-        if done[root] {
-            continue;
-        }
-        done[root] = true;
-        frames.push((root, 0));
-        while let Some(frame) = frames.last_mut() {
-            let (i, next) = *frame;
-            match deps[i].get(next) {
-                Some(&j) => {
-                    frame.1 += 1;
-                    if !done[j] {
-                        done[j] = true;
-                        frames.push((j, 0));
-                    }
-                }
-                None => {
-                    frames.pop();
-                    order.push(i);
-                }
-            }
-        }
-    }
+    let mut order = Vec::with_capacity(deps.len());
+    depth_first(deps, |_, _| {}, |i| order.push(i));
     order
 }
 
