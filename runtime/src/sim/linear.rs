@@ -585,23 +585,7 @@ mod tests {
         }
     }
 
-    /// One law of time, no switches, never constant.
-    struct Law(fn(f64) -> f64);
-
-    impl Inputs for Law {
-        fn count(&self) -> usize {
-            1
-        }
-        fn eval(&self, t: f64, out: &mut [f64]) {
-            out[0] = (self.0)(t);
-        }
-        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
-            Vec::new()
-        }
-        fn constant_near(&self, _: f64) -> bool {
-            false
-        }
-    }
+    use crate::sim::tests::Law;
 
     /// A free unit mass, x'' = u, output x.
     fn free_mass() -> LinearSim {

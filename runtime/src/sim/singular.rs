@@ -128,22 +128,7 @@ fn bisect(inputs: &dyn Inputs, j: usize, mut a: f64, mut b: f64, u: &mut [f64]) 
 mod tests {
     use super::*;
 
-    struct Law(fn(f64) -> f64);
-
-    impl Inputs for Law {
-        fn count(&self) -> usize {
-            1
-        }
-        fn eval(&self, t: f64, out: &mut [f64]) {
-            out[0] = (self.0)(t);
-        }
-        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
-            Vec::new()
-        }
-        fn constant_near(&self, _: f64) -> bool {
-            false
-        }
-    }
+    use crate::sim::tests::Law;
 
     fn pole_time(f: fn(f64) -> f64) -> Option<f64> {
         match check_inputs(&Law(f), 0.0, 2.0, &[0.0, 1.0, 2.0]) {

@@ -3,6 +3,24 @@
 use super::nonlinear::{self, Dry, Mechanics, NonlinearOptions};
 use super::*;
 
+/// One law of time, no switches, never constant (shared by the stage's test modules).
+pub(crate) struct Law(pub(crate) fn(f64) -> f64);
+
+impl Inputs for Law {
+    fn count(&self) -> usize {
+        1
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        out[0] = (self.0)(t);
+    }
+    fn switches(&self, _: f64, _: f64) -> Vec<f64> {
+        Vec::new()
+    }
+    fn constant_near(&self, _: f64) -> bool {
+        false
+    }
+}
+
 /// Piecewise-constant inputs given as (switch times, values on each piece).
 struct Steps {
     times: Vec<f64>,
