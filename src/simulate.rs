@@ -124,6 +124,9 @@ impl sim::Inputs for ExperimentInputs {
     fn constant_near(&self, t: f64) -> bool {
         self.0.constant_near(t)
     }
+    fn pole_free(&self) -> bool {
+        self.0.pole_free()
+    }
     fn reads_outputs(&self) -> bool {
         self.0.reads_outputs()
     }
@@ -152,6 +155,9 @@ impl sim::Inputs for OpenLoop {
     }
     fn constant_near(&self, t: f64) -> bool {
         self.0.iter().all(|f| f.constant_near(t))
+    }
+    fn pole_free(&self) -> bool {
+        self.0.iter().all(TimeFn::pole_free)
     }
 }
 
@@ -591,18 +597,28 @@ pub fn write_csv(
     let mut header = vec!["t"];
     header.extend(outputs.iter().map(AsRef::as_ref));
     header.extend(inputs.iter().map(AsRef::as_ref));
-    writeln!(w, "{}", header.join(","))?;
+    let mut text = header.join(",");
+    text.push('\n');
+    // Shortest round-trip digits (zmij, already serde_json's formatter) into one buffer:
+    // `write!` per number spent more in the formatting machinery than in the digits, a
+    // quarter of a 10-joint `simulate --csv`.
+    let columns = 1 + r.y.len() + r.u.len();
+    text.reserve(r.t.len() * columns * 24);
+    let mut digits = zmij::Buffer::new();
+    // Whole numbers as `8`, not `8.0`, as before and as `{}` prints them.
+    let mut put = |text: &mut String, x: f64| {
+        let s = digits.format(x);
+        text.push_str(s.strip_suffix(".0").unwrap_or(s));
+    };
     for k in 0..r.t.len() {
-        write!(w, "{}", clean_time(r.t[k]))?;
-        for y in &r.y {
-            write!(w, ",{}", y[k])?;
+        put(&mut text, clean_time(r.t[k]));
+        for v in r.y.iter().chain(&r.u) {
+            text.push(',');
+            put(&mut text, v[k]);
         }
-        for u in &r.u {
-            write!(w, ",{}", u[k])?;
-        }
-        writeln!(w)?;
+        text.push('\n');
     }
-    Ok(())
+    w.write_all(text.as_bytes())
 }
 
 /// A sample time as the CSV prints it: rounded to 12 significant digits, then in the
@@ -614,7 +630,18 @@ pub fn clean_time(t: f64) -> f64 {
     if !t.is_finite() || t == 0.0 {
         return t;
     }
-    format!("{t:.11e}").parse().unwrap_or(t)
+    // Powers of ten up to 1e22 are exact doubles, so for |t| below 1e11 the rounded value
+    // is the correctly rounded quotient of two exact numbers: the double nearest to the
+    // 12-digit decimal, as parsing that decimal would give, without a string.
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let k = 11 - t.abs().log10().floor() as i64;
+    match usize::try_from(k).ok().and_then(|k| POW10.get(k)) {
+        Some(&e) => (t * e).round() / e,
+        None => format!("{t:.11e}").parse().unwrap_or(t),
+    }
 }
 
 /// Run a model given through the runtime's [`MechanicalModel`] trait — what
@@ -692,4 +719,58 @@ pub fn run_generated<M: MechanicalModel + ?Sized, E: GeneratedExperiment + ?Size
         &mut |_| {},
         None,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every number of the CSV reads back as the same double (shortest round-trip digits),
+    /// whole numbers print without `.0`, and the time column is k·dt rounded to 12
+    /// significant digits, compared with rounding through the decimal string.
+    #[test]
+    fn csv_numbers_read_back_exactly() {
+        let values = [
+            0.0,
+            -0.0,
+            8.0,
+            -8.0,
+            1e-300,
+            -2.5e-7,
+            1.0563339629234569e-5,
+            123456.789,
+            1e22,
+            -1.7976931348623157e308,
+            5e-324,
+            0.1 + 0.2,
+        ];
+        let dt = 0.001;
+        let r = Record {
+            t: (0..values.len()).map(|k| k as f64 * dt).collect(),
+            y: vec![values.to_vec()],
+            u: vec![values.iter().map(|v| -v).collect()],
+            stats: sim::Stats::default(),
+        };
+        let mut out = Vec::new();
+        write_csv(&mut out, &["y"], &["u"], &r).expect("write");
+        let text = String::from_utf8(out).expect("utf-8");
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("t,y,u"));
+        for (k, line) in lines.enumerate() {
+            let cols: Vec<&str> = line.split(',').collect();
+            assert_eq!(cols.len(), 3, "{line}");
+            let back: Vec<f64> = cols.iter().map(|c| c.parse().expect("number")).collect();
+            assert_eq!(back[1].to_bits(), values[k].to_bits(), "{line}");
+            assert_eq!(back[2].to_bits(), (-values[k]).to_bits(), "{line}");
+            assert!(!cols[1].ends_with(".0"), "{line}");
+        }
+        assert!(text.contains("\n0.009,"), "{text}");
+        for dt in [1e-3, 0.1, 1.0 / 3.0, 2.5e-5, 7.0, 1e-9] {
+            for k in [1usize, 7, 9, 10, 999, 1000, 12345, 99_999_999] {
+                let t = k as f64 * dt;
+                let by_string: f64 = format!("{t:.11e}").parse().expect("decimal");
+                assert_eq!(clean_time(t), by_string, "k = {k}, dt = {dt}");
+            }
+        }
+    }
 }

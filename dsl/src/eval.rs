@@ -155,6 +155,66 @@ fn truth(b: bool) -> f64 {
 }
 
 impl Node {
+    /// Whether the expression is finite wherever its arguments are, with no pole to hunt:
+    /// built from finite constants, `t`, the outputs and inputs by +, −, ×, comparisons,
+    /// conditions, division by a non-zero constant, whole non-negative constant powers, `sin`, `cos`, `tanh`, `abs`, `sign`,
+    /// `min` and `max`. (`exp`, `sinh`, `cosh` are left out: they overflow to ∞ from finite
+    /// arguments; ÷, `log`, `sqrt`, `tan` and other powers have poles or NaNs.)
+    fn pole_free(&self) -> bool {
+        match self {
+            Node::Const(c) => c.is_finite(),
+            Node::T | Node::Y(_) | Node::U(_) => true,
+            Node::Neg(a) | Node::Not(a) => a.pole_free(),
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Cmp(_, a, b)
+            | Node::And(a, b)
+            | Node::Or(a, b)
+            | Node::Min(a, b)
+            | Node::Max(a, b) => a.pole_free() && b.pole_free(),
+            Node::If(c, a, b) => c.pole_free() && a.pole_free() && b.pole_free(),
+            Node::Pow(a, b) => {
+                matches!(b.constant(), Some(e) if e >= 0.0 && e.fract() == 0.0 && e <= 64.0)
+                    && a.pole_free()
+            }
+            Node::F(f, a) => {
+                matches!(
+                    f,
+                    Function::Sin | Function::Cos | Function::Tanh | Function::Abs | Function::Sign
+                ) && a.pole_free()
+            }
+            // Division only by a non-zero constant (a parameter, a unit's scale).
+            Node::Div(a, b) => {
+                matches!(b.constant(), Some(c) if c != 0.0 && c.is_finite()) && a.pole_free()
+            }
+        }
+    }
+
+    /// The value of a subexpression that reads neither time, outputs nor inputs (a
+    /// parameter times a unit's scale is not folded at compile time).
+    fn constant(&self) -> Option<f64> {
+        fn reads(n: &Node) -> bool {
+            match n {
+                Node::Const(_) => false,
+                Node::T | Node::Y(_) | Node::U(_) => true,
+                Node::Neg(a) | Node::Not(a) | Node::F(_, a) => reads(a),
+                Node::Add(a, b)
+                | Node::Sub(a, b)
+                | Node::Mul(a, b)
+                | Node::Div(a, b)
+                | Node::Pow(a, b)
+                | Node::Cmp(_, a, b)
+                | Node::And(a, b)
+                | Node::Or(a, b)
+                | Node::Min(a, b)
+                | Node::Max(a, b) => reads(a) || reads(b),
+                Node::If(c, a, b) => reads(c) || reads(a) || reads(b),
+            }
+        }
+        (!reads(self)).then(|| self.at(0.0))
+    }
+
     /// The value at time `t`, for an expression of `t` only.
     fn at(&self, t: f64) -> f64 {
         self.eval(&Env::time(t))
@@ -605,6 +665,12 @@ impl TimeFn {
     /// The value at time `t` (conditions are 1 or 0).
     pub fn eval(&self, t: f64) -> f64 {
         self.root.at(t)
+    }
+
+    /// Whether the expression has no pole and no NaN for finite `t` (see `Node::pole_free`
+    /// for the operations that guarantee it), so an input pole scan can be skipped.
+    pub fn pole_free(&self) -> bool {
+        self.root.pole_free()
     }
 
     /// Whether the expression is constant on the open interval around `t` bounded by the

@@ -5,13 +5,18 @@
 //!
 //! * **All or nothing.** A verb renders everything into memory and stages it
 //!   ([`Outputs::stage`]); [`Outputs::commit`] first prepares every file (folders created, each
-//!   destination checked, its bytes written to a temporary and fsynced) and only when all are
-//!   ready renames them into place. A failed preparation touches no destination (the
+//!   destination checked, its bytes written to a temporary) and only when all are ready
+//!   renames them into place. A failed preparation touches no destination (the
 //!   temporaries and the folders it created are removed) and names the path (exit 2).
 //! * **Temporaries** are created exclusively (`create_new`: `O_CREAT|O_EXCL`, which does not
 //!   follow a link planted at the name) in the destination's folder, under a name with a
 //!   64-bit random part, so they cannot be predicted, and a rename replaces the destination in
 //!   one step: a reader sees the old file or the new one, never half of one.
+//! * **Durability is asked for, not assumed.** With `FLEXDYN_FSYNC=1` every temporary is
+//!   fsynced before its rename and the folder after it, so the new file survives a power
+//!   cut too; by default it is not (as compilers and most tools do): the two fsyncs took
+//!   15–20 ms of a 10-joint `simulate --csv` whose own work is 3 ms, and scripts run
+//!   flexdyn thousands of times. The rename's atomicity does not depend on them.
 //! * **A regular file** (or an absent one) is replaced by the rename; a replaced file keeps
 //!   its permission bits.
 //! * **A symbolic link** is resolved and the file it points to is replaced; the link is kept
@@ -153,7 +158,7 @@ fn create_exclusive(
 
 /// Where a prepared output goes.
 enum Ready {
-    /// A fsynced temporary, to be renamed over `target` (the destination or its link's
+    /// A complete temporary, to be renamed over `target` (the destination or its link's
     /// target).
     Rename { temp: PathBuf, target: PathBuf },
     /// A device or FIFO, opened for writing (no create, no truncate).
@@ -230,7 +235,7 @@ impl Outputs {
                     let r = fs::rename(&temp, &target);
                     if r.is_err() {
                         let _ = fs::remove_file(&temp);
-                    } else {
+                    } else if durable() {
                         sync_folder(folder_of(&target));
                     }
                     r
@@ -431,7 +436,12 @@ fn ensure_folder(dir: &Path, created: &mut Vec<PathBuf>) -> Result<(), Failure> 
     Ok(())
 }
 
-/// `bytes` in an exclusive, fsynced temporary beside `target`.
+/// Whether outputs are made durable (`FLEXDYN_FSYNC` set to anything but empty or `0`).
+fn durable() -> bool {
+    std::env::var_os("FLEXDYN_FSYNC").is_some_and(|v| !v.is_empty() && v != "0")
+}
+
+/// `bytes` in an exclusive temporary beside `target` (fsynced when [`durable`]).
 fn temporary(
     target: &Path,
     bytes: &[u8],
@@ -448,7 +458,7 @@ fn temporary(
             file.set_permissions(p)?;
         }
         file.write_all(bytes)?;
-        file.sync_all()
+        if durable() { file.sync_all() } else { Ok(()) }
     })();
     match written {
         Ok(()) => Ok(Ready::Rename {

@@ -160,6 +160,13 @@ impl InputLaws {
         })
     }
 
+    /// Whether every law is finite wherever time and the outputs are: no division, no
+    /// logarithm, no `tan`, … (`TimeFn::pole_free` lists what is allowed), so a scan for
+    /// input poles would find none.
+    pub fn pole_free(&self) -> bool {
+        self.laws.iter().all(Node::pole_free)
+    }
+
     /// Number of inputs (the length of `u`).
     pub fn count(&self) -> usize {
         self.laws.len()

@@ -294,3 +294,31 @@ fn compile_refuses_a_loop_the_checker_did_not_see() {
         })
     ));
 }
+
+/// The input-pole scan is skipped only for laws that cannot have a pole or a NaN: each
+/// law below is judged by the operations it uses, and each refused one does have a
+/// non-finite value somewhere on a finite time axis.
+#[test]
+fn pole_free_laws_are_the_ones_without_singular_operations() {
+    for law in [
+        "if t < 0.2 then 8 else if t < 0.4 then -8 else 0",
+        "20 [N*m] / n * sin(2*pi*f0*t)",
+        "(t/1 [s])^3 - abs(t/1 [s] - 1) + max(t/1 [s], 0.5)",
+        "tanh(t/1 [s]) * sign(cos(t/1 [s]))",
+    ] {
+        assert!(compile(law).pole_free(), "{law}");
+    }
+    for (law, t) in [
+        ("1/(t/1 [s] - 1)", 1.0),
+        ("log(t/1 [s])", 0.0),
+        ("(t/1 [s])^(-2)", 0.0),
+        ("tan(pi*t/0.5 [s])", 0.25),
+        ("sqrt(t/1 [s] - 1)", 0.5),
+        ("exp(1000*t/1 [s])", 1.0),
+    ] {
+        let f = compile(law);
+        assert!(!f.pole_free(), "{law}");
+        let v = f.eval(t);
+        assert!(!v.is_finite() || v.abs() > 1e15, "{law} at {t}: {v}");
+    }
+}

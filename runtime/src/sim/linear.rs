@@ -48,6 +48,7 @@ use std::collections::HashMap;
 
 use nalgebra::{DMatrix, DVector};
 
+use super::singular::SCAN;
 use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
 use crate::linear::{SecondOrder, modal_analysis};
 
@@ -282,15 +283,6 @@ impl LinearSim {
         // (The samples themselves are checked as they are recorded.)
         super::singular::check_inputs(inputs, 0.0, end, &[])?;
         let switches = inputs.switches(0.0, end);
-        // Input scale for the interpolation tolerance: the largest |u_j| at the samples.
-        let mut u = vec![0.0; m];
-        let mut scale = vec![0.0f64; m];
-        for k in 0..count {
-            inputs.eval(grid.time(k), &mut u);
-            for j in 0..m {
-                scale[j] = scale[j].max(u[j].abs());
-            }
-        }
 
         let eta = &self.to_modal * DVector::from_column_slice(q0);
         let etad = &self.to_modal * DVector::from_column_slice(qd0);
@@ -303,7 +295,9 @@ impl LinearSim {
             sim: self,
             inputs,
             cache: HashMap::new(),
-            scale,
+            grid,
+            scale: None,
+            piece: None,
             stats: Stats::default(),
             tmp: DVector::zeros(2 * n),
             u: DVector::zeros(m),
@@ -317,10 +311,11 @@ impl LinearSim {
         };
         let mut q = DVector::zeros(n);
         let mut qd = DVector::zeros(n);
+        let mut y = DVector::zeros(p);
         let mut record =
             |rec: &mut Record, t: f64, z: &DVector<f64>, u: &mut [f64]| -> Result<()> {
                 rec.t.push(t);
-                let y = &self.c * z;
+                y.gemv(1.0, &self.c, z, 0.0);
                 for i in 0..p {
                     rec.y[i].push(y[i]);
                 }
@@ -351,21 +346,24 @@ impl LinearSim {
             let (a, b) = (grid.time(k), grid.time(k + 1));
             let snap = 16.0 * f64::EPSILON * b.abs().max(grid.dt);
             let mut left = a;
+            // A piece is the stretch between two consecutive switches, numbered by the
+            // switches before it: what the inputs are on it is decided once per piece.
             while next_switch < switches.len() && switches[next_switch] < b - snap {
                 let s = switches[next_switch];
                 next_switch += 1;
                 if s <= left + snap {
                     continue;
                 }
-                state.advance(&mut z, left, s, s - left)?;
+                state.advance(&mut z, left, s, s - left, next_switch - 1)?;
                 left = s;
             }
+            let piece = next_switch;
             while next_switch < switches.len() && switches[next_switch] <= b + snap {
                 next_switch += 1;
             }
             // The nominal interval dt (not b − a, which varies by an ulp) keeps the cache hit.
             let h = if left == a { grid.dt } else { b - left };
-            state.advance(&mut z, left, b, h)?;
+            state.advance(&mut z, left, b, h, piece)?;
             if z.iter().any(|x| !x.is_finite()) {
                 return Err(SimError::NonFiniteState { time: b });
             }
@@ -386,7 +384,13 @@ struct Stepping<'a> {
     sim: &'a LinearSim,
     inputs: &'a dyn Inputs,
     cache: HashMap<(u64, usize), Prop>,
-    scale: Vec<f64>,
+    grid: Grid,
+    /// Input scale for the interpolation tolerance, made on the first varying piece: the
+    /// largest |u_j| at the samples, then at every node and check point met.
+    scale: Option<Vec<f64>>,
+    /// The piece the last step was on and whether the inputs are constant there (`self.u`
+    /// then holds their values).
+    piece: Option<(usize, bool)>,
     stats: Stats,
     tmp: DVector<f64>,
     u: DVector<f64>,
@@ -394,28 +398,44 @@ struct Stepping<'a> {
 
 impl Stepping<'_> {
     fn prop(&mut self, h: f64, p: usize) -> Result<&Prop> {
-        let key = (h.to_bits(), p);
-        if !self.cache.contains_key(&key) {
-            let prop = self.sim.propagator(h, p)?;
-            self.stats.exponentials += 1;
-            self.cache.insert(key, prop);
+        use std::collections::hash_map::Entry;
+        match self.cache.entry((h.to_bits(), p)) {
+            Entry::Occupied(e) => Ok(e.into_mut()),
+            Entry::Vacant(e) => {
+                let prop = self.sim.propagator(h, p)?;
+                self.stats.exponentials += 1;
+                Ok(e.insert(prop))
+            }
         }
-        self.cache.get(&key).ok_or(SimError::Singular {
-            what: "propagator cache",
-            time: 0.0,
-        })
     }
 
-    /// Advance z over [a, b] (duration h, no switch inside).
-    fn advance(&mut self, z: &mut DVector<f64>, a: f64, b: f64, h: f64) -> Result<()> {
-        let mid = 0.5 * (a + b);
-        if !self.inputs.constant_near(mid) {
+    /// Advance z over [a, b] (duration h, no switch inside), on piece `piece`.
+    fn advance(
+        &mut self,
+        z: &mut DVector<f64>,
+        a: f64,
+        b: f64,
+        h: f64,
+        piece: usize,
+    ) -> Result<()> {
+        let constant = match self.piece {
+            Some((p, c)) if p == piece => c,
+            _ => {
+                let mid = 0.5 * (a + b);
+                let c = self.inputs.constant_near(mid);
+                if c {
+                    self.inputs.eval(mid, self.u.as_mut_slice());
+                    check_inputs(self.u.as_slice(), mid)?;
+                }
+                self.piece = Some((piece, c));
+                c
+            }
+        };
+        if !constant {
             return self.smooth(z, a, h, 0);
         }
-        let mut u = std::mem::replace(&mut self.u, DVector::zeros(0));
+        let u = std::mem::replace(&mut self.u, DVector::zeros(0));
         let mut tmp = std::mem::replace(&mut self.tmp, DVector::zeros(0));
-        self.inputs.eval(mid, u.as_mut_slice());
-        check_inputs(u.as_slice(), mid)?;
         {
             let prop = self.prop(h, 0)?;
             tmp.gemv(1.0, &prop.e, z, 0.0);
@@ -432,6 +452,18 @@ impl Stepping<'_> {
     /// halving the piece until the interpolation meets the tolerance.
     fn smooth(&mut self, z: &mut DVector<f64>, a: f64, h: f64, depth: u32) -> Result<()> {
         let (m, p) = (self.sim.m, self.sim.options.degree);
+        if self.scale.is_none() {
+            let mut scale = vec![0.0f64; m];
+            let mut u = vec![0.0; m];
+            for k in 0..self.grid.count.max(1) {
+                self.inputs.eval(self.grid.time(k), &mut u);
+                for j in 0..m {
+                    scale[j] = scale[j].max(u[j].abs());
+                }
+            }
+            self.scale = Some(scale);
+        }
+        let mut scale = self.scale.take().unwrap_or_default();
         let nodes: Vec<f64> = (0..=p)
             .map(|i| {
                 0.5 * (1.0
@@ -462,7 +494,7 @@ impl Stepping<'_> {
         // 1 ms), which made the scale ~1e-13 and the tolerance unreachable.
         for (j, v) in values.iter().enumerate() {
             for x in v {
-                self.scale[j] = self.scale[j].max(x.abs());
+                scale[j] = scale[j].max(x.abs());
             }
         }
         let mut checked = Vec::with_capacity(checks.len());
@@ -471,7 +503,7 @@ impl Stepping<'_> {
             self.inputs.eval(t, &mut u);
             check_inputs(&u, t)?;
             for j in 0..m {
-                self.scale[j] = self.scale[j].max(u[j].abs());
+                scale[j] = scale[j].max(u[j].abs());
             }
             checked.push((tau, u.clone()));
         }
@@ -488,14 +520,21 @@ impl Stepping<'_> {
                 let approx = horner(&coeffs[j], *tau);
                 let slope = horner_derivative(&coeffs[j], *tau).abs() / h;
                 let floor = 8.0 * f64::EPSILON * t.abs() * slope;
-                if (approx - u[j]).abs() > (rtol * self.scale[j]).max(floor) {
+                if (approx - u[j]).abs() > (rtol * scale[j]).max(floor) {
                     ok = false;
                 }
             }
         }
+        self.scale = Some(scale);
         if !ok {
             if depth >= self.sim.options.max_halvings {
-                return Err(SimError::InputTooRough { time: a });
+                let resolution = self.grid.time(self.grid.count.max(1) - 1) / SCAN as f64;
+                return Err(SimError::InputTooRough {
+                    time: a,
+                    resolution,
+                    frequency: 0.5 / resolution,
+                    scan: SCAN,
+                });
             }
             self.smooth(z, a, 0.5 * h, depth + 1)?;
             return self.smooth(z, a + 0.5 * h, 0.5 * h, depth + 1);

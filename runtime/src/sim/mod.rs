@@ -53,13 +53,25 @@ pub enum SimError {
         /// What went wrong, in words.
         reason: String,
     },
-    /// The input could not be approximated to the tolerance even by tiny steps.
+    /// The input could not be approximated to the tolerance even by tiny steps: it jumps or
+    /// kinks there and the switch scan did not locate it (it switches more often than the
+    /// scan resolves).
     #[error(
-        "the input cannot be followed to the tolerance near t = {time} s (a discontinuity that was not located?)"
+        "the input cannot be followed to the tolerance near t = {time} s: it jumps or kinks \
+         there and the switch scan, which tells apart switches more than {resolution:.3e} s \
+         apart over this run, did not locate it; an input that switches or kinks more often \
+         (abs(sin(2*pi*f*t)) with f above {frequency:.3e} Hz) needs a shorter experiment \
+         (the scan's resolution is the duration / {scan}) or a smooth form"
     )]
     InputTooRough {
         /// Simulated time, s.
         time: f64,
+        /// Spacing of the switch scan over the run, s.
+        resolution: f64,
+        /// The frequency of `abs(sin(2πft))` whose kinks are that far apart, Hz.
+        frequency: f64,
+        /// Scan points per run ([`singular::SCAN`]).
+        scan: usize,
     },
     /// An input is not finite, or has a pole, near this time ([`singular::check_inputs`]).
     #[error("input {input} is not finite near t = {time} s (a pole or a value out of range)")]
@@ -154,6 +166,13 @@ pub trait Inputs {
     /// Whether every input is constant on the open interval between the switches around
     /// `t` (`t` itself is not a switch).
     fn constant_near(&self, t: f64) -> bool;
+    /// Whether every input is known to be finite, without poles, for finite `t` (an
+    /// expression built only from operations that cannot produce ∞ or NaN): the run then
+    /// skips the scan for input poles ([`singular::check_inputs`]). The default, false, is
+    /// always safe.
+    fn pole_free(&self) -> bool {
+        false
+    }
     /// Whether the inputs read the model's outputs: a feedback law `u = f(t, y)`, evaluated
     /// continuously by [`Inputs::eval_closed`]. Open-loop inputs (the default) do not.
     fn reads_outputs(&self) -> bool {

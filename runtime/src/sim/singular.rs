@@ -38,7 +38,13 @@ pub fn check_inputs(
     samples: &[f64],
 ) -> Result<(), SimError> {
     let m = inputs.count();
-    if m == 0 || inputs.reads_outputs() || t1.is_nan() || t0.is_nan() || t1 < t0 {
+    if m == 0
+        || inputs.reads_outputs()
+        || inputs.pole_free()
+        || t1.is_nan()
+        || t0.is_nan()
+        || t1 < t0
+    {
         return Ok(());
     }
     let mut times: Vec<f64> = (0..=SCAN)
