@@ -42,6 +42,9 @@ pub struct Report {
     /// What was left out and why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// The static equilibrium the model was linearised about (`--at`; absent at rest).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operating_point: Option<crate::pose::OperatingPoint>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -108,8 +111,11 @@ fn pair(c: &C64) -> [f64; 2] {
 /// Derive, linearise and analyse a model at its file's parameter values: the report of
 /// `flexdyn analyze` (its method label is that of the model's first flexible link).
 pub fn analyze_model(model: &flexdyn_dsl::Model) -> Result<Report, Failure> {
-    let nm = crate::pipeline::linear_model(model)?;
-    Ok(analyze(&model.name, &crate::pipeline::method_label(model), &nm)?.0)
+    // Under gravity a lumped or rigid chain is analysed held at its rest pose.
+    let (nm, op) = crate::pose::linear_model_posed(model, None)?;
+    let mut r = analyze(&model.name, &crate::pipeline::method_label(model), &nm)?.0;
+    r.operating_point = op;
+    Ok(r)
 }
 
 /// Run the linear analysis of a numeric model and collect the report.
@@ -193,6 +199,7 @@ pub fn analyze(name: &str, method: &str, nm: &NumericModel) -> Result<(Report, A
         undamped_frequencies: an.modal().frequencies.iter().copied().collect(),
         transfer,
         notes,
+        operating_point: None,
     };
     Ok((report, an))
 }

@@ -159,6 +159,7 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
         undamped_frequencies: std::iter::once(0.0).chain(w.iter().copied()).collect(),
         transfer,
         notes,
+        operating_point: None,
     })
 }
 

@@ -28,6 +28,7 @@ pub mod exact_model;
 pub mod fit;
 pub mod method;
 pub mod pipeline;
+pub mod pose;
 pub mod simulate;
 pub mod sweep;
 

@@ -49,6 +49,11 @@ enum Command {
         /// With `--method exact`: how many flexible poles and zeros to compute (default 5).
         #[arg(long)]
         modes: Option<usize>,
+        /// Linearise about a pose: joint angles by actuator name, radians unless a unit is
+        /// given (`--at "shoulder=0.3, elbow=-30 [deg]"`), unnamed joints at 0. With gravity
+        /// the operating point is the static equilibrium there.
+        #[arg(long)]
+        at: Option<String>,
     },
     /// Run an experiment in time: outputs sampled every `sample` from 0 to its duration
     /// (CSV: t, outputs, inputs; SVG plots; JSON on stdout).
@@ -75,6 +80,10 @@ enum Command {
         /// Integrate the full nonlinear equations with dry friction.
         #[arg(long)]
         nonlinear: bool,
+        /// Start from the static equilibrium at a pose (`--at "shoulder=0.3, elbow=-30
+        /// [deg]"`): the experiment's inputs are added to the holding torques.
+        #[arg(long)]
+        at: Option<String>,
     },
     /// Every discretisation method at rising orders against the exact solution: errors of the
     /// free frequencies and colocated zeros, degrees of freedom, time; --plot DIR writes a
@@ -199,10 +208,18 @@ fn dispatch(command: Command) -> Result<(), Error> {
             json,
             plot,
             modes,
+            at,
         } => {
             let l = load(&file)?;
-            analyze(&l, method.as_deref(), json, plot.as_deref(), modes)
-                .map_err(|e| e.located(&l.source))
+            analyze(
+                &l,
+                method.as_deref(),
+                json,
+                plot.as_deref(),
+                modes,
+                at.as_deref(),
+            )
+            .map_err(|e| e.located(&l.source))
         }
         Command::Simulate {
             file,
@@ -213,9 +230,11 @@ fn dispatch(command: Command) -> Result<(), Error> {
             json,
             linear,
             nonlinear,
+            at,
         } => {
             let l = load(&file)?;
             let args = cli::simulate::Args {
+                at,
                 experiment,
                 method,
                 csv,
@@ -306,9 +325,15 @@ fn analyze(
     json: bool,
     plot: Option<&Path>,
     modes: Option<usize>,
+    at: Option<&str>,
 ) -> Result<(), Error> {
     let method: Option<Method> = method.map(str::parse).transpose()?;
     let exact = method.is_some_and(Method::is_exact);
+    if exact && at.is_some() {
+        return Err(Error::Usage(
+            "--at: the exact solution is about rest only".into(),
+        ));
+    }
     if modes.is_some() && !exact {
         return Err(Error::Usage(
             "--modes applies to --method exact only".into(),
@@ -343,8 +368,12 @@ fn analyze(
     // A model without inputs or outputs still has poles and modes: they are what one asks
     // of it (the report says there are no pairs).
     let label = flexdyn::pipeline::method_label(&model);
-    let nm = flexdyn::pipeline::linear_model(&model)?;
-    let (report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
+    let pose = at
+        .map(|t| flexdyn::pose::Pose::parse(t, &model))
+        .transpose()?;
+    let (nm, op) = flexdyn::pose::linear_model_posed(&model, pose.as_ref())?;
+    let (mut report, an) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
+    report.operating_point = op;
     if let Some(dir) = plot {
         let curves = flexdyn::analyze::bode_curves(&report, &an)?;
         cli::analyze::bode_plots(&mut files, dir, &model, &report, &curves, false)?;

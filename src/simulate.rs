@@ -63,6 +63,11 @@ pub struct Settings {
     pub mode: Option<Mode>,
     /// Nonlinear integrator tolerances (default rtol 1e-8, atol 1e-10).
     pub tolerances: Option<sim::ode::Tolerances>,
+    /// Start from the static equilibrium at this pose (`--at`): the run begins at q*
+    /// (plus the experiment's `initial` deviations), the experiment's inputs are added to
+    /// the holding torques, and a linear run is about q* (its outputs and inputs are
+    /// reported as totals, y* + δy and u* + δu).
+    pub at: Option<crate::pose::Pose>,
 }
 
 /// A finished run.
@@ -132,6 +137,38 @@ impl sim::Inputs for ExperimentInputs {
     }
     fn eval_closed(&self, t: f64, y: &[f64], out: &mut [f64]) {
         self.0.eval(t, y, out);
+    }
+}
+
+/// Inputs plus constant holding torques: an experiment run from a held pose.
+struct Held<'a> {
+    inner: &'a dyn sim::Inputs,
+    add: &'a [f64],
+}
+
+impl sim::Inputs for Held<'_> {
+    fn count(&self) -> usize {
+        self.inner.count()
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        self.inner.eval(t, out);
+        out.iter_mut().zip(self.add).for_each(|(u, a)| *u += a);
+    }
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+        self.inner.switches(t0, t1)
+    }
+    fn constant_near(&self, t: f64) -> bool {
+        self.inner.constant_near(t)
+    }
+    fn pole_free(&self) -> bool {
+        self.inner.pole_free()
+    }
+    fn reads_outputs(&self) -> bool {
+        self.inner.reads_outputs()
+    }
+    fn eval_closed(&self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.inner.eval_closed(t, y, out);
+        out.iter_mut().zip(self.add).for_each(|(u, a)| *u += a);
     }
 }
 
@@ -244,7 +281,35 @@ pub fn run(
         count: exp.samples(),
     };
     let mut notes = Vec::new();
-    let record = match mode {
+    let (posed, held) = match &settings.at {
+        Some(p) => {
+            // An unstable pose (an arm held up) can be run nonlinearly, not analysed.
+            let (nm, op) = if mode == Mode::Nonlinear {
+                crate::pose::equilibrium(model, p)?
+            } else {
+                crate::pose::linear_model_at(model, p)?
+            };
+            (Some(nm), Some(op))
+        }
+        None => (None, None),
+    };
+    let held = held.as_ref();
+    if held.is_some() && mode == Mode::Linear && inputs.0.reads_outputs() {
+        // The linear run is of deviations, the law reads total outputs.
+        return Err(Failure::Usage(
+            "--at with a feedback law runs the nonlinear equations (drop --linear)".into(),
+        ));
+    }
+    let holding: Vec<f64> = held.map_or_else(
+        || vec![0.0; model.inputs.len()],
+        |op| op.holding.iter().map(|(_, t)| *t).collect(),
+    );
+    let offset = Held {
+        inner: &inputs,
+        add: &holding,
+    };
+    let inputs_at: &dyn sim::Inputs = if held.is_some() { &offset } else { &inputs };
+    let mut record = match mode {
         Mode::Linear => {
             for a in &model.actuators {
                 if let Some(c) = &a.coulomb {
@@ -254,7 +319,10 @@ pub fn run(
                     ));
                 }
             }
-            let nm = pipeline::linear_model(model)?;
+            let nm = match posed {
+                Some(nm) => nm,
+                None => pipeline::linear_model(model)?,
+            };
             let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
                 .map_err(|e| Failure::Numeric(e.to_string()))?;
             let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
@@ -299,14 +367,39 @@ pub fn run(
         }
         Mode::Nonlinear => {
             let mech = TapeMechanics::new(model)?;
-            let (q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
+            let (mut q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
+            if let Some(op) = held {
+                for (q, s) in q0.iter_mut().zip(&op.q) {
+                    *q += s;
+                }
+            }
             let options = nonlinear_options(settings.tolerances);
             sim::nonlinear::run(
-                &mech, &mech.dry, &inputs, &q0, &qd0, grid, options, progress, observe,
+                &mech, &mech.dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
             )
             .map_err(named(model))?
         }
     };
+    if let Some(op) = held {
+        if mode == Mode::Linear {
+            // The linear run is of the deviations from the operating point.
+            for (y, y0) in record.y.iter_mut().zip(&op.outputs) {
+                y.iter_mut().for_each(|v| *v += y0);
+            }
+            for (u, u0) in record.u.iter_mut().zip(&holding) {
+                u.iter_mut().for_each(|v| *v += u0);
+            }
+        }
+        notes.push(format!(
+            "started from the static equilibrium at the pose; the experiment's inputs are added \
+             to the holding torques ({})",
+            op.holding
+                .iter()
+                .map(|(n, t)| format!("{n} = {t:.6e} N·m"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     let friction_levels = model
         .outputs
         .iter()

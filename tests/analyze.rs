@@ -254,7 +254,10 @@ fn numerical_failures_exit_1_with_a_plain_message() {
             "lumped(joints = 3)",
             "lumped(joints at [1e-200 [m], 1 [m]])",
         );
-    let gravity = SEED.replace("chain = ground", "gravity = 9.81 [m/s^2]\nchain = ground");
+    // A continuous link is linear about rest only, and rest is no equilibrium under gravity
+    // (a lumped chain is analysed held there instead: tests/pose.rs).
+    let gravity = include_str!("../examples/seed_elements.flex")
+        .replace("chain = ground", "gravity = 9.81 [m/s^2]\nchain = ground");
     for (name, src, needle) in [
         ("singular", singular, "positive definite"),
         ("gravity", gravity, "equilibrium"),

@@ -48,6 +48,11 @@ pub struct Derived {
     pub point_masses: Vec<(Expr, Vec<(usize, Expr)>)>,
     /// Every rotational inertia: I and its absolute angular velocity Σ c_i q̇_i as (i, c_i).
     pub rotations: Vec<(Expr, Vec<(usize, Expr)>)>,
+    /// Per actuator (index into `Model::actuators`): its joint angle `ACTUATOR.angle` as a
+    /// linear form Σ c_i q_i, `None` for an actuator not in the chain. A pose fixes these.
+    pub joint_angles: Vec<Option<Vec<(usize, Expr)>>>,
+    /// Per link (index into `Model::links`): its tip at Σ a_i (cos q_i, sin q_i) as (i, a_i).
+    pub link_tips: Vec<Vec<(usize, Expr)>>,
 }
 
 /// The linearisation about rest (q = 0, q̇ = 0), symbolic in the parameters:
@@ -486,6 +491,11 @@ pub fn derive(model: &Model) -> Result<Derived, Diagnostic> {
         output_is_rate: model.outputs.iter().map(|o| o.rate).collect(),
         point_masses: masses,
         rotations: rotors,
+        joint_angles: act_coords
+            .iter()
+            .map(|c| c.as_ref().map(|c| c.angle.clone()))
+            .collect(),
+        link_tips: link_coords.iter().map(|c| c.tip.pos.clone()).collect(),
     })
 }
 

@@ -23,6 +23,37 @@ pub fn g7(v: f64) -> String {
     }
 }
 
+/// The pose, the holding torques and the static tip displacement of an operating point.
+fn operating_point_text(s: &mut String, op: &flexdyn::pose::OperatingPoint) {
+    let pose: Vec<String> = op
+        .pose
+        .iter()
+        .map(|(a, v)| format!("{a} = {} rad ({} deg)", g7(*v), g7(v.to_degrees())))
+        .collect();
+    let _ = writeln!(
+        s,
+        "\noperating point: {} (static equilibrium: {} Newton steps, relative residual {:.1e})",
+        if pose.is_empty() {
+            "rest".to_string()
+        } else {
+            pose.join(", ")
+        },
+        op.iterations,
+        op.residual
+    );
+    for (name, t) in &op.holding {
+        let _ = writeln!(s, "  holding torque {name:<12} {} N·m", g7(*t));
+    }
+    for (link, dx, dy) in &op.tip_displacement {
+        let _ = writeln!(
+            s,
+            "  static tip displacement of {link}: dx = {} m, dy = {} m",
+            g7(*dx),
+            g7(*dy)
+        );
+    }
+}
+
 /// Ten significant digits, for polynomial coefficients (the seed prints up to 15).
 fn g10(v: f64) -> String {
     if v == 0.0 {
@@ -93,8 +124,16 @@ pub fn text(r: &Report) -> String {
         );
         let _ = writeln!(s, "coordinates: {}", r.coordinates.join(", "));
     }
+    if let Some(op) = &r.operating_point {
+        operating_point_text(&mut s, op);
+    }
+    let about = if r.operating_point.is_some() {
+        "the operating point: M(q*) q'' + D q' + (K + ∂g/∂q) q = B u"
+    } else {
+        "rest: M q'' + D q' + K q = B u"
+    };
     if r.dof <= 8 && r.state_space.is_some() {
-        let _ = writeln!(s, "\nlinearised about rest: M q'' + D q' + K q = B u");
+        let _ = writeln!(s, "\nlinearised about {about}");
         for (name, m) in [("M", &r.mass), ("K", &r.stiffness), ("D", &r.damping)] {
             if let Some(m) = m {
                 matrix_text(&mut s, name, m);

@@ -127,11 +127,23 @@ fn analysis(o: &mut String, model: &Model, notes: &mut Vec<String>) -> Result<()
         return Ok(());
     }
     let label = flexdyn::pipeline::method_label(model);
-    let nm = flexdyn::pipeline::linear_model(model)?;
+    let (nm, op) = flexdyn::pose::linear_model_posed(model, None)?;
     let (r, an): (Report, _) = flexdyn::analyze::analyze(&model.name, &label, &nm)?;
+    let about = match &op {
+        Some(op) => format!(
+            "Linearised about the static equilibrium held at rest under gravity (holding torques {})",
+            esc(&op
+                .holding
+                .iter()
+                .map(|(n, t)| format!("{n} = {t:.4e} N·m"))
+                .collect::<Vec<_>>()
+                .join(", "))
+        ),
+        None => "Linearised about rest".to_string(),
+    };
     let _ = writeln!(
         o,
-        "<p>Method <code>{}</code>, {} degrees of freedom (coordinates {}). Linearised about rest; \
+        "<p>Method <code>{}</code>, {} degrees of freedom (coordinates {}). {about}; \
          complex numbers in 1/s (real part) and rad/s (imaginary part), seven significant digits. \
          The same numbers as <code>flexdyn analyze --json</code>.</p>",
         esc(&r.method),

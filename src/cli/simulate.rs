@@ -135,6 +135,7 @@ pub struct Args {
     pub json: bool,
     pub linear: bool,
     pub nonlinear: bool,
+    pub at: Option<String>,
 }
 
 /// `flexdyn simulate`: run, then write what was asked: every file rendered first and all
@@ -168,10 +169,16 @@ pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
         (false, true) => Some(Mode::Nonlinear),
         _ => None,
     };
+    let at = args
+        .at
+        .as_deref()
+        .map(|t| flexdyn::pose::Pose::parse(t, &model))
+        .transpose()?;
     let settings = Settings {
         experiment: args.experiment.clone(),
         mode,
         tolerances: None,
+        at,
     };
     let bar = super::sim_plot::progress_bar();
     let mut tick = |f: f64| {
