@@ -309,3 +309,66 @@ fn a_small_motion_about_a_held_pose_follows_the_linearisation() {
         "gap ratio {ratio} ({d1} / {d2}); motion {m1}, {m2}"
     );
 }
+
+/// The rigid two-link arm's M(q) and h(q, q̇) from the derivation equal the planar two-link
+/// manipulator of the textbooks (Spong, Hutchinson & Vidyasagar, ch. 7: uniform rods, centre
+/// of mass at l/2, I = m l²/12), written in relative joint angles (q₁, q₂) — the derivation's
+/// absolute angles are θ = S q, S = [[1, 0], [1, 1]], so M_rel = SᵀMS and h_rel = Sᵀh — plus
+/// the rotors: Ir1 on q̇₁, Ir2 on the forearm's absolute rate q̇₁ + q̇₂ (gear 1). At random
+/// poses and rates, to 1e-12 relative.
+#[test]
+fn rigid_two_link_equals_the_textbook_manipulator() {
+    let [l1, l2, m1, m2, ir1, ir2] = RIGID;
+    let model = double_pendulum();
+    let d = flexdyn::dsl::derive::derive(&model).expect("derive");
+    assert_eq!(d.dof(), 2);
+    let params = model.param_values();
+    let mass = d.mass_matrix();
+    let h = d.velocity_terms();
+    let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
+    let (i1, i2) = (m1 * l1 * l1 / 12.0, m2 * l2 * l2 / 12.0);
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
+    };
+    for _ in 0..20 {
+        let (q1, q2, w1, w2) = (rnd(), rnd(), rnd(), rnd());
+        let theta = [q1, q1 + q2];
+        let rates = [w1, w1 + w2];
+        let env = Env {
+            params: &params,
+            q: &theta,
+            qd: &rates,
+            t: 0.0,
+        };
+        let ma = DMatrix::from_fn(2, 2, |i, j| mass[i][j].eval(&env));
+        let ha = nalgebra::DVector::from_fn(2, |i, _| h[i].eval(&env));
+        let s = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 1.0, 1.0]);
+        let m_rel = s.transpose() * &ma * &s;
+        let h_rel = s.transpose() * &ha;
+        let c2 = q2.cos();
+        let m11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2) + i1 + i2;
+        let m12 = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2;
+        let m22 = m2 * lc2 * lc2 + i2;
+        let book =
+            DMatrix::from_row_slice(2, 2, &[m11 + ir1 + ir2, m12 + ir2, m12 + ir2, m22 + ir2]);
+        assert!(
+            (&m_rel - &book).amax() <= 1e-12 * book.amax(),
+            "{m_rel} vs {book}"
+        );
+        let hh = m2 * l1 * lc2 * q2.sin();
+        let h_book = [-hh * (2.0 * w1 * w2 + w2 * w2), hh * w1 * w1];
+        let scale = hh.abs() * (w1.abs() + w2.abs()).powi(2) + 1e-300;
+        for i in 0..2 {
+            assert!(
+                (h_rel[i] - h_book[i]).abs() <= 1e-12 * scale,
+                "h[{i}] = {}, textbook {}",
+                h_rel[i],
+                h_book[i]
+            );
+        }
+    }
+}
