@@ -68,6 +68,25 @@ fn bench(c: &mut Criterion) {
         });
     }
     g.finish();
+    // Issue 15: a two-link arm with 10 joints per link (23 dof, 2 inputs × 4 outputs), held
+    // at a pose: equilibrium, linearisation there, poles and every pair's zeros.
+    let two = flexdyn::dsl::load_str(
+        "two_link.flex",
+        &include_str!("../examples/two_link.flex").replace("joints = 2", "joints = 10"),
+    )
+    .map(|l| l.model)
+    .unwrap_or_else(|e| panic!("{}", e.render()));
+    let pose = flexdyn::pose::Pose::parse("shoulder=0.3, elbow=-30 [deg]", &two).expect("pose");
+    c.bench_function("derive+analyse two-link lumped:10 at a pose", |b| {
+        b.iter(|| {
+            let (nm, _) = flexdyn::pose::linear_model_at(black_box(&two), &pose).expect("pose");
+            flexdyn::analyze::analyze(&two.name, "lumped:10", &nm)
+                .expect("analysis")
+                .0
+                .poles
+                .len()
+        })
+    });
 }
 
 criterion_group!(benches, bench);
