@@ -194,25 +194,8 @@ impl Node {
     /// The value of a subexpression that reads neither time, outputs nor inputs (a
     /// parameter times a unit's scale is not folded at compile time).
     fn constant(&self) -> Option<f64> {
-        fn reads(n: &Node) -> bool {
-            match n {
-                Node::Const(_) => false,
-                Node::T | Node::Y(_) | Node::U(_) => true,
-                Node::Neg(a) | Node::Not(a) | Node::F(_, a) => reads(a),
-                Node::Add(a, b)
-                | Node::Sub(a, b)
-                | Node::Mul(a, b)
-                | Node::Div(a, b)
-                | Node::Pow(a, b)
-                | Node::Cmp(_, a, b)
-                | Node::And(a, b)
-                | Node::Or(a, b)
-                | Node::Min(a, b)
-                | Node::Max(a, b) => reads(a) || reads(b),
-                Node::If(c, a, b) => reads(c) || reads(a) || reads(b),
-            }
-        }
-        (!reads(self)).then(|| self.at(0.0))
+        let reads = contains(self, &|n| matches!(n, Node::T | Node::Y(_) | Node::U(_)));
+        (!reads).then(|| self.at(0.0))
     }
 
     /// The value at time `t`, for an expression of `t` only.
