@@ -365,6 +365,22 @@ pub fn run(
                 .map_err(named(model))?
             }
         }
+        Mode::Nonlinear if has_continuous_link(model) => {
+            // A continuous link is linear about rest: between the friction switches the
+            // equations are linear, and the stiff integrator runs them with the stiction
+            // events (`sim::nonlinear`).
+            let nm = pipeline::linear_model(model)?;
+            let dry = continuous_dry(model)?;
+            let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
+                .map_err(|e| Failure::Numeric(e.to_string()))?;
+            let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
+            let mech = LinearMechanics::new(&sys);
+            let options = nonlinear_options(settings.tolerances);
+            sim::nonlinear::run(
+                &mech, &dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
+            )
+            .map_err(named(model))?
+        }
         Mode::Nonlinear => {
             let mech = TapeMechanics::new(model)?;
             let (mut q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
@@ -572,6 +588,48 @@ impl Mechanics for TapeMechanics {
 }
 
 /// Initial (q, q̇) from the experiment's `initial` values (module docs).
+/// Whether some link is discretised by `modes`, `ritz` or `elements` (a single-link chain,
+/// linear about rest).
+fn has_continuous_link(model: &Model) -> bool {
+    model.links.iter().any(|l| {
+        !matches!(
+            l.method,
+            flexdyn_dsl::model::Discretization::Rigid
+                | flexdyn_dsl::model::Discretization::Lumped { .. }
+        )
+    })
+}
+
+/// The dry-friction elements of a continuous-link model: for each actuator with `coulomb`,
+/// the generalised force of a unit torque on its rotor (an extra input column of the linear
+/// model) and the level a_s.
+fn continuous_dry(model: &Model) -> Result<Vec<Dry>, Failure> {
+    let acts: Vec<usize> = (0..model.actuators.len())
+        .filter(|&a| model.actuators[a].coulomb.is_some())
+        .collect();
+    if acts.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut aug = model.clone();
+    for &a in &acts {
+        aug.inputs.push(Input {
+            name: format!("#dry{a}"),
+            actuator: a,
+            span: Span::default(),
+        });
+    }
+    let b = pipeline::linear_model(&aug)?.b;
+    let m_in = model.inputs.len();
+    Ok(acts
+        .iter()
+        .enumerate()
+        .map(|(k, &a)| Dry {
+            w: b.column(m_in + k).iter().copied().collect(),
+            level: model.actuators[a].coulomb.as_ref().map_or(0.0, |c| c.value),
+        })
+        .collect())
+}
+
 fn initial_state(
     model: &Model,
     exp: &Experiment,
@@ -611,10 +669,13 @@ fn initial_state(
             span: Span::default(),
         });
     }
-    let d = derive::derive(&aug)?;
-    let lin = d.linearize();
-    let params = model.param_values();
-    let rows = eval_params(&lin.cq, &params, aug.outputs.len(), n)?;
+    // Continuous links have no symbolic chain derivation: their linear model gives the rows.
+    let rows = if has_continuous_link(model) {
+        pipeline::linear_model(&aug)?.cq
+    } else {
+        let lin = derive::derive(&aug)?.linearize();
+        eval_params(&lin.cq, &model.param_values(), aug.outputs.len(), n)?
+    };
     let solve = |given: &[(usize, f64)],
                  named: &dyn Fn(usize) -> bool|
      -> Result<Vec<f64>, Failure> {
