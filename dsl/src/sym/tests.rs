@@ -401,6 +401,11 @@ fn leaf() -> impl Strategy<Value = Tree> {
 }
 
 fn tree(smooth: bool, trig: bool, div: bool) -> impl Strategy<Value = Tree> {
+    tree_with(smooth, trig, div, true)
+}
+
+/// `tree`, optionally without `Hypot1` (√(1 + x²): a power of a sum).
+fn tree_with(smooth: bool, trig: bool, div: bool, radicals: bool) -> impl Strategy<Value = Tree> {
     leaf().prop_recursive(4, 24, 2, move |inner| {
         let b = |f: fn(Box<Tree>, Box<Tree>) -> Tree| {
             (inner.clone(), inner.clone()).prop_map(move |(x, y)| f(Box::new(x), Box::new(y)))
@@ -420,8 +425,10 @@ fn tree(smooth: bool, trig: bool, div: bool) -> impl Strategy<Value = Tree> {
             (1, u(Tree::Tanh).boxed()),
             (1, u(Tree::ExpSin).boxed()),
             (1, u(Tree::Log1p2).boxed()),
-            (1, u(Tree::Hypot1).boxed()),
         ];
+        if radicals {
+            options.push((1, u(Tree::Hypot1).boxed()));
+        }
         if div {
             options.push((1, b(Tree::Div).boxed()));
         }
@@ -684,10 +691,12 @@ proptest! {
 
     /// Algebraic laws hold structurally for polynomials in atoms and
     /// function applications. Without sin/cos, because the Pythagorean
-    /// rewrite is local, and without division, because there is no rational
-    /// function normal form (see the module notes).
+    /// rewrite is local, without division, because there is no rational
+    /// function normal form (see the module notes), and without radicals of
+    /// sums: x·√s·s merges into x·s^(3/2), which the distributed x·√s + x·s₁√s
+    /// does not recombine into (no normal form for those either).
     #[test]
-    fn ring_laws_hold_exactly(a in tree(true, false, false), b in tree(true, false, false), c in tree(true, false, false)) {
+    fn ring_laws_hold_exactly(a in tree_with(true, false, false, false), b in tree_with(true, false, false, false), c in tree_with(true, false, false, false)) {
         let (a, b, c) = (a.expr(), b.expr(), c.expr());
         prop_assert_eq!(&a + &b, &b + &a);
         prop_assert_eq!(&a * &b, &b * &a);
