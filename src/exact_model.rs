@@ -5,7 +5,7 @@ use crate::analyze::{ModeJson, Report, TransferJson};
 use crate::pipeline::Failure;
 use flexdyn_dsl::Diagnostic;
 use flexdyn_dsl::model::{ChainItem, Discretization, Model, Signal};
-use flexdyn_runtime::exact::{C64, ExactBeam};
+use flexdyn_runtime::exact::{C64, ExactBeam, TipZeroPair};
 
 /// The exact solution of a model: the beam on its rotor (rotor inertia and friction as seen
 /// by the link, n²·Ir) and the gear ratio n, by which a motor torque reaches the link.
@@ -78,8 +78,9 @@ fn num<T>(r: Result<T, flexdyn_runtime::exact::ExactError>) -> Result<T, Failure
 }
 
 /// Poles and zeros from the transcendental equations: the rigid double pole at 0 and the
-/// first `k` flexible pole pairs ±iω; colocated zeros ±iz (rotor angle); tip-position zeros
-/// ±σ (real pairs). The exact solution is undamped: friction and damping are not in it.
+/// first `k` flexible pole pairs ±iω; colocated zeros ±iz (rotor angle); the `k` tip-position
+/// zero pairs of smallest modulus: real pairs ±σ and, with a payload's rotary inertia, one
+/// imaginary pair ±iω. The exact solution is undamped: friction and damping are not in it.
 pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
     let Exact { beam, gear } = exact_beam(model)?;
     let w = num(beam.pole_frequencies(k))?;
@@ -102,8 +103,9 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                     )
                 }
                 (Signal::TipPosition(_), false) => {
-                    // Not computable (payload rotary inertia): the rest is still reported.
-                    let z = match beam.tip_zeros(k) {
+                    // Not certified (the count of the argument principle disagrees): the
+                    // rest is still reported, with the reason.
+                    let z = match beam.tip_zero_pairs(k) {
                         Ok(z) => z,
                         Err(e) => {
                             notes.push(format!(
@@ -115,7 +117,12 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                     };
                     let l = model.links[0].length.value;
                     (
-                        z.iter().flat_map(|z| [[-*z, 0.0], [*z, 0.0]]).collect(),
+                        z.iter()
+                            .flat_map(|z| match *z {
+                                TipZeroPair::Real(x) => [[-x, 0.0], [x, 0.0]],
+                                TipZeroPair::Imaginary(w) => [[0.0, w], [0.0, -w]],
+                            })
+                            .collect(),
                         gear * l / it,
                     )
                 }

@@ -7,6 +7,8 @@
 //! combinations (sin λ cosh λ − cos λ sinh λ ~ 2λ³/3, 1 − cos λ cosh λ ~ λ⁴/6, …)
 //! come from their power series instead of from differences.
 
+use super::response::C64;
+
 /// Nondimensional parameters of the rotating beam.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Nondimensional {
@@ -133,14 +135,106 @@ pub(super) fn colocated_function(nd: &Nondimensional, lam: f64) -> f64 {
     clamped_bracket(&k, nd.eta * lam, nd.kappa * lam.powi(3))
 }
 
-/// Tip-position zero function on the diagonal λ = u(1 + i) (requires κ = 0).
+/// Tip-position zero function on the diagonal λ = u(1 + i) (real pairs s = ±σ).
 ///
-/// Formula: sin λ + sinh λ = (1 + i)(sin u cosh u + cos u sinh u); returns
-/// sin u + cos u tanh u = (sin u cosh u + cos u sinh u)/cosh u. Tolerance: ~1 ulp
-/// absolute (all terms are O(1)).
-pub(super) fn tip_zero_function(u: f64) -> f64 {
+/// Formula: T(λ) = sin λ + sinh λ + κλ³(cos λ − cosh λ) there equals
+/// (1 + i)[sin u cosh u + cos u sinh u + 4κu³ sin u sinh u] (λ³ = 2u³(i − 1),
+/// cos λ − cosh λ = −2i sin u sinh u); returns the bracket divided by
+/// cosh u (1 + 4κu³), a positive factor. Tolerance: ~1 ulp absolute (all terms O(1)).
+pub(super) fn tip_zero_function(kappa: f64, u: f64) -> f64 {
     let (s, c) = u.sin_cos();
-    s + c * u.tanh()
+    let t = u.tanh();
+    let g = 4.0 * kappa * u.powi(3);
+    (s * (1.0 + g * t) + c * t) / (1.0 + g)
+}
+
+/// Tip-position zero function on the real λ axis (imaginary pairs s = ±iω).
+///
+/// Formula: −T(λ) = κλ³(cosh λ − cos λ) − (sinh λ + sin λ) for real λ; returns it divided
+/// by cosh λ (1 + κλ³), a positive factor; cosh λ − cos λ from its series below λ = 1.
+/// Tolerance: ~1e-16 absolute.
+pub(super) fn tip_imaginary_function(kappa: f64, lam: f64) -> f64 {
+    let k = Combos::new(lam);
+    let g = kappa * lam.powi(3);
+    // (sinh λ + sin λ)/cosh λ: two positive terms below π, no cancellation.
+    let sinh_plus_sin = lam.tanh() + lam.sin() * k.sech;
+    (g * k.ch_m_c - sinh_plus_sin) / (1.0 + g)
+}
+
+/// T(λ) e^{−m}, m = max(|Re λ|, |Im λ|), at complex λ (the tip-position zero function
+/// of the module docs of `super`, scaled so that no exponential exceeds 1).
+///
+/// Formula: sin, cos, sinh, cosh from e^{±iλ − m}, e^{±λ − m}. Tolerance: absolute
+/// ~1e-16 (4 + 4κ|λ|³).
+fn tip_function_scaled(kappa: f64, lam: C64) -> C64 {
+    let m = lam.re.abs().max(lam.im.abs());
+    let i = C64::new(0.0, 1.0);
+    let e = |z: C64| (z - m).exp();
+    let (ep, em) = (e(i * lam), e(-i * lam));
+    let (hp, hm) = (e(lam), e(-lam));
+    let sin = (ep - em) / (2.0 * i);
+    let cos = (ep + em) / 2.0;
+    let sinh = (hp - hm) / 2.0;
+    let cosh = (hp + hm) / 2.0;
+    sin + sinh + kappa * lam.powi(3) * (cos - cosh)
+}
+
+/// Why a tip-zero count could not be made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum CountFailure {
+    /// The circle passes within rounding of a zero.
+    TooClose,
+    /// The step budget ran out.
+    Budget,
+}
+
+/// Number of zeros λ of T(λ) = sin λ + sinh λ + κλ³(cos λ − cosh λ) with 0 < |λ| < r and
+/// −π/8 ≤ arg λ < 3π/8, counted with multiplicity: the number of tip-position zero pairs
+/// ±s with |λ| < r (λ⁴ = −ρl⁴s²/EI, one λ per pair in such a quarter sector).
+///
+/// Formula: T(iλ) = iT(λ) and T(0) = 0 simple (T'(0) = 2), so the winding of T on
+/// |λ| = r is 1 + 4n and the arg change over a quarter circle is (π/2)(1 + 4n). It is
+/// summed over arcs of length ρ_j chosen so that ρ_j e^{ρ_j} B ≤ |T(λ_j)e^{−m_j}|/2 with
+/// B = 2 + 6κr² + 2κr³: since |T'| ≤ B e^{max(|Re λ|, |Im λ|)} on the circle
+/// (|sin|, |cos| ≤ e^{|Im λ|}, |sinh|, |cosh| ≤ e^{|Re λ|}), |T − T(λ_j)| < |T(λ_j)| on
+/// the arc, so T has no zero there and its arg change is the principal arg of
+/// T(λ_{j+1})/T(λ_j). The count is therefore exact up to the rounding of T, which the
+/// factor 2 and the refusal below |T e^{−m}| < 1e-10 B cover.
+pub(super) fn count_tip_zeros_inside(kappa: f64, r: f64) -> Result<usize, CountFailure> {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_8};
+    let b = 2.0 + 6.0 * kappa * r * r + 2.0 * kappa * r.powi(3);
+    let at = |theta: f64| tip_function_scaled(kappa, C64::from_polar(r, theta));
+    let (start, end) = (-FRAC_PI_8, 3.0 * FRAC_PI_8);
+    let mut theta = start;
+    let mut f = at(theta);
+    let mut total = 0.0;
+    let mut steps = 0usize;
+    while theta < end {
+        let size = f.norm();
+        if !(size >= 1e-10 * b) {
+            return Err(CountFailure::TooClose);
+        }
+        // x eˣ ≤ c for x = min(c, 1)/e (e^{1/e}/e < 1), c = |T e^{−m}|/(2B).
+        let c = size / (2.0 * b);
+        let arc = c.min(1.0) / std::f64::consts::E;
+        let next = (theta + arc / r).min(end);
+        let g = at(next);
+        total += (g / f).arg();
+        theta = next;
+        f = g;
+        steps += 1;
+        if steps > 10_000_000 {
+            return Err(CountFailure::Budget);
+        }
+    }
+    let quarters = total / FRAC_PI_2;
+    let n = ((quarters - 1.0) / 4.0).round();
+    // The sum is exact up to rounding: anything else is a failure, not a count.
+    if !(n >= 0.0 && (quarters - (1.0 + 4.0 * n)).abs() < 1e-6) {
+        return Err(CountFailure::TooClose);
+    }
+    // n is a small non-negative integer here.
+    Ok(n as usize)
 }
 
 /// Positive scale that keeps the pole function O(1) for the root finder

@@ -29,16 +29,32 @@
 //! * Colocated zeros of θ/T are the eigenvalues with θ ≡ 0 (hub clamped): the
 //!   bracket multiplying ελ³, 1 + cC + ηλ(cS − sC) (+ κ terms) = 0:
 //!   **confirmed** (it is the clamped–free beam with tip mass).
-//! * Zeros of y(l)/T: Y(1) = 0 makes the shear condition Y'''(1) = 0 and removes
-//!   η; the 3×3 determinant of {Y''(1) = 0, Y'''(1) = 0, Y(1) = 0} over (a, c, B)
-//!   is exactly 2(sin λ + sinh λ), independent of ε and η: eq. 2.48 **confirmed**
-//!   (for J_c = 0; with J_c it becomes 2(sin λ + sinh λ) + 2κλ³(cos λ − cosh λ),
-//!   whose roots are not all on the diagonal, so [`ExactBeam::tip_zeros`] refuses
-//!   J_c ≠ 0). On λ = u(1 + i): sin λ + sinh λ = (1 + i)(sin u cosh u + cos u sinh u),
-//!   so the roots u_k ∈ ((k − ½)π, kπ) of tan u = −tanh u give λ⁴ = −4u⁴ < 0, i.e.
-//!   real zeros s = ±2u_k²√(EI/ρl⁴) (μ = √2 u): **confirmed**. Zero density
-//!   (indicator max(|cos φ|, |sin φ|) has corners only at the diagonals) and an
-//!   argument-principle count in the tests show there are no other zeros.
+//! * Zeros of y(l)/T: the torque is free, so the hub row (and with it ε and θ = Y'(0))
+//!   drops out; Y(1) = 0 makes the shear condition Y'''(1) = 0 and removes η; the 3×3
+//!   determinant of {Y''(1) − κλ⁴Y'(1) = 0, Y'''(1) = 0, Y(1) = 0} over (a, c, B) is
+//!   −2T(λ) with T(λ) = sin λ + sinh λ + κλ³(cos λ − cosh λ) (linear in κλ³, both
+//!   coefficients expanded by hand), independent of ε and η; for κ = 0 it is eq. 2.48:
+//!   **confirmed**, and the 4×4 determinant in s of tests/reference/hub_beam_tip_zeros.py
+//!   (classical basis, dimensional) agrees for κ > 0. T(iλ) = iT(λ) and T(−λ) = −T(λ),
+//!   so each λ⁴ (one pair ±s) is met once in a quarter sector.
+//!   - Real pairs: on λ = u(1 + i) (λ⁴ = −4u⁴ < 0), λ³ = 2u³(i − 1) and
+//!     cos λ − cosh λ = −2i sin u sinh u give T = (1 + i)(sin u cosh u + cos u sinh u
+//!     + 4κu³ sin u sinh u), zero iff tan u = −q(u), q = 1/(coth u + 4κu³) ∈ (0, 1).
+//!     No root in (0, π/2] (the bracket is positive there); on ((k − ½)π, kπ) it changes
+//!     sign, and tan u + q(u) is increasing (sec² ≥ 1, q' ≥ −12κu²/(coth u + 4κu³)² ≥
+//!     −¾/(u coth u) ≥ −¾ by (a + b)² ≥ 4ab): exactly one root u_k there, and
+//!     s = ±2u_k²√(EI/ρl⁴) (μ = √2 u): **confirmed** for κ = 0.
+//!   - Imaginary pairs (κ > 0 only): on real λ (λ⁴ > 0, s = ±iλ²√(EI/ρl⁴)), T = 0 iff
+//!     φ(λ) = κλ³ − p(λ) = 0, p = (sinh λ + sin λ)/(cosh λ − cos λ) → ∞ at 0, → 1 at ∞,
+//!     so φ goes from −∞ to +∞. p' = −2 sin λ sinh λ/(cosh λ − cos λ)², so at a root
+//!     φ' = 3p/λ − p' has the sign of 3(S + s)(C − c) + 2λ sS > 0 (sin λ ≥ 0 below π;
+//!     beyond, 3(S − 1)(C − 1) > 2λS): every root is an upward crossing, so there is
+//!     exactly one. For κ = 0, T = sin λ + sinh λ > 0 for real λ > 0: none.
+//!   - Zeros off both axes: asymptotically none (Rouché on e^{(1+i)λ} =
+//!     1 + (1 + i)/(κλ³ − 1) puts one root near each kπ(1 + i), the diagonal ones), and
+//!     [`ExactBeam::tip_zero_pairs`] certifies each answer: it counts the zeros in the
+//!     disc by the argument principle, with a step rule that cannot skip a winding, and
+//!     refuses to answer when the count differs from the roots found on the axes.
 //! * Orthogonality: for modes k ≠ j, multiply EI y_k'''' = ρω_k²y_k by y_j and
 //!   integrate twice by parts; the boundary terms are −ω_k² times
 //!   [Ir θ_kθ_j + mc y_k(l)y_j(l) + J_c y_k'(l)y_j'(l)], hence
@@ -50,7 +66,9 @@
 //! # Numerical approach
 //! * Roots: [`roots::first_roots_counted`] scans the cosh-scaled characteristic
 //!   function and certifies every bracket with the exact Wittrick–Williams count,
-//!   then refines by Brent to 4 ulp.
+//!   then refines by Brent to 4 ulp. The tip zeros (not a self-adjoint problem: no
+//!   Wittrick–Williams count) are bracketed one per proved interval and certified by the
+//!   argument principle.
 //! * Frequency response: the 4×4 BVP solved at each complex s in a bounded
 //!   exponential basis ([`response`]), never from modes.
 //! * Modes: BVP null vector in a bounded basis, normalised to I_T ([`modes`]).
@@ -100,6 +118,15 @@ pub enum ExactError {
     /// The requested quantity is not implemented for these parameters.
     #[error("unsupported: {0}")]
     Unsupported(&'static str),
+    /// The tip-zero count by the argument principle failed or disagrees with the roots
+    /// found on the axes.
+    #[error("tip zeros not certified on |λ| = {radius}: {why}")]
+    TipZeroCount {
+        /// Radius of the counting circle in the λ plane.
+        radius: f64,
+        /// What went wrong.
+        why: String,
+    },
     /// A supposed eigenvalue does not make the BVP singular.
     #[error("λ = {lambda} is not an eigenvalue (null-vector residual {residual})")]
     NotAnEigenvalue {
@@ -108,6 +135,24 @@ pub enum ExactError {
         /// Relative residual of the best null vector.
         residual: f64,
     },
+}
+
+/// One pair of zeros of the tip position y(l)/T.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TipZeroPair {
+    /// s = ±σ, σ > 0 (1/s): non-minimum phase.
+    Real(f64),
+    /// s = ±iω, ω > 0 (rad/s): only with payload rotary inertia.
+    Imaginary(f64),
+}
+
+impl TipZeroPair {
+    /// |s| of both zeros of the pair.
+    pub fn modulus(&self) -> f64 {
+        match *self {
+            Self::Real(x) | Self::Imaginary(x) => x,
+        }
+    }
 }
 
 /// Uniform hub–beam–payload system, SI units.
@@ -277,35 +322,104 @@ impl ExactBeam {
             .collect())
     }
 
-    /// Moduli μ_k = √2 u_k of the first k roots λ = μe^{iπ/4} of sin λ + sinh λ = 0
-    /// (u_k: root of sin u cosh u + cos u sinh u in ((k − ½)π, kπ), exactly one there).
-    /// Requires J_c = 0.
+    /// Moduli μ_k = √2 u_k of the first k roots λ = μe^{iπ/4} of T(λ) on the diagonal
+    /// (u_k: the root of sin u cosh u + cos u sinh u + 4κu³ sin u sinh u in
+    /// ((k − ½)π, kπ), exactly one there; see the module docs). The real tip zeros are
+    /// s = ±μ_k²√(EI/ρl⁴).
     pub fn tip_zero_mus(&self, k: usize) -> Result<Vec<f64>, ExactError> {
-        self.nondimensional()?;
-        if self.jc != 0.0 {
-            return Err(ExactError::Unsupported(
-                "tip zeros with payload rotary inertia (they leave the real axis)",
-            ));
-        }
+        let kappa = self.nondimensional()?.kappa;
         let pi = std::f64::consts::PI;
         (1..=k)
             .map(|j| {
                 let a = (j as f64 - 0.5) * pi;
                 let b = j as f64 * pi;
-                let u = brent(characteristic::tip_zero_function, a, b)?;
+                let u = brent(|u| characteristic::tip_zero_function(kappa, u), a, b)?;
                 Ok(std::f64::consts::SQRT_2 * u)
             })
             .collect()
     }
 
-    /// First k real zeros of y(l)/T: the zeros are s = ±σ_k, σ_k = μ_k²√(EI/ρl⁴)
-    /// (non-minimum phase). Returns the positive σ_k (1/s). Requires J_c = 0.
-    pub fn tip_zeros(&self, k: usize) -> Result<Vec<f64>, ExactError> {
+    /// The real root λ of T(λ) (only with J_c > 0; exactly one, see the module docs): the
+    /// tip zeros s = ±iλ²√(EI/ρl⁴). None for J_c = 0.
+    pub fn tip_imaginary_zero_lambda(&self) -> Result<Option<f64>, ExactError> {
+        let kappa = self.nondimensional()?.kappa;
+        if kappa == 0.0 {
+            return Ok(None);
+        }
+        let f = |x: f64| characteristic::tip_imaginary_function(kappa, x);
+        // −T < 0 while κλ⁴ < 2 (there −T ≈ κλ⁵ − 2λ), and −T > 0 once κλ³ is large.
+        let a = 0.5 * (2.0 / kappa).powf(0.25).min(1.0);
+        let mut b = 2.0 * a;
+        while !(f(b) > 0.0) {
+            b *= 2.0;
+            if !b.is_finite() || b > 1e6 {
+                return Err(ExactError::NonFinite("imaginary tip zero bracket"));
+            }
+        }
+        Ok(Some(brent(f, a, b)?))
+    }
+
+    /// The k tip-position zero pairs of smallest modulus, ascending |s|: real pairs ±σ
+    /// and, with payload rotary inertia, one imaginary pair ±iω.
+    ///
+    /// Certified: the roots on the two axes are found by bracketing (exactly one per
+    /// interval, proved in the module docs), and the argument principle on a circle
+    /// between the k-th and the next ([`characteristic::count_tip_zeros_inside`], with a
+    /// step rule that cannot skip a winding) must count exactly k pairs inside, i.e. no zero
+    /// off the axes and none missed; otherwise an error, never a shorter list.
+    pub fn tip_zero_pairs(&self, k: usize) -> Result<Vec<TipZeroPair>, ExactError> {
+        let kappa = self.nondimensional()?.kappa;
         let w = self.frequency_scale()?;
-        Ok(self
-            .tip_zero_mus(k)?
+        if k == 0 {
+            return Ok(Vec::new());
+        }
+        // (|λ|, pair): |s| = |λ|²√(EI/ρl⁴) is monotone in |λ|.
+        let mut found: Vec<(f64, TipZeroPair)> = self
+            .tip_zero_mus(k + 1)?
             .into_iter()
-            .map(|m| w * m * m)
+            .map(|m| (m, TipZeroPair::Real(w * m * m)))
+            .collect();
+        if let Some(x) = self.tip_imaginary_zero_lambda()? {
+            found.push((x, TipZeroPair::Imaginary(w * x * x)));
+        }
+        found.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let radius = 0.5 * (found[k - 1].0 + found[k].0);
+        let counted = characteristic::count_tip_zeros_inside(kappa, radius).map_err(|e| {
+            ExactError::TipZeroCount {
+                radius,
+                why: match e {
+                    characteristic::CountFailure::TooClose => {
+                        "the circle passes within rounding of a zero".into()
+                    }
+                    characteristic::CountFailure::Budget => "the step budget ran out".into(),
+                },
+            }
+        })?;
+        if counted != k {
+            return Err(ExactError::TipZeroCount {
+                radius,
+                why: format!(
+                    "the argument principle counts {counted} pairs, {k} lie on the axes \
+                     (zeros off the axes are not computed)"
+                ),
+            });
+        }
+        Ok(found.into_iter().take(k).map(|(_, p)| p).collect())
+    }
+
+    /// First k real zeros of y(l)/T: the zeros are s = ±σ_k, σ_k = μ_k²√(EI/ρl⁴)
+    /// (non-minimum phase). Returns the positive σ_k (1/s), certified as in
+    /// [`Self::tip_zero_pairs`].
+    pub fn tip_zeros(&self, k: usize) -> Result<Vec<f64>, ExactError> {
+        let extra = usize::from(self.nondimensional()?.kappa > 0.0);
+        Ok(self
+            .tip_zero_pairs(k + extra)?
+            .into_iter()
+            .filter_map(|p| match p {
+                TipZeroPair::Real(s) => Some(s),
+                TipZeroPair::Imaginary(_) => None,
+            })
+            .take(k)
             .collect())
     }
 

@@ -360,10 +360,127 @@ fn tip_zeros_are_zeros_of_the_exact_response() {
     }
 }
 
+/// The seed's arm with a payload rotary inertia J_c = 0.05 kg·m² (κ = 0.0089).
+fn seed_jc() -> ExactBeam {
+    seed().with_payload_inertia(0.05).unwrap()
+}
+
+/// |G(s)| at the zero against |G| 1 % further out: the tip response must vanish there.
+fn assert_tip_response_vanishes(b: &ExactBeam, s: C64) {
+    let at = b.tip_position_response(s).unwrap().norm();
+    let near = b.tip_position_response(s * 1.01).unwrap().norm();
+    assert!(at < 1e-9 * near, "s = {s}: {at} vs {near}");
+}
+
 #[test]
-fn tip_zeros_refuse_rotary_inertia() {
-    let b = seed().with_payload_inertia(0.01).unwrap();
-    assert!(matches!(b.tip_zeros(3), Err(ExactError::Unsupported(_))));
+fn tip_zeros_with_rotary_inertia_are_zeros_of_the_exact_response() {
+    // The response is the 4×4 BVP solved at s (response.rs), not the function T.
+    for b in [seed_jc(), seed().with_payload_inertia(2.0).unwrap()] {
+        let pairs = b.tip_zero_pairs(8).unwrap();
+        let imaginary: Vec<f64> = pairs
+            .iter()
+            .filter_map(|p| match p {
+                TipZeroPair::Imaginary(w) => Some(*w),
+                TipZeroPair::Real(_) => None,
+            })
+            .collect();
+        assert_eq!(imaginary.len(), 1, "{pairs:?}");
+        assert!(pairs.windows(2).all(|w| w[0].modulus() < w[1].modulus()));
+        for p in &pairs {
+            match *p {
+                TipZeroPair::Real(x) => {
+                    assert_tip_response_vanishes(&b, c(x, 0.0));
+                    assert_tip_response_vanishes(&b, c(-x, 0.0));
+                }
+                TipZeroPair::Imaginary(w) => {
+                    assert_tip_response_vanishes(&b, c(0.0, w));
+                    assert_tip_response_vanishes(&b, c(0.0, -w));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn tip_zero_count_agrees_with_a_brute_force_winding() {
+    // Winding of T on the full circle by 200 000 plain samples, sharing nothing with the
+    // quarter-arc counter but the formula for T: 1 (λ = 0) + 4 per pair inside.
+    for kappa in [0.0, 0.05 / (1.35 * 1.61f64.powi(3)), 0.36, 3.0] {
+        let b = unit(1.0, 1.0).with_payload_inertia(kappa).unwrap();
+        let pairs = b.tip_zero_pairs(7).unwrap();
+        let w = b.frequency_scale().unwrap();
+        let moduli: Vec<f64> = pairs.iter().map(|p| (p.modulus() / w).sqrt()).collect();
+        for r in [3.0, 7.5, 12.0, 20.0] {
+            let t = |th: f64| {
+                let z = C64::from_polar(r, th);
+                z.sin() + z.sinh() + kappa * z.powi(3) * (z.cos() - z.cosh())
+            };
+            let n = 200_000;
+            let mut total = 0.0;
+            let mut prev = t(0.0);
+            for i in 1..=n {
+                let cur = t(2.0 * std::f64::consts::PI * i as f64 / n as f64);
+                let d = (cur / prev).arg();
+                assert!(d.abs() < 1.0, "undersampled");
+                total += d;
+                prev = cur;
+            }
+            let winding = (total / (2.0 * std::f64::consts::PI)).round() as usize;
+            let counted = characteristic::count_tip_zeros_inside(kappa, r).unwrap();
+            let on_axes = moduli.iter().filter(|&&m| m < r).count();
+            assert_eq!(winding, 1 + 4 * counted, "κ = {kappa}, r = {r}");
+            assert_eq!(counted, on_axes, "κ = {kappa}, r = {r}");
+        }
+    }
+}
+
+#[test]
+fn small_rotary_inertia_recovers_the_plain_tip_zeros() {
+    // κ → 0: the real pairs tend to those of sin λ + sinh λ, and the imaginary pair goes
+    // to infinity along κλ³ = p(λ) → 1, i.e. λ = κ^(−1/3) up to terms in e^(−λ).
+    let plain = seed().tip_zeros(6).unwrap();
+    let b = seed().with_payload_inertia(1e-9).unwrap();
+    for (x, y) in b.tip_zeros(6).unwrap().iter().zip(&plain) {
+        assert!(rel(*x, *y) < 1e-6, "{x} vs {y}");
+    }
+    let kappa = b.nondimensional().unwrap().kappa;
+    let lam = b.tip_imaginary_zero_lambda().unwrap().unwrap();
+    assert!(rel(lam, kappa.powf(-1.0 / 3.0)) < 1e-12, "{lam}");
+    assert_eq!(seed().tip_imaginary_zero_lambda().unwrap(), None);
+}
+
+#[test]
+fn tip_zeros_with_rotary_inertia_are_the_raw_determinant_roots() {
+    // The 3×3 tip determinant in the classical basis (sin, sinh, cos − cosh of λξ, which
+    // satisfy Y(0) = 0), rows Y(1), Y'''(1), Y''(1) − κλ⁴Y'(1), in complex arithmetic at
+    // λ = μe^{iπ/4} and at the real root: no expansion shared with the code.
+    let b = seed_jc();
+    let kappa = b.nondimensional().unwrap().kappa;
+    let det = |lam: C64| {
+        let (s, co, sh, ch) = (lam.sin(), lam.cos(), lam.sinh(), lam.cosh());
+        // Derivatives n = 0..3 at ξ = 1 of the three basis functions.
+        let d = [
+            [s, sh, co - ch],
+            [lam * co, lam * ch, -lam * (s + sh)],
+            [-lam * lam * s, lam * lam * sh, -lam * lam * (co + ch)],
+            [-lam.powi(3) * co, lam.powi(3) * ch, lam.powi(3) * (s - sh)],
+        ];
+        let moment = [0, 1, 2].map(|j| d[2][j] - kappa * lam.powi(4) * d[1][j]);
+        let rows = [d[0], d[3], moment];
+        let m = nalgebra::Matrix3::from_fn(|i, j| rows[i][j]);
+        m.determinant() / (ch * ch * (1.0 + kappa * lam.norm().powi(3)))
+    };
+    let rot = C64::from_polar(1.0, std::f64::consts::FRAC_PI_4);
+    // The raw determinant cancels terms of size e^{2u} (the B² terms): its rounding grows
+    // ~500-fold per root, so only the lowest two are checked here (all six against the
+    // 40-digit determinant in tests/exact_payload_inertia.rs).
+    for m in b.tip_zero_mus(2).unwrap() {
+        let near = det(rot * (m * 1.001)).norm();
+        assert!(det(rot * m).norm() < 1e-8 * near, "μ = {m}");
+    }
+    let x = b.tip_imaginary_zero_lambda().unwrap().unwrap();
+    let near = det(c(x * 1.001, 0.0)).norm();
+    assert!(det(c(x, 0.0)).norm() < 1e-9 * near, "λ = {x}");
 }
 
 // ------------------------------------------------------- frequency response
