@@ -211,7 +211,7 @@ pub(super) fn count_tip_zeros_inside(kappa: f64, r: f64) -> Result<usize, CountF
     let mut steps = 0usize;
     while theta < end {
         let size = f.norm();
-        if !(size >= 1e-10 * b) {
+        if size.is_nan() || size < 1e-10 * b {
             return Err(CountFailure::TooClose);
         }
         // x eˣ ≤ c for x = min(c, 1)/e (e^{1/e}/e < 1), c = |T e^{−m}|/(2B).
@@ -230,7 +230,8 @@ pub(super) fn count_tip_zeros_inside(kappa: f64, r: f64) -> Result<usize, CountF
     let quarters = total / FRAC_PI_2;
     let n = ((quarters - 1.0) / 4.0).round();
     // The sum is exact up to rounding: anything else is a failure, not a count.
-    if !(n >= 0.0 && (quarters - (1.0 + 4.0 * n)).abs() < 1e-6) {
+    let off = (quarters - (1.0 + 4.0 * n)).abs();
+    if n.is_nan() || n < 0.0 || off.is_nan() || off >= 1e-6 {
         return Err(CountFailure::TooClose);
     }
     // n is a small non-negative integer here.

@@ -38,8 +38,8 @@
 //!   (classical basis, dimensional) agrees for κ > 0. T(iλ) = iT(λ) and T(−λ) = −T(λ),
 //!   so each λ⁴ (one pair ±s) is met once in a quarter sector.
 //!   - Real pairs: on λ = u(1 + i) (λ⁴ = −4u⁴ < 0), λ³ = 2u³(i − 1) and
-//!     cos λ − cosh λ = −2i sin u sinh u give T = (1 + i)(sin u cosh u + cos u sinh u
-//!     + 4κu³ sin u sinh u), zero iff tan u = −q(u), q = 1/(coth u + 4κu³) ∈ (0, 1).
+//!     cos λ − cosh λ = −2i sin u sinh u give T = (1 + i)(sin u cosh u + cos u sinh u +
+//!     4κu³ sin u sinh u), zero iff tan u = −q(u), q = 1/(coth u + 4κu³) ∈ (0, 1).
 //!     No root in (0, π/2] (the bracket is positive there); on ((k − ½)π, kπ) it changes
 //!     sign, and tan u + q(u) is increasing (sec² ≥ 1, q' ≥ −12κu²/(coth u + 4κu³)² ≥
 //!     −¾/(u coth u) ≥ −¾ by (a + b)² ≥ 4ab): exactly one root u_k there, and
@@ -350,7 +350,8 @@ impl ExactBeam {
         // −T < 0 while κλ⁴ < 2 (there −T ≈ κλ⁵ − 2λ), and −T > 0 once κλ³ is large.
         let a = 0.5 * (2.0 / kappa).powf(0.25).min(1.0);
         let mut b = 2.0 * a;
-        while !(f(b) > 0.0) {
+        // (NaN is not > 0: it keeps doubling into the error below.)
+        while f(b).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             b *= 2.0;
             if !b.is_finite() || b > 1e6 {
                 return Err(ExactError::NonFinite("imaginary tip zero bracket"));
@@ -364,7 +365,7 @@ impl ExactBeam {
     ///
     /// Certified: the roots on the two axes are found by bracketing (exactly one per
     /// interval, proved in the module docs), and the argument principle on a circle
-    /// between the k-th and the next ([`characteristic::count_tip_zeros_inside`], with a
+    /// between the k-th and the next (`characteristic::count_tip_zeros_inside`, with a
     /// step rule that cannot skip a winding) must count exactly k pairs inside, i.e. no zero
     /// off the axes and none missed; otherwise an error, never a shorter list.
     pub fn tip_zero_pairs(&self, k: usize) -> Result<Vec<TipZeroPair>, ExactError> {
