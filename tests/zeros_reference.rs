@@ -36,6 +36,11 @@ fn num(v: &Value) -> f64 {
 }
 
 fn check_case(name: &str) {
+    check_outputs(name, None);
+}
+
+/// As [`check_case`], for the pairs of the named outputs only (all when None).
+fn check_outputs(name: &str, only: Option<&[&str]>) {
     let all: Value =
         serde_json::from_str(include_str!("zeros/reference.json")).expect("reference json");
     let case = &all[name];
@@ -48,6 +53,9 @@ fn check_case(name: &str) {
     assert!(!pairs.is_empty(), "{name}");
     for p in pairs {
         let out = p["output"].as_str().expect("output");
+        if only.is_some_and(|o| !o.contains(&out)) {
+            continue;
+        }
         let oi = outputs.iter().position(|o| o == out).expect("output");
         let SisoZeros::Zeros(z) = an.zeros(0, oi).expect("zeros") else {
             panic!("{name} {out}: no transfer");
@@ -107,6 +115,27 @@ fn ritz() {
 #[ignore = "known failure: 5.6e-7 on one tip zero of the x^2..x^7 Ritz basis"]
 fn ritz_shapes() {
     check_case("ritz_shapes6");
+}
+/// The issue's largest Ritz degree on the seed's arm (examples/seed_ritz.flex, ritz:20).
+#[test]
+fn ritz_degree_20() {
+    check_case("ritz20");
+}
+/// The issue's largest element count on the seed's arm (examples/seed_elements.flex,
+/// elements:40): the colocated pair.
+#[test]
+fn elements_40_colocated() {
+    check_outputs("elements40", Some(&["rotor"]));
+}
+/// Known failure (issue 10, open; in runtime/src/linear/zeros.rs): elements:40, the
+/// non-colocated pairs. Tip position: 159 of the 160 zeros the 50-digit reference finds
+/// (c M⁻¹ b at rounding level, as for elements_16), though its 10 lowest agree with the
+/// reference to 1.9e-10. Tip slope (`load_angle`): no zeros at all, the error "transmission
+/// zeros is not finite (overflow): gain inf".
+#[test]
+#[ignore = "known failure: elements:40 tip 159 of 160 zeros, load_angle 'gain inf' overflow"]
+fn elements_40_non_colocated() {
+    check_outputs("elements40", Some(&["tip", "load_angle"]));
 }
 #[test]
 fn lumped_uniform_chains() {

@@ -9,7 +9,8 @@ bases T of c^T and W of b^T by Householder in mpmath; zeros = eigenvalues of
 (W^T M T) s^2 + (W^T D T) s + W^T K T, by the companion matrix with (W^T M T)^-1 formed in
 50 digits (its condition number, up to ~1e15 here, costs 15 of the 50 digits), mp.eig.
 For larger problems (companion above 40x40) mp.eig is too slow: there the companion, formed
-in 50 digits, is rounded to double and numpy's eig gives starting values only; each of the 10
+in 50 digits, is rounded to double and numpy's eig gives starting values only (from the
+reversed companion, mu = 1/s, accurate for the lowest zeros); each of the 10
 lowest is then converged in 40-digit arithmetic by two-sided Rayleigh quotient iteration on
 Q(s) itself (inverse iteration with LU solves in mpmath, then the root of y^H Q(s) x = 0
 nearest s), until the step is below 1e-30 relative. The count is that of the companion
@@ -17,6 +18,8 @@ nearest s), until the step is below 1e-30 relative. The count is that of the com
 It stores the 10 lowest zeros (ascending |z|) and the total count per pair.
 
 Run from the repository root after `cargo build`:  python3 tests/zeros/make_reference.py
+(all cases), or with case names (`... make_reference.py ritz20 elements40`) to recompute
+only those and keep the other cases of reference.json as they are.
 """
 import json
 import subprocess
@@ -36,9 +39,11 @@ CASES = [
     ("uniform10", "tests/zeros/seed_uniform10.flex", None),
     ("other_elements12", "tests/zeros/other_elements.flex", None),
     ("elements16", "examples/seed_elements.flex", "elements:16"),
-    # Not yet generated (mp.eig too slow here; see the report of issue 10):
+    # The issue's largest sizes: Ritz degree 20, 40 cubic elements (seed arm).
+    ("ritz20", "examples/seed_ritz.flex", "ritz:20"),
+    ("elements40", "examples/seed_elements.flex", "elements:40"),
+    # Not yet generated (see the report of issue 10):
     # ("elements24", "examples/seed_elements.flex", "elements:24"),
-    # ("elements40", "examples/seed_elements.flex", "elements:40"),
     # ("uniform40", "tests/zeros/seed_uniform40.flex", None),
 ]
 LOWEST = 10
@@ -81,14 +86,31 @@ def zeros_of(M, D, K, b, c):
         with mp.workdps(50 if 2 * m <= 40 else 30):
             ev = mp.eig(comp, left=False, right=False)
         return sorted(ev, key=lambda z: (abs(z), mp.im(z)))
-    start = np.linalg.eigvals(np.array([[float(comp[i, j]) for j in range(2 * m)]
-                                        for i in range(2 * m)]))
-    start = sorted(start, key=lambda z: (abs(z), z.imag))
+    # Starting values from the reversed companion (mu = 1/s, (W^T K T)^-1 formed in 50
+    # digits): in double its eigenvalues are accurate relative to its norm, so the largest
+    # mu, i.e. the lowest zeros, are good starts even when W^T M T is nearly singular (there
+    # the forward companion's norm, ~1e17, swamps them). Needs W^T K T invertible, i.e. no
+    # zero at s = 0 (true where this path is used: every output sees the rigid mode).
+    khi = mp.inverse(kh)
+    rev = mp.matrix(2 * m, 2 * m)
+    ym, yd = khi * mh, khi * dh
+    for i in range(m):
+        rev[i, m + i] = 1
+        for j in range(m):
+            rev[m + i, j] = -ym[i, j]
+            rev[m + i, m + j] = -yd[i, j]
+    mu = np.linalg.eigvals(np.array([[float(rev[i, j]) for j in range(2 * m)]
+                                     for i in range(2 * m)]))
+    start = sorted((1 / x for x in mu if x != 0), key=lambda z: (abs(z), z.imag))
     low = []
     for z0 in start[:LOWEST]:
         if z0.imag < 0 and any(abs(complex(w) - z0.conjugate()) < 1e-6 * abs(z0) for w in low):
             continue
-        low.append(rqi(mh, dh, kh, mp.mpc(z0.real, z0.imag)))
+        z = rqi(mh, dh, kh, mp.mpc(z0.real, z0.imag))
+        # Two starts converging to one zero would hide another: refuse.
+        if any(abs(z - w) < mp.mpf("1e-20") * abs(z) for w in low):
+            raise RuntimeError(f"two starting values converged to {z}")
+        low.append(z)
     out = []
     for z in low:
         out.append(z)
@@ -105,11 +127,15 @@ def rqi(mh, dh, kh, s):
     with mp.workdps(40):
         x = mp.matrix([[1 + mp.mpf(i) / 7] for i in range(m)])
         y = mp.matrix([[1 - mp.mpf(i) / 11] for i in range(m)])
-        for _ in range(12):
+        for _ in range(30):
             q = mh * s * s + dh * s + kh
-            x = mp.lu_solve(q, x)
+            try:
+                x = mp.lu_solve(q, x)
+                y = mp.lu_solve(q.H, y)
+            except ZeroDivisionError:
+                # Q(s) singular at 40 digits: s is a zero to working precision.
+                break
             x = x / mp.norm(x)
-            y = mp.lu_solve(q.H, y)
             y = y / mp.norm(y)
             a = (y.H * mh * x)[0]
             b = (y.H * dh * x)[0]
@@ -127,8 +153,17 @@ def rqi(mh, dh, kh, s):
 
 
 def main():
+    only = sys.argv[1:]
+    unknown = [n for n in only if n not in {c[0] for c in CASES}]
+    if unknown:
+        sys.exit(f"unknown case(s): {unknown}")
     out = {}
+    if only:
+        with open("tests/zeros/reference.json") as f:
+            out = json.load(f)
     for name, path, method in CASES:
+        if only and name not in only:
+            continue
         cmd = [FLEXDYN, "analyze", "--json", path] + (["--method", method] if method else [])
         rep = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
         n = rep["dof"]
