@@ -753,3 +753,31 @@ fn frequency_scale_is_finite_where_ei_over_rho_l4_overflows() {
     let b = ExactBeam::new(0.37568, 1e-300, 1e-160, 1e300, 6.1);
     assert!(b.and_then(|b| b.frequency_scale()).is_err());
 }
+
+#[test]
+fn tip_zeros_are_certified_over_nine_decades_of_rotary_inertia() {
+    // κ from 1e-6 (the imaginary pair far above, λ ≈ 100) to 1e3 (the imaginary pair the
+    // lowest): every call's argument-principle count agrees with the roots on the axes,
+    // one imaginary pair among them exactly when it is low enough, in ascending order.
+    for i in 0..=45 {
+        let kappa = 10f64.powf(-6.0 + 0.2 * f64::from(i));
+        for eta in [0.0, 1.0, 10.0] {
+            let b = unit(1.0, eta).with_payload_inertia(kappa).unwrap();
+            let lam = b.tip_imaginary_zero_lambda().unwrap().unwrap();
+            for k in [1, 5, 30] {
+                let pairs = b
+                    .tip_zero_pairs(k)
+                    .unwrap_or_else(|e| panic!("κ={kappa}: {e}"));
+                assert_eq!(pairs.len(), k);
+                assert!(pairs.windows(2).all(|w| w[0].modulus() < w[1].modulus()));
+                let imaginary = pairs
+                    .iter()
+                    .filter(|p| matches!(p, TipZeroPair::Imaginary(_)))
+                    .count();
+                // Below the k-th pair's |λ| exactly when λ of the imaginary root is.
+                let top = (pairs[k - 1].modulus() / b.frequency_scale().unwrap()).sqrt();
+                assert_eq!(imaginary, usize::from(lam <= top), "κ={kappa} k={k}");
+            }
+        }
+    }
+}
