@@ -80,7 +80,8 @@ fn num<T>(r: Result<T, flexdyn_runtime::exact::ExactError>) -> Result<T, Failure
 /// Poles and zeros from the transcendental equations: the rigid double pole at 0 and the
 /// first `k` flexible pole pairs ±iω; colocated zeros ±iz (rotor angle); the `k` tip-position
 /// zero pairs of smallest modulus: real pairs ±σ and, with a payload's rotary inertia, one
-/// imaginary pair ±iω. The exact solution is undamped: friction and damping are not in it.
+/// imaginary pair ±iω; tip-slope zeros ±σ (real pairs). The exact solution is undamped:
+/// friction and damping are not in it.
 pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
     let Exact { beam, gear } = exact_beam(model)?;
     let w = num(beam.pole_frequencies(k))?;
@@ -126,10 +127,27 @@ pub fn exact_report(model: &Model, k: usize) -> Result<Report, Failure> {
                         gear * l / it,
                     )
                 }
+                (Signal::TipSlope(_), false) => {
+                    let z = match beam.tip_slope_zeros(k) {
+                        Ok(z) => z,
+                        Err(e) => {
+                            notes.push(format!(
+                                "{} → {}: tip-slope zeros not computed: {e}",
+                                input.name, o.name
+                            ));
+                            continue;
+                        }
+                    };
+                    // Rigid body: y'(l) = θ.
+                    (
+                        z.iter().flat_map(|z| [[-*z, 0.0], [*z, 0.0]]).collect(),
+                        gear / it,
+                    )
+                }
                 _ => {
                     notes.push(format!(
-                        "{} → {}: the exact solution gives zeros for the rotor angle and the tip \
-                         position only; this pair is left out",
+                        "{} → {}: the exact solution gives zeros for the rotor angle, the tip \
+                         position and the tip slope only; this pair is left out",
                         input.name, o.name
                     ));
                     continue;

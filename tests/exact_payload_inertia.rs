@@ -1,5 +1,6 @@
 //! The exact solution with a payload's rotary inertia (issue 10): its tip-position zeros
-//! (real pairs ±σ and the imaginary pair ±iω the rotary inertia brings) and colocated zeros
+//! (real pairs ±σ and the imaginary pair ±iω the rotary inertia brings), tip-slope zeros
+//! (real pairs, independent of the rotary inertia) and colocated zeros
 //! against the roots of the 4×4 boundary determinant in 40-digit arithmetic
 //! (tests/reference/hub_beam_tip_zeros.py → .csv, dimensional, classical basis), its poles
 //! against tests/reference/hub_beam_tip_inertia.csv; and poles, colocated zeros and tip zeros
@@ -25,6 +26,7 @@ chain = ground, motor, blade, load
 input  torque = motor.torque
 output rotor  = motor.angle
 output tip    = blade.tip.position
+output slope  = blade.tip.slope
 ",
         [0.37568, 1.35, 1.61, 77.0, 6.1, 0.05],
     ),
@@ -38,6 +40,7 @@ chain = ground, hub, arm, tool
 input  torque = hub.torque
 output rotor  = hub.angle
 output tip    = arm.tip.position
+output slope  = arm.tip.slope
 ",
         [0.05, 3.0, 1.2, 250.0, 2.0, 0.02],
     ),
@@ -51,6 +54,7 @@ chain = ground, motor, blade, load
 input  torque = motor.torque
 output rotor  = motor.angle
 output tip    = blade.tip.position
+output slope  = blade.tip.slope
 ",
         [0.37568, 1.35, 1.61, 77.0, 6.1, 2.0],
     ),
@@ -127,6 +131,14 @@ fn exact_zeros_are_the_roots_of_the_boundary_determinant() {
         for (g, w) in col.iter().zip(&want_col) {
             assert!(rel(*g, *w) < 1e-12, "{set} colocated: {g} vs {w}");
         }
+        // Tip slope: real pairs only (the script finds no imaginary one), J_c plays no part.
+        let want_slope = reference(ZEROS, set, Some("slope_real"));
+        assert_eq!(want_slope.len(), 7, "{set}");
+        assert!(reference(ZEROS, set, Some("slope_imaginary")).is_empty());
+        let slope = b.tip_slope_zeros(7).expect("tip-slope zeros");
+        for (g, w) in slope.iter().zip(&want_slope) {
+            assert!(rel(*g, *w) < 1e-12, "{set} slope: {g} vs {w}");
+        }
         let poles = reference(POLES, set, None);
         if !poles.is_empty() {
             let got = b.pole_frequencies(poles.len()).expect("poles");
@@ -143,6 +155,7 @@ struct Elements {
     frequencies: Vec<f64>,
     rotor: Vec<C64>,
     tip: Vec<C64>,
+    slope: Vec<C64>,
 }
 
 fn elements(src: &str, n: usize) -> Elements {
@@ -177,6 +190,7 @@ fn analysed(src: &str, method: Discretization) -> Elements {
         frequencies: w[1..].to_vec(),
         rotor: zeros("rotor"),
         tip: zeros("tip"),
+        slope: zeros("slope"),
     }
 }
 
@@ -254,7 +268,9 @@ fn converged_elements_poles_and_colocated_zeros_agree_with_exact() {
 /// other_elements12): elements(12) within 5e-4 relative and the h⁴ Richardson extrapolation
 /// within 1e-5 (measured on the seed's arm: 8e-6 and 7e-8 at ±39.12, 7e-6 and 2e-7 at
 /// ±67.29i, 2e-4 and 5e-6 at ±222.3); and ritz(degree = 14) (exponential convergence)
-/// within 1e-7 of exact on the same zeros.
+/// within 1e-7 of exact on the same zeros. Tip slope likewise, its three lowest real pairs,
+/// from elements(6) and elements(10) (see the known failure below for 12 and 16): within
+/// 1e-3 and 5e-5 (measured 1e-8…7e-4 and 7e-11…2.5e-5), ritz(14) within 1e-7.
 #[test]
 fn elements_and_ritz_tip_zeros_agree_with_exact() {
     for (set, src, p) in ARMS {
@@ -278,9 +294,33 @@ fn elements_and_ritz_tip_zeros_agree_with_exact() {
             degree: 14,
             moment_free_tip: false,
         };
-        let rz = tip_nearest(set, &analysed(src, ritz).tip, &pairs);
+        let rz = tip_nearest(set, &analysed(src, ritz.clone()).tip, &pairs);
         for (g, w) in rz.iter().zip(&exact) {
             assert!(rel(*g, *w) < 1e-7, "{set} ritz(14) tip {g} vs {w}");
+        }
+        // Tip slope: the three lowest real pairs.
+        let slope: Vec<TipZeroPair> = b
+            .tip_slope_zeros(3)
+            .expect("tip-slope zeros")
+            .into_iter()
+            .map(TipZeroPair::Real)
+            .collect();
+        let e6 = tip_nearest(set, &elements(src, 6).slope, &slope);
+        let e10 = tip_nearest(set, &elements(src, 10).slope, &slope);
+        for (k, p) in slope.iter().flat_map(|p| [p, p]).enumerate() {
+            let (e, r) = richardson([e6[k], e10[k]], [6.0, 10.0], p.modulus());
+            eprintln!(
+                "{set} slope {:.6}: elements(10) {e:.1e}, Richardson {r:.1e}",
+                p.modulus()
+            );
+            assert!(e < 1e-3 && r < 5e-5, "{set} slope {p:?}: {e:e} {r:e}");
+        }
+        let rz = tip_nearest(set, &analysed(src, ritz).slope, &slope);
+        for (g, p) in rz.iter().zip(slope.iter().flat_map(|p| [p, p])) {
+            assert!(
+                rel(*g, p.modulus()) < 1e-7,
+                "{set} ritz(14) slope {g} vs {p:?}"
+            );
         }
     }
 }
@@ -289,17 +329,32 @@ fn elements_and_ritz_tip_zeros_agree_with_exact() {
 /// (issue 10, open; the tip's c M⁻¹ b is at rounding level): on the seed's arm with
 /// J_c = 0.05, elements(16) returns 62 of 64 zeros with ±67.29i twice and ±222.3 missing,
 /// elements(32) a spurious quartet ±53.31 ± 21.25i in place of ±39.12, and elements(40)
-/// the error "gain -inf".
+/// the error "gain -inf". Tip slope: on the second arm elements(12) and elements(16) return
+/// 2n − 2 zeros but not the lowest pair ±17.3667 (exact, the 40-digit determinant and
+/// ritz(14) agree on it; elements(6), (8), (10) have it).
 #[test]
-#[ignore = "known failure in linear/zeros.rs: elements(32) tip zeros ±53.31±21.25i for ±39.12, elements(40) gain -inf"]
+#[ignore = "known failure in linear/zeros.rs: elements(32) tip zeros ±53.31±21.25i for ±39.12, elements(40) gain -inf, elements(12) slope misses ±17.37"]
 fn converged_elements_tip_zeros_agree_with_exact() {
     for (set, src, p) in ARMS {
-        let pairs = beam(p).tip_zero_pairs(3).expect("tip zeros");
+        let b = beam(p);
+        let pairs = b.tip_zero_pairs(3).expect("tip zeros");
         let e32 = tip_nearest(set, &elements(src, 32).tip, &pairs);
         let e40 = tip_nearest(set, &elements(src, 40).tip, &pairs);
         for (k, p) in pairs.iter().flat_map(|p| [p, p]).enumerate() {
             let (e, r) = richardson([e32[k], e40[k]], [32.0, 40.0], p.modulus());
             assert!(e < 1e-6 && r < 1e-8, "{set} tip {p:?}: {e:e} {r:e}");
+        }
+        let slope: Vec<TipZeroPair> = b
+            .tip_slope_zeros(3)
+            .expect("tip-slope zeros")
+            .into_iter()
+            .map(TipZeroPair::Real)
+            .collect();
+        let e12 = tip_nearest(set, &elements(src, 12).slope, &slope);
+        let e16 = tip_nearest(set, &elements(src, 16).slope, &slope);
+        for (k, p) in slope.iter().flat_map(|p| [p, p]).enumerate() {
+            let (e, r) = richardson([e12[k], e16[k]], [12.0, 16.0], p.modulus());
+            assert!(e < 1e-4 && r < 1e-5, "{set} slope {p:?}: {e:e} {r:e}");
         }
     }
 }

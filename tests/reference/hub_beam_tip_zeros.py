@@ -10,6 +10,7 @@ says what torque is needed and drops out (with it Ir and theta = y'(0)); what is
     y(l) = 0                             (the output is zero)
     EI y''(l) + Jc s^2 y'(l) = 0         (tip moment against the payload's rotary inertia)
     EI y'''(l) - mc s^2 y(l) = 0         (tip shear against the payload's mass)
+Zeros of the tip slope y'(l)/T: the same with y'(l) = 0 in place of y(l) = 0.
 Zeros of the rotor angle (colocated): the rotor held, y(0) = y'(0) = 0, and the two tip
 conditions. Each is a 4x4 determinant in a basis of y'''' = beta^4 y, beta^4 = -rho s^2/EI:
   * s = sigma real (a real pair +-sigma): beta^4 < 0, beta = b(+-1 + i), b = a/sqrt(2),
@@ -35,6 +36,8 @@ SETS = {
     # A payload whose rotary inertia dominates (Jc/(rho l^3) = 0.36): the imaginary pair
     # comes down among the lowest zeros.
     "heavy_jc": dict(ir="0.37568", rho="1.35", l="1.61", ei="77", mc="6.1", jc="2"),
+    # The seed's arm itself (Jc = 0): its tip slope zeros.
+    "seed": dict(ir="0.37568", rho="1.35", l="1.61", ei="77", mc="6.1", jc="0"),
 }
 # Scan range in u = b l (real pairs) and v = a l (imaginary pairs).
 U_MAX = 20
@@ -48,6 +51,17 @@ def tip_rows(p, s, d):
     return [
         d(0, 0),
         d(0, l),
+        ei * d(2, l) + jc * s * s * d(1, l),
+        ei * d(3, l) - mc * s * s * d(0, l),
+    ]
+
+
+def slope_rows(p, s, d):
+    """As tip_rows with the output y'(l) = 0 in place of y(l) = 0."""
+    l, ei, mc, jc = p["l"], p["ei"], p["mc"], p["jc"]
+    return [
+        d(0, 0),
+        d(1, l),
         ei * d(2, l) + jc * s * s * d(1, l),
         ei * d(3, l) - mc * s * s * d(0, l),
     ]
@@ -120,18 +134,22 @@ def roots(f, top):
 
 def main():
     print("# set,kind,index,value  (tests/reference/hub_beam_tip_zeros.py, mpmath 1.3.0, "
-          "40 digits; tip_real: +-sigma in 1/s, tip_imaginary and colocated: +-i omega in "
-          "rad/s)")
+          "40 digits; tip_real, slope_real: +-sigma in 1/s, tip_imaginary, slope_imaginary "
+          "and colocated: +-i omega in rad/s)")
     for name, raw in SETS.items():
         p = {k: mp.mpf(v) for k, v in raw.items()}
         w = mp.sqrt(p["ei"] / p["rho"]) / p["l"] ** 2
         real = roots(lambda u: det_real_pair(p, u, tip_rows), U_MAX)
         imag = roots(lambda v: det_imaginary_pair(p, v, tip_rows), V_MAX)
         col = roots(lambda v: det_imaginary_pair(p, v, colocated_rows), V_MAX)
+        slope_real = roots(lambda u: det_real_pair(p, u, slope_rows), U_MAX)
+        slope_imag = roots(lambda v: det_imaginary_pair(p, v, slope_rows), V_MAX)
         for kind, xs, conv in [
             ("tip_real", real, lambda u: 2 * u * u * w),
             ("tip_imaginary", imag, lambda v: v * v * w),
             ("colocated", col, lambda v: v * v * w),
+            ("slope_real", slope_real, lambda u: 2 * u * u * w),
+            ("slope_imaginary", slope_imag, lambda v: v * v * w),
         ]:
             for i, x in enumerate(xs):
                 print(f"{name},{kind},{i + 1},{mp.nstr(conv(x), 30)}")

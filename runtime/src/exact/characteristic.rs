@@ -167,16 +167,44 @@ pub(super) fn tip_imaginary_function(kappa: f64, lam: f64) -> f64 {
 /// Formula: sin, cos, sinh, cosh from e^{±iλ − m}, e^{±λ − m}. Tolerance: absolute
 /// ~1e-16 (4 + 4κ|λ|³).
 fn tip_function_scaled(kappa: f64, lam: C64) -> C64 {
+    let [sin, cos, sinh, cosh] = scaled_trig(lam);
+    sin + sinh + kappa * lam.powi(3) * (cos - cosh)
+}
+
+/// Tip-slope zero function on the diagonal λ = u(1 + i) (real pairs s = ±σ).
+///
+/// Formula: Sl(λ) = cos λ + cosh λ + ηλ(sinh λ − sin λ) there equals
+/// 2[cos u cosh u − ηu(sin u cosh u − cos u sinh u)] (cos λ + cosh λ = 2 cos u cosh u,
+/// sinh λ − sin λ = (i − 1)(sin u cosh u − cos u sinh u)); returns the bracket divided by
+/// cosh u (1 + ηu), a positive factor, with the cancelling difference from its series
+/// below u = 1. Tolerance: ~1 ulp absolute.
+pub(super) fn slope_zero_function(eta: f64, u: f64) -> f64 {
+    let k = Combos::new(u);
+    (u.cos() - eta * u * k.a) / (1.0 + eta * u)
+}
+
+/// Sl(λ) e^{−m}, m = max(|Re λ|, |Im λ|), at complex λ (the tip-slope zero function).
+///
+/// Formula: as [`tip_function_scaled`]. Tolerance: absolute ~1e-16 (4 + 4η|λ|).
+fn slope_function_scaled(eta: f64, lam: C64) -> C64 {
+    let [sin, cos, sinh, cosh] = scaled_trig(lam);
+    cos + cosh + eta * lam * (sinh - sin)
+}
+
+/// sin λ, cos λ, sinh λ, cosh λ, each times e^{−m}, m = max(|Re λ|, |Im λ|), from
+/// e^{±iλ − m} and e^{±λ − m}, none of which exceeds 1.
+fn scaled_trig(lam: C64) -> [C64; 4] {
     let m = lam.re.abs().max(lam.im.abs());
     let i = C64::new(0.0, 1.0);
     let e = |z: C64| (z - m).exp();
     let (ep, em) = (e(i * lam), e(-i * lam));
     let (hp, hm) = (e(lam), e(-lam));
-    let sin = (ep - em) / (2.0 * i);
-    let cos = (ep + em) / 2.0;
-    let sinh = (hp - hm) / 2.0;
-    let cosh = (hp + hm) / 2.0;
-    sin + sinh + kappa * lam.powi(3) * (cos - cosh)
+    [
+        (ep - em) / (2.0 * i),
+        (ep + em) / 2.0,
+        (hp - hm) / 2.0,
+        (hp + hm) / 2.0,
+    ]
 }
 
 /// Why a tip-zero count could not be made.
@@ -193,44 +221,66 @@ pub(super) enum CountFailure {
 /// ±s with |λ| < r (λ⁴ = −ρl⁴s²/EI, one λ per pair in such a quarter sector).
 ///
 /// Formula: T(iλ) = iT(λ) and T(0) = 0 simple (T'(0) = 2), so the winding of T on
-/// |λ| = r is 1 + 4n and the arg change over a quarter circle is (π/2)(1 + 4n). It is
-/// summed over arcs of length ρ_j chosen so that ρ_j e^{ρ_j} B ≤ |T(λ_j)e^{−m_j}|/2 with
-/// B = 2 + 6κr² + 2κr³: since |T'| ≤ B e^{max(|Re λ|, |Im λ|)} on the circle
-/// (|sin|, |cos| ≤ e^{|Im λ|}, |sinh|, |cosh| ≤ e^{|Re λ|}), |T − T(λ_j)| < |T(λ_j)| on
-/// the arc, so T has no zero there and its arg change is the principal arg of
-/// T(λ_{j+1})/T(λ_j). The count is therefore exact up to the rounding of T, which the
-/// factor 2 and the refusal below |T e^{−m}| < 1e-10 B cover.
+/// |λ| = r is 1 + 4n and the arg change over a quarter circle is (π/2)(1 + 4n); counted
+/// by [`quarter_winding`] with |T'| ≤ B e^{max(|Re λ|, |Im λ|)}, B = 2 + 6κr² + 2κr³
+/// (|sin|, |cos| ≤ e^{|Im λ|}, |sinh|, |cosh| ≤ e^{|Re λ|}).
 pub(super) fn count_tip_zeros_inside(kappa: f64, r: f64) -> Result<usize, CountFailure> {
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_8};
     let b = 2.0 + 6.0 * kappa * r * r + 2.0 * kappa * r.powi(3);
-    let at = |theta: f64| tip_function_scaled(kappa, C64::from_polar(r, theta));
+    quarter_winding(|z| tip_function_scaled(kappa, z), b, r, 1.0)
+}
+
+/// Number of tip-slope zero pairs with |λ| < r: the zeros of
+/// Sl(λ) = cos λ + cosh λ + ηλ(sinh λ − sin λ) in the quarter sector, as
+/// [`count_tip_zeros_inside`]. Sl(iλ) = Sl(λ) and Sl(0) = 2: the arg change over a quarter
+/// circle is 2πn; |Sl'| ≤ (2 + 2η + 2ηr) e^{max(|Re λ|, |Im λ|)}.
+pub(super) fn count_slope_zeros_inside(eta: f64, r: f64) -> Result<usize, CountFailure> {
+    let b = 2.0 + 2.0 * eta + 2.0 * eta * r;
+    quarter_winding(|z| slope_function_scaled(eta, z), b, r, 0.0)
+}
+
+/// n from the arg change (π/2)(offset + 4n) of f on the arc |λ| = r, −π/8 ≤ arg λ ≤ 3π/8,
+/// f(λ) = F(λ)e^{−m} with |F'| ≤ B e^{m} on the circle.
+///
+/// Formula: the arc is walked in steps of length ρ_j with ρ_j e^{ρ_j} B ≤ |f(λ_j)|/2; then
+/// |F − F(λ_j)| < |F(λ_j)| on the step (m grows by at most ρ_j along it), so F has no zero
+/// there and its arg change is the principal arg of F(λ_{j+1})/F(λ_j). The count is
+/// therefore exact up to the rounding of F, which the factor 2 and the refusal below
+/// |f| < 1e-10 B cover.
+fn quarter_winding<F: Fn(C64) -> C64>(
+    f: F,
+    b: f64,
+    r: f64,
+    offset: f64,
+) -> Result<usize, CountFailure> {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_8};
+    let at = |theta: f64| f(C64::from_polar(r, theta));
     let (start, end) = (-FRAC_PI_8, 3.0 * FRAC_PI_8);
     let mut theta = start;
-    let mut f = at(theta);
+    let mut fv = at(theta);
     let mut total = 0.0;
     let mut steps = 0usize;
     while theta < end {
-        let size = f.norm();
+        let size = fv.norm();
         if size.is_nan() || size < 1e-10 * b {
             return Err(CountFailure::TooClose);
         }
-        // x eˣ ≤ c for x = min(c, 1)/e (e^{1/e}/e < 1), c = |T e^{−m}|/(2B).
+        // x eˣ ≤ c for x = min(c, 1)/e (e^{1/e}/e < 1), c = |f|/(2B).
         let c = size / (2.0 * b);
         let arc = c.min(1.0) / std::f64::consts::E;
         let next = (theta + arc / r).min(end);
         let g = at(next);
-        total += (g / f).arg();
+        total += (g / fv).arg();
         theta = next;
-        f = g;
+        fv = g;
         steps += 1;
         if steps > 10_000_000 {
             return Err(CountFailure::Budget);
         }
     }
     let quarters = total / FRAC_PI_2;
-    let n = ((quarters - 1.0) / 4.0).round();
+    let n = ((quarters - offset) / 4.0).round();
     // The sum is exact up to rounding: anything else is a failure, not a count.
-    let off = (quarters - (1.0 + 4.0 * n)).abs();
+    let off = (quarters - (offset + 4.0 * n)).abs();
     if n.is_nan() || n < 0.0 || off.is_nan() || off >= 1e-6 {
         return Err(CountFailure::TooClose);
     }

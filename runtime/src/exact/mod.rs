@@ -55,6 +55,14 @@
 //!     [`ExactBeam::tip_zero_pairs`] certifies each answer: it counts the zeros in the
 //!     disc by the argument principle, with a step rule that cannot skip a winding, and
 //!     refuses to answer when the count differs from the roots found on the axes.
+//! * Zeros of y'(l)/T: Y'(1) = 0 makes the moment condition Y''(1) = 0 and removes κ; the
+//!   determinant of {Y'(1)/λ, Y''(1)/λ², Y'''(1)/λ³ + ηλY(1)} over (a, c, B) is 2Sl(λ),
+//!   Sl(λ) = cos λ + cosh λ + ηλ(sinh λ − sin λ) (expanded by hand; the 4×4 determinant of
+//!   the script agrees). Sl(iλ) = Sl(λ), Sl(0) = 2. On real λ > 0 both terms are positive
+//!   (cosh λ > 1, sinh λ > sin λ): no imaginary pairs. On the diagonal
+//!   Sl = 2[cos u cosh u − ηu(sin u cosh u − cos u sinh u)], real: real pairs
+//!   s = ±2u_k²√(EI/ρl⁴), found by a scan and certified by the same argument-principle
+//!   count ([`ExactBeam::tip_slope_zeros`]). η = 0 gives cos u = 0, u_k = (k − ½)π.
 //! * Orthogonality: for modes k ≠ j, multiply EI y_k'''' = ρω_k²y_k by y_j and
 //!   integrate twice by parts; the boundary terms are −ω_k² times
 //!   [Ir θ_kθ_j + mc y_k(l)y_j(l) + J_c y_k'(l)y_j'(l)], hence
@@ -385,17 +393,8 @@ impl ExactBeam {
         }
         found.sort_by(|a, b| a.0.total_cmp(&b.0));
         let radius = 0.5 * (found[k - 1].0 + found[k].0);
-        let counted = characteristic::count_tip_zeros_inside(kappa, radius).map_err(|e| {
-            ExactError::TipZeroCount {
-                radius,
-                why: match e {
-                    characteristic::CountFailure::TooClose => {
-                        "the circle passes within rounding of a zero".into()
-                    }
-                    characteristic::CountFailure::Budget => "the step budget ran out".into(),
-                },
-            }
-        })?;
+        let counted = characteristic::count_tip_zeros_inside(kappa, radius)
+            .map_err(|e| count_error(radius, e))?;
         if counted != k {
             return Err(ExactError::TipZeroCount {
                 radius,
@@ -422,6 +421,50 @@ impl ExactBeam {
             })
             .take(k)
             .collect())
+    }
+
+    /// Moduli μ_k = √2 u_k of the first k roots λ = μe^{iπ/4} of the tip-slope function
+    /// Sl(λ) (u_k: the roots of cos u cosh u − ηu(sin u cosh u − cos u sinh u), by a
+    /// sign-change scan; their completeness is certified in [`Self::tip_slope_zeros`]).
+    pub fn tip_slope_zero_mus(&self, k: usize) -> Result<Vec<f64>, ExactError> {
+        let eta = self.nondimensional()?.eta;
+        let cfg = ScanConfig {
+            start: 0.0,
+            step: std::f64::consts::FRAC_PI_8,
+            max_x: (k as f64 + 3.0) * std::f64::consts::PI,
+        };
+        let us = first_roots_with(|u| characteristic::slope_zero_function(eta, u), k, &cfg)?;
+        Ok(us
+            .into_iter()
+            .map(|u| std::f64::consts::SQRT_2 * u)
+            .collect())
+    }
+
+    /// First k zeros of the tip slope y'(l)/T: s = ±σ_k, σ_k = μ_k²√(EI/ρl⁴), real pairs
+    /// only (see the module docs; independent of J_c). Returns the positive σ_k (1/s).
+    ///
+    /// Certified as [`Self::tip_zero_pairs`]: the argument principle on a circle between
+    /// the k-th root and the next must count exactly k pairs inside.
+    pub fn tip_slope_zeros(&self, k: usize) -> Result<Vec<f64>, ExactError> {
+        let eta = self.nondimensional()?.eta;
+        let w = self.frequency_scale()?;
+        if k == 0 {
+            return Ok(Vec::new());
+        }
+        let mus = self.tip_slope_zero_mus(k + 1)?;
+        let radius = 0.5 * (mus[k - 1] + mus[k]);
+        let counted = characteristic::count_slope_zeros_inside(eta, radius)
+            .map_err(|e| count_error(radius, e))?;
+        if counted != k {
+            return Err(ExactError::TipZeroCount {
+                radius,
+                why: format!(
+                    "tip slope: the argument principle counts {counted} pairs, {k} lie on \
+                     the diagonal (zeros off it are not computed)"
+                ),
+            });
+        }
+        Ok(mus.into_iter().take(k).map(|m| w * m * m).collect())
     }
 
     /// Exact θ/T, y(l)/T and y'(l)/T at complex s (s ≠ 0 and not a pole).
@@ -501,6 +544,18 @@ impl ExactBeam {
             out.push(modes::flexible_mode(&ctx, i + 1, lam)?);
         }
         Ok(out)
+    }
+}
+
+fn count_error(radius: f64, e: characteristic::CountFailure) -> ExactError {
+    ExactError::TipZeroCount {
+        radius,
+        why: match e {
+            characteristic::CountFailure::TooClose => {
+                "the circle passes within rounding of a zero".into()
+            }
+            characteristic::CountFailure::Budget => "the step budget ran out".into(),
+        },
     }
 }
 

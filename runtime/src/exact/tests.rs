@@ -781,3 +781,65 @@ fn tip_zeros_are_certified_over_nine_decades_of_rotary_inertia() {
         }
     }
 }
+
+// ---------------------------------------------------------- tip-slope zeros
+
+#[test]
+fn tip_slope_zeros_are_zeros_of_the_exact_response() {
+    // The seed's ±4.0867 (issue 10's lowest non-minimum-phase tip-slope pair) and the rest.
+    for b in [seed(), seed_jc(), unit(1.0, 0.0)] {
+        let z = b.tip_slope_zeros(8).unwrap();
+        assert!(z.windows(2).all(|w| w[0] < w[1]));
+        for s in z {
+            for sign in [1.0, -1.0] {
+                let at = b.tip_slope_response(c(sign * s, 0.0)).unwrap().norm();
+                let near = b
+                    .tip_slope_response(c(sign * s * 1.01, 0.0))
+                    .unwrap()
+                    .norm();
+                assert!(at < 1e-9 * near, "σ={s}: {at} vs {near}");
+            }
+        }
+    }
+    assert!((seed().tip_slope_zeros(1).unwrap()[0] - 4.0867).abs() < 1e-4);
+}
+
+#[test]
+fn tip_slope_zeros_without_payload_are_odd_multiples_of_half_pi() {
+    // η = 0: Sl = cos λ + cosh λ, on the diagonal 2 cos u cosh u: u_k = (k − ½)π exactly.
+    let mus = unit(1.0, 0.0).tip_slope_zero_mus(10).unwrap();
+    for (k, m) in mus.iter().enumerate() {
+        let u = (k as f64 + 0.5) * std::f64::consts::PI;
+        assert!(rel(*m, std::f64::consts::SQRT_2 * u) < 1e-14, "{m}");
+    }
+}
+
+#[test]
+fn tip_slope_count_agrees_with_a_brute_force_winding() {
+    // Full circle, 200 000 plain samples: Sl has no zero at 0, so the winding is 4 per pair.
+    for eta in [0.0, 1.0, 4.52, 50.0] {
+        let b = unit(1.0, eta);
+        let mus = b.tip_slope_zero_mus(8).unwrap();
+        for r in [2.0, 6.5, 11.0, 19.0] {
+            let t = |th: f64| {
+                let z = C64::from_polar(r, th);
+                z.cos() + z.cosh() + eta * z * (z.sinh() - z.sin())
+            };
+            let n = 200_000;
+            let mut total = 0.0;
+            let mut prev = t(0.0);
+            for i in 1..=n {
+                let cur = t(2.0 * std::f64::consts::PI * i as f64 / n as f64);
+                let d = (cur / prev).arg();
+                assert!(d.abs() < 1.0, "undersampled");
+                total += d;
+                prev = cur;
+            }
+            let winding = (total / (2.0 * std::f64::consts::PI)).round() as usize;
+            let counted = characteristic::count_slope_zeros_inside(eta, r).unwrap();
+            let on_diagonal = mus.iter().filter(|&&m| m < r).count();
+            assert_eq!(winding, 4 * counted, "η = {eta}, r = {r}");
+            assert_eq!(counted, on_diagonal, "η = {eta}, r = {r}");
+        }
+    }
+}
