@@ -22,6 +22,7 @@ pub use flexdyn_runtime as runtime;
 pub use nalgebra;
 
 pub mod analyze;
+pub mod chain;
 pub mod compare;
 pub mod error;
 pub mod exact_model;

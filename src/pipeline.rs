@@ -112,6 +112,9 @@ fn modal(e: flexdyn_runtime::modal::ModalError) -> Failure {
 /// file's values. Modal damping ratios are applied in the modal basis.
 pub fn linear_model(model: &Model) -> Result<NumericModel, Failure> {
     use flexdyn_dsl::continuous;
+    if crate::chain::applies(model) {
+        return crate::chain::linear_model(model, None);
+    }
     let method = model
         .links
         .iter()

@@ -18,7 +18,8 @@
 //! linear: every spring is relaxed at the pose and τ = 0. An actuator without an input holds
 //! nothing: its joint is free, and a pose that names it is refused.
 //!
-//! Lumped and rigid links only (the continuous methods are linear about rest).
+//! Lumped and rigid links; a chain of several links with continuous ones goes through
+//! [`crate::chain`] (no gravity there yet: its pose is the relaxed one).
 
 use crate::pipeline::{Failure, NumericModel, eval_matrix};
 use flexdyn_dsl::derive::{self, Derived};
@@ -205,6 +206,30 @@ pub fn linear_model_posed(
 
 /// Derive, find the static equilibrium at `pose`, and linearise there (stable or not).
 pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, OperatingPoint), Failure> {
+    if crate::chain::applies(model) {
+        // A chain with continuous links, without gravity: the relaxed pose.
+        let q = crate::chain::relaxed(model, &|a| pose.angle(a));
+        let nm = crate::chain::linear_model(model, Some(&q))?;
+        let mut held: Vec<usize> = Vec::new();
+        for i in &model.inputs {
+            if !held.contains(&i.actuator) {
+                held.push(i.actuator);
+            }
+        }
+        let op = OperatingPoint {
+            pose: held
+                .into_iter()
+                .map(|a| (model.actuators[a].name.clone(), pose.angle(a)))
+                .collect(),
+            q,
+            outputs: Vec::new(),
+            holding: model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect(),
+            tip_displacement: Vec::new(),
+            iterations: 0,
+            residual: 0.0,
+        };
+        return Ok((nm, op));
+    }
     if let Some(l) = model.links.iter().find(|l| {
         !matches!(
             l.method,
@@ -212,8 +237,9 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
         )
     }) {
         return Err(Failure::Usage(format!(
-            "--at: link `{}` is discretised by {}; a pose other than rest needs lumped or rigid \
-             links (`--method lumped:N`)",
+            "--at: link `{}` is discretised by {}: a single continuous link is linearised about \
+             rest only (its pose is a rotation of the whole arm); with gravity or a pose, use \
+             `--method lumped:N`",
             l.name,
             l.method.label()
         )));

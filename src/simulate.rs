@@ -274,13 +274,35 @@ pub fn run(
             )
         })?,
     };
-    let mode = settings.mode.unwrap_or_else(|| default_mode(model));
+    let mut notes = Vec::new();
+    let mode = match settings.mode {
+        // The large-motion equations of a chain with continuous links are not derived yet
+        // (`crate::chain` linearises about a pose): refused when asked for, and by default
+        // the linear run, said in a note.
+        Some(Mode::Nonlinear) if crate::chain::applies(model) => {
+            return Err(Failure::Usage(
+                "--nonlinear: the large-motion equations of a chain with continuous links \
+                 (ritz, elements) are not available yet; `--linear` runs its linearisation \
+                 about rest, or discretise the links with `--method lumped:N`"
+                    .into(),
+            ));
+        }
+        None if crate::chain::applies(model) => {
+            notes.push(
+                "a chain with continuous links runs its linearisation about rest (its \
+                 large-motion equations are not available yet; `--method lumped:N` has them)"
+                    .into(),
+            );
+            Mode::Linear
+        }
+        Some(m) => m,
+        None => default_mode(model),
+    };
     let inputs = ExperimentInputs::new(model, exp)?;
     let grid = Grid {
         dt: exp.sample.value,
         count: exp.samples(),
     };
-    let mut notes = Vec::new();
     let (posed, held) = match &settings.at {
         Some(p) => {
             // An unstable pose (an arm held up) can be run nonlinearly, not analysed.
@@ -294,6 +316,13 @@ pub fn run(
         None => (None, None),
     };
     let held = held.as_ref();
+    if held.is_some() && crate::chain::applies(model) {
+        return Err(Failure::Usage(
+            "--at: a chain with continuous links is analysed at a pose (`analyze --at`), not \
+             yet simulated from one"
+                .into(),
+        ));
+    }
     if held.is_some() && mode == Mode::Linear && inputs.0.reads_outputs() {
         // The linear run is of deviations, the law reads total outputs.
         return Err(Failure::Usage(

@@ -240,7 +240,7 @@ fn analyze_at_on_the_command_line() {
         "motor=0.1",
     ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("lumped or rigid"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lumped:N"));
 }
 
 fn two_link_under_gravity(pulse: f64) -> flexdyn::dsl::Model {

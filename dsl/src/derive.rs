@@ -125,8 +125,9 @@ struct ActuatorCoords {
     torque: Option<Lin>,
 }
 
-/// Rigid-part lengths of a lumped link, as expressions of the link length `l`.
-fn part_lengths(model: &Model, link: &Link, l: &Expr) -> Result<Vec<Expr>, Diagnostic> {
+/// Rigid-part lengths of a lumped link (one part for a rigid link), as expressions of the
+/// link length `l`.
+pub fn part_lengths(model: &Model, link: &Link, l: &Expr) -> Result<Vec<Expr>, Diagnostic> {
     let Discretization::Lumped {
         joints,
         layout,

@@ -1,0 +1,482 @@
+//! Derive stage, multi-link chains with continuous links: the chain's kinetic energy from
+//! each body's mass invariants in its floating frame, evaluated numerically at a pose, and
+//! the linear model about it (no gravity).
+//!
+//! **Bodies and coordinates.** In chain order: an actuator with internal elasticity adds its
+//! rotor angle (relative to its stator, motor side); a rigid link adds its absolute angle;
+//! a lumped link the absolute angle of each rigid part; a continuous link (`ritz`,
+//! `elements`) the absolute angle θ of its root tangent and its elastic coordinates η. A
+//! continuous link is a floating frame: its points sit at r + R(θ)[x; w(x)] with
+//! w = Σ φₖ ηₖ measured from the root tangent (w(0) = w'(0) = 0), small deflections; link
+//! i+1's root is at link i's tip, r + R(θ)[l; w(l)], and its root tangent is the tip slope
+//! θ + w'(l) plus the joint angle (the chain conventions of the language). Foreshortening
+//! (the axial shortening of a bent link, which stiffens it under centrifugal load) is
+//! omitted: it is of second order in η and vanishes from a linearisation about a pose at
+//! rest, which is all this stage provides.
+//!
+//! **Kinetic energy.** With the body's generalised velocity ν = (ṙ, θ̇, η̇) = G(q) q̇,
+//! T = ½ νᵀ 𝕄 ν, where, with S the rotation by +90° and the invariants m = ∫ρ, S_x = ∫ρx,
+//! I_xx = ∫ρx², Sₖ = ∫ρφₖ, S_xk = ∫ρxφₖ, M_ee = ∫ρφφᵀ of the link's own shapes:
+//!   𝕄_rr = m I,  𝕄_rθ = R S [S_x; Sᵀη],  𝕄_rη = R [0; Sᵀ],
+//!   𝕄_θθ = I_xx + ηᵀM_eeη,  𝕄_θη = S_xkᵀ,  𝕄_ηη = M_ee.
+//! (From |ṙ + θ̇ R S[x; w] + R[0; ẇ]|² integrated over the link.) The invariants come from
+//! the single-link assembly of `flexdyn_dsl::continuous` (the same exact integrals), so a
+//! one-link chain reproduces it. M(q) = Σ Gᵀ𝕄G + the rigid parts, point masses, payload and
+//! rotor inertias as in `flexdyn_dsl::derive`. K and D: each continuous link's K_ee and its
+//! modal damping (on the link's own modes, clamped at the root), the lumped joints' springs
+//! and dampers, the reducers' springs and the rotors' viscous friction.
+
+use crate::pipeline::{Failure, NumericModel, eval_matrix};
+use flexdyn_dsl::continuous;
+use flexdyn_dsl::model::{ChainItem, Discretization, Model, Signal, StiffnessRule};
+use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+
+/// Whether a model needs this stage: a chain of more than one link with a continuous one.
+pub fn applies(model: &Model) -> bool {
+    let links = model
+        .chain
+        .iter()
+        .filter(|c| matches!(c, ChainItem::Link(_)))
+        .count();
+    links > 1 && model.links.iter().any(is_continuous)
+}
+
+fn is_continuous(l: &flexdyn_dsl::model::Link) -> bool {
+    !matches!(
+        l.method,
+        Discretization::Rigid | Discretization::Lumped { .. }
+    )
+}
+
+/// A continuous link's invariants (see the module docs), at the file's values.
+struct Flexible {
+    m: f64,
+    sx: f64,
+    ixx: f64,
+    s: DVector<f64>,
+    sxk: DVector<f64>,
+    mee: DMatrix<f64>,
+    kee: DMatrix<f64>,
+    dee: DMatrix<f64>,
+    /// φₖ(l) and φₖ'(l).
+    tip_w: DVector<f64>,
+    tip_s: DVector<f64>,
+    l: f64,
+    names: Vec<String>,
+}
+
+/// The invariants of link `li` driven by actuator `a`, from a one-link model around it.
+fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
+    let link = &model.links[li];
+    if matches!(link.method, Discretization::Modes(_)) {
+        return Err(Failure::Usage(format!(
+            "link `{}`: modes(N) in a chain of several links is not supported (its shapes are \
+             the hub–beam–payload eigenfunctions of a single link); use ritz or elements",
+            link.name
+        )));
+    }
+    let mut aux = model.clone();
+    let act = &mut aux.actuators[a];
+    act.stiffness = None;
+    act.gear = None;
+    act.coulomb = None;
+    act.viscous = None;
+    let ir = act.inertia.value;
+    aux.chain = vec![ChainItem::Actuator(a), ChainItem::Link(li)];
+    aux.inputs.clear();
+    aux.experiments.clear();
+    // Gravity only to read ∫ρφₖ from ∂V_g/∂η at rest; its value is divided out.
+    let g = link.length.clone();
+    let gv = g.value;
+    aux.gravity = Some(g);
+    aux.outputs.retain(|_| false);
+    for (signal, name) in [
+        (Signal::TipPosition(li), "#tip"),
+        (Signal::TipSlope(li), "#slope"),
+    ] {
+        aux.outputs.push(flexdyn_dsl::model::Output {
+            name: name.into(),
+            signal,
+            rate: false,
+            path: String::new(),
+            span: link.span,
+        });
+    }
+    let c = continuous::linear_continuous(&aux)?;
+    let p = model.param_values();
+    let n = c.coords.len();
+    let m = eval_matrix(&c.linear.mass, &p, n, n)?;
+    let k = eval_matrix(&c.linear.stiffness, &p, n, n)?;
+    let cq = eval_matrix(&c.linear.cq, &p, 2, n)?;
+    let grav = eval_matrix(std::slice::from_ref(&c.gravity_at_rest), &p, 1, n)?;
+    let e = n - 1;
+    let mee = m.view((1, 1), (e, e)).into_owned();
+    let kee = k.view((1, 1), (e, e)).into_owned();
+    let dee =
+        flexdyn_runtime::modal::modal_damping(&mee, &kee, &DMatrix::zeros(e, e), &c.modal_damping)
+            .map_err(|err| Failure::Numeric(err.to_string()))?;
+    let l = link.length.value;
+    let mass = link.total_mass();
+    Ok(Flexible {
+        m: mass,
+        sx: grav[0] / gv,
+        ixx: m[(0, 0)] - ir,
+        s: DVector::from_fn(e, |i, _| grav[1 + i] / gv),
+        sxk: DVector::from_fn(e, |i, _| m[(0, 1 + i)]),
+        mee,
+        kee,
+        dee,
+        tip_w: DVector::from_fn(e, |i, _| cq[(0, 1 + i)]),
+        tip_s: DVector::from_fn(e, |i, _| cq[(1, 1 + i)]),
+        l,
+        names: c.coords[1..].to_vec(),
+    })
+}
+
+fn rot(t: f64) -> Matrix2<f64> {
+    Matrix2::new(t.cos(), -t.sin(), t.sin(), t.cos())
+}
+
+/// Rotation by +90°.
+fn perp(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v[1], v[0])
+}
+
+/// A linear form of q (a row of coefficients).
+type Form = DVector<f64>;
+
+/// The linear model of a chain with continuous links about the pose `q` (absolute
+/// coordinates, the order of the module docs; `None`: rest). No gravity.
+pub fn linear_model(model: &Model, q: Option<&[f64]>) -> Result<NumericModel, Failure> {
+    if model.gravity_value() != 0.0 {
+        return Err(Failure::Usage(
+            "gravity on a chain with continuous links is not supported yet (lumped or rigid \
+             links are: `--method lumped:N`)"
+                .into(),
+        ));
+    }
+    // First pass: coordinates.
+    let mut coords: Vec<String> = Vec::new();
+    let mut flex: Vec<Option<Flexible>> = (0..model.links.len()).map(|_| None).collect();
+    let mut pending: Option<usize> = None;
+    let mut rotor_of = vec![None; model.actuators.len()];
+    let mut first_of = vec![0usize; model.links.len()];
+    let mut parts_of: Vec<Vec<f64>> = vec![Vec::new(); model.links.len()];
+    let params = model.param_values();
+    for item in &model.chain {
+        match *item {
+            ChainItem::Actuator(a) => {
+                if model.actuators[a].has_rotor_coordinate() {
+                    rotor_of[a] = Some(coords.len());
+                    coords.push(format!("{}.rotor", model.actuators[a].name));
+                }
+                pending = Some(a);
+            }
+            ChainItem::Link(li) => {
+                let link = &model.links[li];
+                let a = pending.take().ok_or_else(|| {
+                    Failure::Numeric(format!("link `{}` has no actuator before it", link.name))
+                })?;
+                first_of[li] = coords.len();
+                if is_continuous(link) {
+                    let f = flexible(model, a, li)?;
+                    coords.push(format!("{}.angle", link.name));
+                    coords.extend(f.names.iter().cloned());
+                    flex[li] = Some(f);
+                } else {
+                    let l = flexdyn_dsl::lower::lower(
+                        model,
+                        &link.length.expr,
+                        &flexdyn_dsl::lower::Bindings::default(),
+                    )?;
+                    let lengths = flexdyn_dsl::derive::part_lengths(model, link, &l)?;
+                    let env = flexdyn_dsl::sym::Env {
+                        params: &params,
+                        q: &[],
+                        qd: &[],
+                        t: 0.0,
+                    };
+                    parts_of[li] = lengths.iter().map(|e| e.eval(&env)).collect();
+                    let from_ground = coords.is_empty();
+                    for k in 0..parts_of[li].len() {
+                        // Named as `flexdyn_dsl::derive` names them.
+                        coords.push(if k == 0 && from_ground {
+                            format!("{}.angle", model.actuators[a].name)
+                        } else if parts_of[li].len() == 1 {
+                            format!("{}.angle", link.name)
+                        } else {
+                            format!("{}.part{}", link.name, k + 1)
+                        });
+                    }
+                }
+            }
+            ChainItem::Payload(_) => {}
+        }
+    }
+    let n = coords.len();
+    let rest = vec![0.0; n];
+    let q = q.unwrap_or(&rest);
+    let unit = |i: usize| {
+        let mut f = DVector::zeros(n);
+        f[i] = 1.0;
+        f
+    };
+
+    let mut mm = DMatrix::<f64>::zeros(n, n);
+    let mut kk = DMatrix::<f64>::zeros(n, n);
+    let mut dd = DMatrix::<f64>::zeros(n, n);
+    let mut bb = DMatrix::<f64>::zeros(n, model.inputs.len());
+    let add_quadratic = |m: &mut DMatrix<f64>, c: f64, f: &Form| {
+        if c != 0.0 {
+            *m += f * f.transpose() * c;
+        }
+    };
+    // Tip of the body so far: the Jacobian JP (2 × n) of its position, its slope's form JΘ.
+    let mut jp = DMatrix::<f64>::zeros(2, n);
+    let mut js: Form = DVector::zeros(n);
+    let mut angle_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+    let mut torque_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+    let mut reducer_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+    let mut tips: Vec<Option<(DMatrix<f64>, Form)>> = vec![None; model.links.len()];
+    let mut pending: Option<usize> = None;
+    let point = |mm: &mut DMatrix<f64>, m: f64, j: &DMatrix<f64>| {
+        if m != 0.0 {
+            *mm += j.transpose() * j * m;
+        }
+    };
+    for item in &model.chain {
+        match *item {
+            ChainItem::Actuator(a) => {
+                if let Some(m) = &model.actuators[a].mass {
+                    point(&mut mm, m.value, &jp);
+                }
+                pending = Some(a);
+            }
+            ChainItem::Payload(pl) => {
+                let pl = &model.payloads[pl];
+                point(&mut mm, pl.mass.value, &jp);
+                if let Some(i) = &pl.inertia {
+                    add_quadratic(&mut mm, i.value, &js);
+                }
+            }
+            ChainItem::Link(li) => {
+                let link = &model.links[li];
+                let a = pending.take().unwrap_or_default();
+                let act = &model.actuators[a];
+                let root = first_of[li];
+                // Joint angle φ = θ_root − Θ_prev; the rotor, its friction, its drive.
+                let phi = unit(root) - &js;
+                let gear = act.gear_ratio();
+                let ir = act.inertia.value;
+                let cr = act.viscous.as_ref().map_or(0.0, |c| c.value);
+                match (rotor_of[a], &act.stiffness) {
+                    (Some(r), Some(ke)) => {
+                        add_quadratic(&mut mm, ir, &(&js + unit(r)));
+                        add_quadratic(&mut dd, cr, &unit(r));
+                        let stretch = unit(r) / gear - &phi;
+                        add_quadratic(&mut kk, ke.value, &stretch);
+                        reducer_form[a] = Some(&stretch * ke.value);
+                        torque_form[a] = Some(unit(r));
+                        angle_form[a] = Some(unit(r) / gear);
+                    }
+                    _ => {
+                        add_quadratic(&mut mm, ir, &(&js + &phi * gear));
+                        add_quadratic(&mut dd, cr, &(&phi * gear));
+                        torque_form[a] = Some(&phi * gear);
+                        angle_form[a] = Some(phi);
+                    }
+                }
+                if let Some(f) = &flex[li] {
+                    let e = f.s.len();
+                    let th = q[root];
+                    let eta = DVector::from_fn(e, |i, _| q[root + 1 + i]);
+                    let r = rot(th);
+                    // G = [JP; e_θ; E] (3 + e rows).
+                    let mut g = DMatrix::<f64>::zeros(3 + e, n);
+                    g.view_mut((0, 0), (2, n)).copy_from(&jp);
+                    g[(2, root)] = 1.0;
+                    for i in 0..e {
+                        g[(3 + i, root + 1 + i)] = 1.0;
+                    }
+                    let mut big = DMatrix::<f64>::zeros(3 + e, 3 + e);
+                    big[(0, 0)] = f.m;
+                    big[(1, 1)] = f.m;
+                    let rtheta = r * perp(Vector2::new(f.sx, f.s.dot(&eta)));
+                    for i in 0..2 {
+                        big[(i, 2)] = rtheta[i];
+                        big[(2, i)] = rtheta[i];
+                    }
+                    for k in 0..e {
+                        let c = r * Vector2::new(0.0, f.s[k]);
+                        for i in 0..2 {
+                            big[(i, 3 + k)] = c[i];
+                            big[(3 + k, i)] = c[i];
+                        }
+                        big[(2, 3 + k)] = f.sxk[k];
+                        big[(3 + k, 2)] = f.sxk[k];
+                    }
+                    big[(2, 2)] = f.ixx + (eta.transpose() * &f.mee * &eta)[0];
+                    big.view_mut((3, 3), (e, e)).copy_from(&f.mee);
+                    mm += g.transpose() * big * &g;
+                    for i in 0..e {
+                        for j in 0..e {
+                            kk[(root + 1 + i, root + 1 + j)] += f.kee[(i, j)];
+                            dd[(root + 1 + i, root + 1 + j)] += f.dee[(i, j)];
+                        }
+                    }
+                    // The tip.
+                    let local = Vector2::new(f.l, f.tip_w.dot(&eta));
+                    let dtheta = r * perp(local);
+                    for i in 0..2 {
+                        for j in 0..n {
+                            jp[(i, j)] += dtheta[i] * g[(2, j)];
+                        }
+                        for k in 0..e {
+                            jp[(i, root + 1 + k)] += (r * Vector2::new(0.0, f.tip_w[k]))[i];
+                        }
+                    }
+                    js = unit(root);
+                    for k in 0..e {
+                        js[root + 1 + k] += f.tip_s[k];
+                    }
+                } else {
+                    let lengths = &parts_of[li];
+                    let mass = link.total_mass();
+                    let l = link.length.value;
+                    let rotary = matches!(
+                        link.method,
+                        Discretization::Lumped {
+                            rotary_inertia: true,
+                            ..
+                        }
+                    );
+                    for (k, lk) in lengths.iter().enumerate() {
+                        let c = root + k;
+                        let mk = mass * lk / l;
+                        let e_perp = perp(Vector2::new(q[c].cos(), q[c].sin()));
+                        let mut jc = jp.clone();
+                        for i in 0..2 {
+                            jc[(i, c)] += 0.5 * lk * e_perp[i];
+                        }
+                        point(&mut mm, mk, &jc);
+                        let own = match (&link.method, &link.inertia) {
+                            (Discretization::Rigid, Some(i)) => i.value,
+                            (Discretization::Rigid, None) => mk * lk * lk / 12.0,
+                            _ if rotary => mk * lk * lk / 12.0,
+                            _ => 0.0,
+                        };
+                        mm[(c, c)] += own;
+                        for i in 0..2 {
+                            jp[(i, c)] += lk * e_perp[i];
+                        }
+                    }
+                    if let Discretization::Lumped {
+                        joints, stiffness, ..
+                    } = &link.method
+                    {
+                        let ei = link.ei.as_ref().map_or(0.0, |e| e.value);
+                        let cj = link.joint_damping.as_ref().map_or(0.0, |c| c.value);
+                        for j in 0..*joints {
+                            let rel = unit(root + j + 1) - unit(root + j);
+                            let kj = match stiffness {
+                                StiffnessRule::Seed => ei * *joints as f64 / l,
+                                StiffnessRule::Local => ei / (0.5 * (lengths[j] + lengths[j + 1])),
+                            };
+                            add_quadratic(&mut kk, kj, &rel);
+                            add_quadratic(&mut dd, cj, &rel);
+                        }
+                    }
+                    js = unit(root + lengths.len() - 1);
+                }
+                tips[li] = Some((jp.clone(), js.clone()));
+            }
+        }
+    }
+    for (col, inp) in model.inputs.iter().enumerate() {
+        if let Some(f) = &torque_form[inp.actuator] {
+            bb.set_column(col, f);
+        }
+    }
+    let no = model.outputs.len();
+    let mut cq = DMatrix::zeros(no, n);
+    let mut cv = DMatrix::zeros(no, n);
+    for (r, o) in model.outputs.iter().enumerate() {
+        let row: Form = match &o.signal {
+            Signal::ActuatorAngle(a) => angle_form[*a].clone(),
+            Signal::OutputTorque(a) => reducer_form[*a].clone(),
+            Signal::TipPosition(l) => tips[*l]
+                .as_ref()
+                .map(|(j, _)| DVector::from_fn(n, |i, _| j[(1, i)])),
+            Signal::TipSlope(l) => tips[*l].as_ref().map(|(_, s)| s.clone()),
+            Signal::JointDeflection(l, i) => {
+                let parts = parts_of[*l].len();
+                (i + 1 < parts).then(|| unit(first_of[*l] + i + 1) - unit(first_of[*l] + i))
+            }
+        }
+        .ok_or_else(|| {
+            Failure::Usage(format!("output `{}` is not defined for this chain", o.name))
+        })?;
+        if o.rate {
+            cv.set_row(r, &row.transpose());
+        } else {
+            cq.set_row(r, &row.transpose());
+        }
+    }
+    Ok(NumericModel {
+        coords,
+        inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
+        outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+        m: mm,
+        d: dd,
+        k: kk,
+        b: bb,
+        cq,
+        cv,
+    })
+}
+
+/// The coordinates of a pose with every spring relaxed (no gravity): each link's root
+/// tangent at the previous tip's slope plus its joint angle, lumped parts in line, no
+/// deflection, each elastic rotor at n times its joint angle.
+pub fn relaxed(model: &Model, joint: &dyn Fn(usize) -> f64) -> Vec<f64> {
+    let mut q = Vec::new();
+    let mut slope = 0.0;
+    let mut pending = None;
+    for item in &model.chain {
+        match *item {
+            ChainItem::Actuator(a) => {
+                if model.actuators[a].has_rotor_coordinate() {
+                    q.push(model.actuators[a].gear_ratio() * joint(a));
+                }
+                pending = Some(a);
+            }
+            ChainItem::Link(li) => {
+                let root = slope + pending.take().map_or(0.0, joint);
+                let link = &model.links[li];
+                let count = match &link.method {
+                    Discretization::Rigid => 1,
+                    Discretization::Lumped { joints, .. } => joints + 1,
+                    _ => 0,
+                };
+                if count > 0 {
+                    q.extend(std::iter::repeat_n(root, count));
+                } else {
+                    q.push(root);
+                    let e = match &link.method {
+                        Discretization::RitzDegree {
+                            degree,
+                            moment_free_tip,
+                        } => degree - 1 - usize::from(*moment_free_tip),
+                        Discretization::RitzShapes(s) => s.len(),
+                        Discretization::Elements(n) => 2 * n,
+                        _ => 0,
+                    };
+                    q.extend(std::iter::repeat_n(0.0, e));
+                }
+                slope = root;
+            }
+            ChainItem::Payload(_) => {}
+        }
+    }
+    q
+}

@@ -1,0 +1,218 @@
+//! Chains with continuous links (issue 15): the floating-frame assembly of `flexdyn::chain`
+//! against the single-link assembly of the language (one link), against the symbolic
+//! Lagrangian of lumped chains (no continuous link: a second, independent implementation of
+//! the same kinematics), and the convergence of every method on a two-link arm at a pose.
+// The references use nalgebra's own decompositions (the checked wrappers are under test).
+#![allow(clippy::disallowed_methods)]
+
+use flexdyn::chain;
+use flexdyn::pipeline::NumericModel;
+use flexdyn::pose::Pose;
+use nalgebra::DMatrix;
+
+fn load(src: &str) -> flexdyn::dsl::Model {
+    match flexdyn::dsl::load_str("t.flex", src) {
+        Ok(l) => l.model,
+        Err(e) => panic!("{}", e.render()),
+    }
+}
+
+fn close(what: &str, a: &DMatrix<f64>, b: &DMatrix<f64>, tol: f64) {
+    assert_eq!(a.shape(), b.shape(), "{what}");
+    let scale = b.amax().max(1e-300);
+    let gap = (a - b).amax();
+    assert!(
+        gap <= tol * scale,
+        "{what}: off by {gap:.3e} of {scale:.3e}\n{a}\n{b}"
+    );
+}
+
+fn same_model(a: &NumericModel, b: &NumericModel, tol: f64) {
+    for (what, x, y) in [
+        ("M", &a.m, &b.m),
+        ("K", &a.k, &b.k),
+        ("D", &a.d, &b.d),
+        ("B", &a.b, &b.b),
+        ("Cq", &a.cq, &b.cq),
+        ("Cv", &a.cv, &b.cv),
+    ] {
+        close(what, x, y, tol);
+    }
+}
+
+/// One continuous link: the chain's floating frame (invariants, Jacobians, Gᵀ𝕄G) gives
+/// the matrices of the single-link assembly — ritz with a payload's rotary inertia and a
+/// gear, and cubic elements — to rounding. Modal damping differs by design: a chain damps
+/// each link's own modes (clamped at its root, without what it carries: the link's block of
+/// D is M_eeΦ diag(2ζω)ΦᵀM_ee with the bare link's M_ee, K_ee), where a single link's model
+/// damps the modes of the whole hub–beam–payload system; without `modal_damping` the two D
+/// agree too.
+#[test]
+fn one_continuous_link_is_the_single_link_assembly() {
+    let ritz = |damping: &str, payload: &str| {
+        load(&format!(
+            "model r\nparam l = 0.9 [m]\n\
+             link arm {{ length = l; density = 1.1 [kg/m]; EI = 30 [N*m^2]; discretize = ritz(degree = 7)\n{damping} }}\n\
+             actuator hub {{ inertia = 0.002 [kg*m^2]; viscous = 0.01 [N*m*s/rad]; gear = 20 }}\n\
+             {payload}\n\
+             chain = ground, hub, arm{}\ninput u = hub.torque\noutput y = hub.angle\n\
+             output tip = arm.tip.position\noutput slope = arm.tip.slope.rate\n",
+            if payload.is_empty() { "" } else { ", p" }
+        ))
+    };
+    let elements = include_str!("../examples/seed_elements.flex");
+    for m in [
+        ritz("", "payload p { mass = 0.4 [kg]; inertia = 0.01 [kg*m^2] }"),
+        load(&elements.replace("modal_damping = [0.01]", "")),
+    ] {
+        let single = flexdyn::pipeline::linear_model(&m).expect("single-link assembly");
+        let floating = chain::linear_model(&m, None).expect("chain assembly");
+        same_model(&floating, &single, 1e-12);
+    }
+    // With modal damping: the link's own clamped modes get exactly the ratios written (no
+    // payload here, so the elastic block of M is the link's own M_ee).
+    let zeta = [0.02, 0.01];
+    let m = ritz("modal_damping = [0.02, 0.01]", "");
+    let floating = chain::linear_model(&m, None).expect("chain assembly");
+    let e = floating.m.nrows() - 1;
+    let (mee, kee, dee) = (
+        floating.m.view((1, 1), (e, e)).into_owned(),
+        floating.k.view((1, 1), (e, e)).into_owned(),
+        floating.d.view((1, 1), (e, e)).into_owned(),
+    );
+    // Clamped modes by Cholesky: L⁻¹ K L⁻ᵀ = V Ω² Vᵀ, Φ = L⁻ᵀ V (mass-normalised).
+    let l = mee.clone().cholesky().expect("M_ee").l();
+    let li = l.clone().try_inverse().expect("L");
+    let eig = (&li * &kee * li.transpose()).symmetric_eigen();
+    let mut order: Vec<usize> = (0..e).collect();
+    order.sort_by(|a, b| eig.eigenvalues[*a].total_cmp(&eig.eigenvalues[*b]));
+    for (k, &i) in order.iter().enumerate() {
+        let phi = li.transpose() * eig.eigenvectors.column(i);
+        let w = eig.eigenvalues[i].sqrt();
+        let want = 2.0 * zeta.get(k).copied().unwrap_or(zeta[1]) * w;
+        let got = (phi.transpose() * &dee * &phi)[0];
+        assert!(
+            (got - want).abs() <= 1e-9 * want,
+            "mode {k}: 2ζω = {want}, ΦᵀDΦ = {got}"
+        );
+    }
+}
+
+/// A chain without continuous links goes through the symbolic Lagrangian everywhere else;
+/// here the floating-frame code assembles it too (rigid parts, point masses, rotors, a geared
+/// elastic elbow with its rotor coordinate) and must give the same linear model at a pose.
+#[test]
+fn lumped_chains_agree_with_the_symbolic_derivation_at_a_pose() {
+    let src = include_str!("../examples/two_link.flex").replace(
+        "actuator elbow    { inertia = 0.02 [kg*m^2]; viscous = 0.2 [N*m*s/rad]; mass = 1.2 [kg] }",
+        "actuator elbow { inertia = 2e-5 [kg*m^2]; viscous = 0.001 [N*m*s/rad]; mass = 1.2 [kg]\n\
+         gear = 30; stiffness = 900 [N*m/rad] }",
+    );
+    let model = load(&src);
+    assert!(model.actuators[1].has_rotor_coordinate());
+    let pose = Pose::parse("shoulder = 0.4, elbow = -70 [deg]", &model).expect("pose");
+    let (symbolic, op) = flexdyn::pose::equilibrium(&model, &pose).expect("symbolic");
+    let floating = chain::linear_model(&model, Some(&op.q)).expect("floating frame");
+    same_model(&floating, &symbolic, 1e-12);
+    // And the pose itself: the relaxed coordinates are the symbolic equilibrium's.
+    let relaxed = chain::relaxed(&model, &|a| {
+        pose.joints.iter().find(|j| j.0 == a).map_or(0.0, |j| j.1)
+    });
+    for (a, b) in relaxed.iter().zip(&op.q) {
+        assert!((a - b).abs() < 1e-12, "{relaxed:?} vs {:?}", op.q);
+    }
+}
+
+fn two_link(forearm: &str) -> flexdyn::dsl::Model {
+    let src = include_str!("../examples/two_link.flex");
+    let i = src.find("link fore {").expect("fore");
+    let j = i + src[i..].find('}').expect("end");
+    let fore = format!(
+        "link fore {{\n    length = l2\n    density = rho\n    EI = EI2\n    discretize = {forearm}\n}}"
+    );
+    load(&format!("{}{}{}", &src[..i], fore, &src[j + 1..]))
+}
+
+fn frequencies(m: &flexdyn::dsl::Model, at: &str) -> Vec<f64> {
+    let pose = Pose::parse(at, m).expect("pose");
+    let (nm, _) = flexdyn::pose::linear_model_at(m, &pose).expect("linear model");
+    let r = flexdyn::analyze::analyze(&m.name, "chain", &nm)
+        .expect("analysis")
+        .0;
+    r.undamped_frequencies
+        .iter()
+        .copied()
+        .filter(|w| *w > 1e-6)
+        .take(3)
+        .collect()
+}
+
+/// A two-link arm (upper arm lumped, forearm by each method) at a pose: M(q) is symmetric
+/// positive definite at random poses, and the first three flexible frequencies of elements
+/// and ritz agree — elements:16 and ritz:12 to 3e-6 (the h⁴ error of elements:16 on the third),
+/// elements:8 to 5e-5 — while the lumped forearm converges to them at first order (40 joints:
+/// within 3 %, and closer than 10 joints).
+#[test]
+fn every_method_on_the_forearm_converges_to_the_same_frequencies() {
+    let at = "shoulder = 0.2, elbow = 60 [deg]";
+    let e16 = frequencies(&two_link("elements(16)"), at);
+    let r12 = frequencies(&two_link("ritz(degree = 12)"), at);
+    let e8 = frequencies(&two_link("elements(8)"), at);
+    let l10 = frequencies(
+        &two_link("lumped(joints = 10, layout = uniform, stiffness = local)"),
+        at,
+    );
+    let l40 = frequencies(
+        &two_link("lumped(joints = 40, layout = uniform, stiffness = local)"),
+        at,
+    );
+    assert_eq!(e16.len(), 3);
+    for k in 0..3 {
+        let rel = |x: &[f64]| (x[k] - r12[k]).abs() / r12[k];
+        assert!(
+            rel(&e16) < 3e-6,
+            "mode {k}: elements:16 {} ritz:12 {}",
+            e16[k],
+            r12[k]
+        );
+        assert!(
+            rel(&e8) < 5e-5,
+            "mode {k}: elements:8 {} ritz:12 {}",
+            e8[k],
+            r12[k]
+        );
+        assert!(
+            rel(&l40) < 3e-2,
+            "mode {k}: lumped:40 {} ritz:12 {}",
+            l40[k],
+            r12[k]
+        );
+        assert!(
+            rel(&l40) <= rel(&l10),
+            "mode {k}: lumped:40 {} lumped:10 {}",
+            l40[k],
+            l10[k]
+        );
+    }
+    // M(q) symmetric positive definite at random poses.
+    let m = two_link("elements(6)");
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..10 {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let a = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 6.0;
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let b = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 6.0;
+        let pose = Pose::parse(&format!("shoulder = {a}, elbow = {b}"), &m).expect("pose");
+        let (nm, _) = flexdyn::pose::linear_model_at(&m, &pose).expect("model");
+        close("Mᵀ", &nm.m.transpose(), &nm.m, 1e-15);
+        let lowest = nm.m.clone().symmetric_eigen().eigenvalues.min();
+        assert!(
+            lowest > 0.0,
+            "M not positive definite at ({a}, {b}): {lowest}"
+        );
+    }
+}
