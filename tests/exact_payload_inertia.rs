@@ -14,51 +14,27 @@ use flexdyn::runtime::exact::{ExactBeam, TipZeroPair};
 use flexdyn::runtime::linear::{Analysis, C64, SecondOrder};
 use flexdyn::runtime::modal::natural_frequencies;
 
-/// (set, flex source, (Ir, ρ, l, EI, mc, Jc)).
-const ARMS: [(&str, &str, [f64; 6]); 3] = [
-    (
-        "seed_jc",
-        "model seed_jc
-link blade { length = 1.61 [m]; mass = 2.1735 [kg]; EI = 77 [N*m^2]; discretize = elements(40) }
-actuator motor { inertia = 0.37568 [kg*m^2] }
-payload load { mass = 6.1 [kg]; inertia = 0.05 [kg*m^2] }
-chain = ground, motor, blade, load
-input  torque = motor.torque
-output rotor  = motor.angle
-output tip    = blade.tip.position
-output slope  = blade.tip.slope
-",
-        [0.37568, 1.35, 1.61, 77.0, 6.1, 0.05],
-    ),
-    (
-        "second",
-        "model second
-link arm { length = 1.2 [m]; mass = 3.6 [kg]; EI = 250 [N*m^2]; discretize = elements(40) }
-actuator hub { inertia = 0.05 [kg*m^2] }
-payload tool { mass = 2 [kg]; inertia = 0.02 [kg*m^2] }
-chain = ground, hub, arm, tool
-input  torque = hub.torque
-output rotor  = hub.angle
-output tip    = arm.tip.position
-output slope  = arm.tip.slope
-",
-        [0.05, 3.0, 1.2, 250.0, 2.0, 0.02],
-    ),
-    (
-        "heavy_jc",
-        "model heavy_jc
-link blade { length = 1.61 [m]; mass = 2.1735 [kg]; EI = 77 [N*m^2]; discretize = elements(40) }
-actuator motor { inertia = 0.37568 [kg*m^2] }
-payload load { mass = 6.1 [kg]; inertia = 2 [kg*m^2] }
-chain = ground, motor, blade, load
-input  torque = motor.torque
-output rotor  = motor.angle
-output tip    = blade.tip.position
-output slope  = blade.tip.slope
-",
-        [0.37568, 1.35, 1.61, 77.0, 6.1, 2.0],
-    ),
+/// (set, (Ir, ρ, l, EI, mc, Jc)): the seed's arm with a payload inertia, another arm, and the
+/// seed's arm with a heavy one.
+const ARMS: [(&str, [f64; 6]); 3] = [
+    ("seed_jc", [0.37568, 1.35, 1.61, 77.0, 6.1, 0.05]),
+    ("second", [0.05, 3.0, 1.2, 250.0, 2.0, 0.02]),
+    ("heavy_jc", [0.37568, 1.35, 1.61, 77.0, 6.1, 2.0]),
 ];
+
+/// The model file of an arm of `ARMS` (its method is replaced by each test).
+fn arm_source(name: &str, p: &[f64; 6]) -> String {
+    let [ir, rho, l, ei, mc, jc] = *p;
+    format!(
+        "model {name}\n\
+         link blade {{ length = {l} [m]; mass = {} [kg]; EI = {ei} [N*m^2]; discretize = elements(40) }}\n\
+         actuator motor {{ inertia = {ir} [kg*m^2] }}\n\
+         payload load {{ mass = {mc} [kg]; inertia = {jc} [kg*m^2] }}\n\
+         chain = ground, motor, blade, load\ninput torque = motor.torque\n\
+         output rotor = motor.angle\noutput tip = blade.tip.position\noutput slope = blade.tip.slope\n",
+        rho * l
+    )
+}
 
 fn model(src: &str) -> Model {
     flexdyn::dsl::load_str("t.flex", src)
@@ -109,7 +85,7 @@ fn split(pairs: &[TipZeroPair]) -> (Vec<f64>, Vec<f64>) {
 /// reference has them.
 #[test]
 fn exact_zeros_are_the_roots_of_the_boundary_determinant() {
-    for (set, _, p) in ARMS {
+    for (set, p) in ARMS {
         let b = beam(p);
         let want_real = reference(ZEROS, set, Some("tip_real"));
         let want_imag = reference(ZEROS, set, Some("tip_imaginary"));
@@ -238,7 +214,8 @@ fn tip_nearest(set: &str, tip: &[C64], pairs: &[TipZeroPair]) -> Vec<f64> {
 /// 1e-8 (measured ≤ 1e-9).
 #[test]
 fn converged_elements_poles_and_colocated_zeros_agree_with_exact() {
-    for (set, src, p) in ARMS {
+    for (set, p) in ARMS {
+        let src = &arm_source(set, &p);
         let b = beam(p);
         let poles = b.pole_frequencies(3).expect("poles");
         let col = b.colocated_zero_frequencies(3).expect("colocated");
@@ -273,7 +250,8 @@ fn converged_elements_poles_and_colocated_zeros_agree_with_exact() {
 /// 1e-3 and 5e-5 (measured 1e-8…7e-4 and 7e-11…2.5e-5), ritz(14) within 1e-7.
 #[test]
 fn elements_and_ritz_tip_zeros_agree_with_exact() {
-    for (set, src, p) in ARMS {
+    for (set, p) in ARMS {
+        let src = &arm_source(set, &p);
         let b = beam(p);
         let pairs = b.tip_zero_pairs(3).expect("tip zeros");
         let exact: Vec<f64> = pairs
@@ -335,7 +313,8 @@ fn elements_and_ritz_tip_zeros_agree_with_exact() {
 #[test]
 #[ignore = "known failure in linear/zeros.rs: elements(32) tip zeros ±53.31±21.25i for ±39.12, elements(40) gain -inf, elements(12) slope misses ±17.37"]
 fn converged_elements_tip_zeros_agree_with_exact() {
-    for (set, src, p) in ARMS {
+    for (set, p) in ARMS {
+        let src = &arm_source(set, &p);
         let b = beam(p);
         let pairs = b.tip_zero_pairs(3).expect("tip zeros");
         let e32 = tip_nearest(set, &elements(src, 32).tip, &pairs);
@@ -363,7 +342,7 @@ fn converged_elements_tip_zeros_agree_with_exact() {
 /// and imaginary pairs) beside the poles and colocated zeros, with no note.
 #[test]
 fn exact_report_has_tip_zeros_with_payload_inertia() {
-    let m = model(ARMS[0].1);
+    let m = model(&arm_source(ARMS[0].0, &ARMS[0].1));
     let r = flexdyn::exact_model::exact_report(&m, 4).expect("report");
     assert!(r.notes.is_empty(), "{:?}", r.notes);
     let tip = r
