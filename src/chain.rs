@@ -49,6 +49,7 @@ fn is_continuous(l: &flexdyn_dsl::model::Link) -> bool {
 }
 
 /// A continuous link's invariants (see the module docs), at the file's values.
+#[derive(Clone, Debug)]
 struct Flexible {
     m: f64,
     sx: f64,
@@ -145,294 +146,404 @@ fn perp(v: Vector2<f64>) -> Vector2<f64> {
 /// A linear form of q (a row of coefficients).
 type Form = DVector<f64>;
 
+/// A chain's bodies, ready to be evaluated at any (q, q̇).
+#[derive(Clone, Debug)]
+pub struct Chain {
+    /// Coordinate names, in the order of q.
+    pub coords: Vec<String>,
+    flex: Vec<Option<Flexible>>,
+    rotor_of: Vec<Option<usize>>,
+    first_of: Vec<usize>,
+    parts_of: Vec<Vec<f64>>,
+}
+
+/// The chain's equations at one (q, q̇): M(q) q̈ + h(q, q̇) + D q̇ + K q = B u.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// M, D, K, B and the outputs' Jacobians Cq = ∂y/∂q, Cv = ∂y/∂q̇ at q.
+    pub linear: NumericModel,
+    /// h(q, q̇): the Coriolis and centrifugal forces (Kane: Σ Jᵀ m a_bias over the masses,
+    /// and each continuous link's own quadratic velocity terms).
+    pub h: DVector<f64>,
+    /// The outputs' values y(q, q̇).
+    pub y: DVector<f64>,
+}
+
+impl Chain {
+    /// The bodies of `model`'s chain (the invariants of each continuous link are assembled
+    /// here, once). No gravity.
+    pub fn new(model: &Model) -> Result<Chain, Failure> {
+        if model.gravity_value() != 0.0 {
+            return Err(Failure::Usage(
+                "gravity on a chain with continuous links is not supported yet (lumped or rigid \
+                 links are: `--method lumped:N`)"
+                    .into(),
+            ));
+        }
+        // First pass: coordinates.
+        let mut coords: Vec<String> = Vec::new();
+        let mut flex: Vec<Option<Flexible>> = (0..model.links.len()).map(|_| None).collect();
+        let mut pending: Option<usize> = None;
+        let mut rotor_of = vec![None; model.actuators.len()];
+        let mut first_of = vec![0usize; model.links.len()];
+        let mut parts_of: Vec<Vec<f64>> = vec![Vec::new(); model.links.len()];
+        let params = model.param_values();
+        for item in &model.chain {
+            match *item {
+                ChainItem::Actuator(a) => {
+                    if model.actuators[a].has_rotor_coordinate() {
+                        rotor_of[a] = Some(coords.len());
+                        coords.push(format!("{}.rotor", model.actuators[a].name));
+                    }
+                    pending = Some(a);
+                }
+                ChainItem::Link(li) => {
+                    let link = &model.links[li];
+                    let a = pending.take().ok_or_else(|| {
+                        Failure::Numeric(format!("link `{}` has no actuator before it", link.name))
+                    })?;
+                    first_of[li] = coords.len();
+                    if is_continuous(link) {
+                        let f = flexible(model, a, li)?;
+                        coords.push(format!("{}.angle", link.name));
+                        coords.extend(f.names.iter().cloned());
+                        flex[li] = Some(f);
+                    } else {
+                        let l = flexdyn_dsl::lower::lower(
+                            model,
+                            &link.length.expr,
+                            &flexdyn_dsl::lower::Bindings::default(),
+                        )?;
+                        let lengths = flexdyn_dsl::derive::part_lengths(model, link, &l)?;
+                        let env = flexdyn_dsl::sym::Env {
+                            params: &params,
+                            q: &[],
+                            qd: &[],
+                            t: 0.0,
+                        };
+                        parts_of[li] = lengths.iter().map(|e| e.eval(&env)).collect();
+                        let from_ground = coords.is_empty();
+                        for k in 0..parts_of[li].len() {
+                            // Named as `flexdyn_dsl::derive` names them.
+                            coords.push(if k == 0 && from_ground {
+                                format!("{}.angle", model.actuators[a].name)
+                            } else if parts_of[li].len() == 1 {
+                                format!("{}.angle", link.name)
+                            } else {
+                                format!("{}.part{}", link.name, k + 1)
+                            });
+                        }
+                    }
+                }
+                ChainItem::Payload(_) => {}
+            }
+        }
+        Ok(Chain {
+            coords,
+            flex,
+            rotor_of,
+            first_of,
+            parts_of,
+        })
+    }
+
+    /// Number of coordinates n.
+    pub fn dof(&self) -> usize {
+        self.coords.len()
+    }
+
+    /// The equations at (q, q̇).
+    pub fn at(&self, model: &Model, q: &[f64], qd: &[f64]) -> Result<Snapshot, Failure> {
+        let Chain {
+            coords,
+            flex,
+            rotor_of,
+            first_of,
+            parts_of,
+        } = self;
+        let n = coords.len();
+        let unit = |i: usize| {
+            let mut f = DVector::zeros(n);
+            f[i] = 1.0;
+            f
+        };
+
+        let mut mm = DMatrix::<f64>::zeros(n, n);
+        let mut kk = DMatrix::<f64>::zeros(n, n);
+        let mut dd = DMatrix::<f64>::zeros(n, n);
+        let mut bb = DMatrix::<f64>::zeros(n, model.inputs.len());
+        let add_quadratic = |m: &mut DMatrix<f64>, c: f64, f: &Form| {
+            if c != 0.0 {
+                *m += f * f.transpose() * c;
+            }
+        };
+        // Tip of the body so far: its position P, the Jacobian JP (2 × n) of P, its slope's
+        // form JΘ, and P's bias acceleration a = J̇P q̇ (the acceleration at q̈ = 0).
+        let qdv = DVector::from_column_slice(qd);
+        let mut pos = Vector2::zeros();
+        let mut jp = DMatrix::<f64>::zeros(2, n);
+        let mut js: Form = DVector::zeros(n);
+        let mut bias = Vector2::zeros();
+        let mut h = DVector::<f64>::zeros(n);
+        let mut angle_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+        let mut torque_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+        let mut reducer_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
+        let mut tips: Vec<Option<(Vector2<f64>, DMatrix<f64>, Form)>> =
+            vec![None; model.links.len()];
+        let mut pending: Option<usize> = None;
+        // A point mass m with position Jacobian J and bias acceleration a: Jᵀ m J into M and
+        // Jᵀ m a into h (Kane's form of Lagrange's equations).
+        let point = |mm: &mut DMatrix<f64>,
+                     h: &mut DVector<f64>,
+                     m: f64,
+                     j: &DMatrix<f64>,
+                     a: &Vector2<f64>| {
+            if m != 0.0 {
+                *mm += j.transpose() * j * m;
+                *h += j.transpose() * (a * m);
+            }
+        };
+        for item in &model.chain {
+            match *item {
+                ChainItem::Actuator(a) => {
+                    if let Some(m) = &model.actuators[a].mass {
+                        point(&mut mm, &mut h, m.value, &jp, &bias);
+                    }
+                    pending = Some(a);
+                }
+                ChainItem::Payload(pl) => {
+                    let pl = &model.payloads[pl];
+                    point(&mut mm, &mut h, pl.mass.value, &jp, &bias);
+                    if let Some(i) = &pl.inertia {
+                        add_quadratic(&mut mm, i.value, &js);
+                    }
+                }
+                ChainItem::Link(li) => {
+                    let link = &model.links[li];
+                    let a = pending.take().unwrap_or_default();
+                    let act = &model.actuators[a];
+                    let root = first_of[li];
+                    // Joint angle φ = θ_root − Θ_prev; the rotor, its friction, its drive.
+                    let phi = unit(root) - &js;
+                    let gear = act.gear_ratio();
+                    let ir = act.inertia.value;
+                    let cr = act.viscous.as_ref().map_or(0.0, |c| c.value);
+                    match (rotor_of[a], &act.stiffness) {
+                        (Some(r), Some(ke)) => {
+                            add_quadratic(&mut mm, ir, &(&js + unit(r)));
+                            add_quadratic(&mut dd, cr, &unit(r));
+                            let stretch = unit(r) / gear - &phi;
+                            add_quadratic(&mut kk, ke.value, &stretch);
+                            reducer_form[a] = Some(&stretch * ke.value);
+                            torque_form[a] = Some(unit(r));
+                            angle_form[a] = Some(unit(r) / gear);
+                        }
+                        _ => {
+                            add_quadratic(&mut mm, ir, &(&js + &phi * gear));
+                            add_quadratic(&mut dd, cr, &(&phi * gear));
+                            torque_form[a] = Some(&phi * gear);
+                            angle_form[a] = Some(phi);
+                        }
+                    }
+                    if let Some(f) = &flex[li] {
+                        let e = f.s.len();
+                        let th = q[root];
+                        let eta = DVector::from_fn(e, |i, _| q[root + 1 + i]);
+                        let r = rot(th);
+                        // G = [JP; e_θ; E] (3 + e rows).
+                        let mut g = DMatrix::<f64>::zeros(3 + e, n);
+                        g.view_mut((0, 0), (2, n)).copy_from(&jp);
+                        g[(2, root)] = 1.0;
+                        for i in 0..e {
+                            g[(3 + i, root + 1 + i)] = 1.0;
+                        }
+                        let mut big = DMatrix::<f64>::zeros(3 + e, 3 + e);
+                        big[(0, 0)] = f.m;
+                        big[(1, 1)] = f.m;
+                        let rtheta = r * perp(Vector2::new(f.sx, f.s.dot(&eta)));
+                        for i in 0..2 {
+                            big[(i, 2)] = rtheta[i];
+                            big[(2, i)] = rtheta[i];
+                        }
+                        for k in 0..e {
+                            let c = r * Vector2::new(0.0, f.s[k]);
+                            for i in 0..2 {
+                                big[(i, 3 + k)] = c[i];
+                                big[(3 + k, i)] = c[i];
+                            }
+                            big[(2, 3 + k)] = f.sxk[k];
+                            big[(3 + k, 2)] = f.sxk[k];
+                        }
+                        big[(2, 2)] = f.ixx + (eta.transpose() * &f.mee * &eta)[0];
+                        big.view_mut((3, 3), (e, e)).copy_from(&f.mee);
+                        // h: Gᵀ(𝕄 Ġq̇ + the body's quadratic velocity terms), Ġq̇ = (a, 0, 0);
+                        // with a = (S_x, Sᵀη): −θ̇² R a + 2θ̇ R S (0, Sᵀη̇) on r, 2θ̇ ηᵀM_ee η̇ on
+                        // θ, −θ̇² M_ee η on η (module docs).
+                        let w = qd[root];
+                        let etad = DVector::from_fn(e, |i, _| qd[root + 1 + i]);
+                        let a_vec = Vector2::new(f.sx, f.s.dot(&eta));
+                        let mut qvv = DVector::<f64>::zeros(3 + e);
+                        let on_r = -(r * a_vec) * (w * w)
+                            + r * perp(Vector2::new(0.0, f.s.dot(&etad))) * (2.0 * w);
+                        qvv[0] = on_r[0];
+                        qvv[1] = on_r[1];
+                        qvv[2] = 2.0 * w * (eta.transpose() * &f.mee * &etad)[0];
+                        let cent = &f.mee * &eta * (-w * w);
+                        for i in 0..e {
+                            qvv[3 + i] = cent[i];
+                        }
+                        let mut gdq = DVector::<f64>::zeros(3 + e);
+                        gdq[0] = bias[0];
+                        gdq[1] = bias[1];
+                        h += g.transpose() * (&big * gdq + qvv);
+                        mm += g.transpose() * big * &g;
+                        for i in 0..e {
+                            for j in 0..e {
+                                kk[(root + 1 + i, root + 1 + j)] += f.kee[(i, j)];
+                                dd[(root + 1 + i, root + 1 + j)] += f.dee[(i, j)];
+                            }
+                        }
+                        // The tip.
+                        let local = Vector2::new(f.l, f.tip_w.dot(&eta));
+                        pos += r * local;
+                        // The tip's bias: −θ̇² R [l; w(l)] + 2θ̇ R S [0; ẇ(l)].
+                        bias += -(r * local) * (w * w)
+                            + r * perp(Vector2::new(0.0, f.tip_w.dot(&etad))) * (2.0 * w);
+                        let dtheta = r * perp(local);
+                        for i in 0..2 {
+                            for j in 0..n {
+                                jp[(i, j)] += dtheta[i] * g[(2, j)];
+                            }
+                            for k in 0..e {
+                                jp[(i, root + 1 + k)] += (r * Vector2::new(0.0, f.tip_w[k]))[i];
+                            }
+                        }
+                        js = unit(root);
+                        for k in 0..e {
+                            js[root + 1 + k] += f.tip_s[k];
+                        }
+                    } else {
+                        let lengths = &parts_of[li];
+                        let mass = link.total_mass();
+                        let l = link.length.value;
+                        let rotary = matches!(
+                            link.method,
+                            Discretization::Lumped {
+                                rotary_inertia: true,
+                                ..
+                            }
+                        );
+                        for (k, lk) in lengths.iter().enumerate() {
+                            let c = root + k;
+                            let mk = mass * lk / l;
+                            let along = Vector2::new(q[c].cos(), q[c].sin());
+                            let e_perp = perp(along);
+                            let mut jc = jp.clone();
+                            for i in 0..2 {
+                                jc[(i, c)] += 0.5 * lk * e_perp[i];
+                            }
+                            // The centre's bias: the root's, minus q̇_c² (l_k/2) e(q_c).
+                            let centre_bias = bias - along * (0.5 * lk * qd[c] * qd[c]);
+                            point(&mut mm, &mut h, mk, &jc, &centre_bias);
+                            let own = match (&link.method, &link.inertia) {
+                                (Discretization::Rigid, Some(i)) => i.value,
+                                (Discretization::Rigid, None) => mk * lk * lk / 12.0,
+                                _ if rotary => mk * lk * lk / 12.0,
+                                _ => 0.0,
+                            };
+                            mm[(c, c)] += own;
+                            pos += along * *lk;
+                            bias -= along * (lk * qd[c] * qd[c]);
+                            for i in 0..2 {
+                                jp[(i, c)] += lk * e_perp[i];
+                            }
+                        }
+                        if let Discretization::Lumped {
+                            joints, stiffness, ..
+                        } = &link.method
+                        {
+                            let ei = link.ei.as_ref().map_or(0.0, |e| e.value);
+                            let cj = link.joint_damping.as_ref().map_or(0.0, |c| c.value);
+                            for j in 0..*joints {
+                                let rel = unit(root + j + 1) - unit(root + j);
+                                let kj = match stiffness {
+                                    StiffnessRule::Seed => ei * *joints as f64 / l,
+                                    StiffnessRule::Local => {
+                                        ei / (0.5 * (lengths[j] + lengths[j + 1]))
+                                    }
+                                };
+                                add_quadratic(&mut kk, kj, &rel);
+                                add_quadratic(&mut dd, cj, &rel);
+                            }
+                        }
+                        js = unit(root + lengths.len() - 1);
+                    }
+                    tips[li] = Some((pos, jp.clone(), js.clone()));
+                }
+            }
+        }
+        for (col, inp) in model.inputs.iter().enumerate() {
+            if let Some(f) = &torque_form[inp.actuator] {
+                bb.set_column(col, f);
+            }
+        }
+        let no = model.outputs.len();
+        let mut y = DVector::zeros(no);
+        let mut cq = DMatrix::zeros(no, n);
+        let mut cv = DMatrix::zeros(no, n);
+        for (r, o) in model.outputs.iter().enumerate() {
+            let row: Form = match &o.signal {
+                Signal::ActuatorAngle(a) => angle_form[*a].clone(),
+                Signal::OutputTorque(a) => reducer_form[*a].clone(),
+                Signal::TipPosition(l) => tips[*l]
+                    .as_ref()
+                    .map(|(_, j, _)| DVector::from_fn(n, |i, _| j[(1, i)])),
+                Signal::TipSlope(l) => tips[*l].as_ref().map(|(_, _, s)| s.clone()),
+                Signal::JointDeflection(l, i) => {
+                    let parts = parts_of[*l].len();
+                    (i + 1 < parts).then(|| unit(first_of[*l] + i + 1) - unit(first_of[*l] + i))
+                }
+            }
+            .ok_or_else(|| {
+                Failure::Usage(format!("output `{}` is not defined for this chain", o.name))
+            })?;
+            // The value: linear forms of q, except a tip's position (its absolute y).
+            let value = match &o.signal {
+                Signal::TipPosition(l) if !o.rate => tips[*l].as_ref().map_or(0.0, |t| t.0[1]),
+                _ => row.dot(&if o.rate {
+                    qdv.clone()
+                } else {
+                    DVector::from_column_slice(q)
+                }),
+            };
+            y[r] = value;
+            if o.rate {
+                cv.set_row(r, &row.transpose());
+            } else {
+                cq.set_row(r, &row.transpose());
+            }
+        }
+        let linear = NumericModel {
+            coords: coords.clone(),
+            inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
+            outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+            m: mm,
+            d: dd,
+            k: kk,
+            b: bb,
+            cq,
+            cv,
+        };
+        Ok(Snapshot { linear, h, y })
+    }
+}
+
 /// The linear model of a chain with continuous links about the pose `q` (absolute
 /// coordinates, the order of the module docs; `None`: rest). No gravity.
 pub fn linear_model(model: &Model, q: Option<&[f64]>) -> Result<NumericModel, Failure> {
-    if model.gravity_value() != 0.0 {
-        return Err(Failure::Usage(
-            "gravity on a chain with continuous links is not supported yet (lumped or rigid \
-             links are: `--method lumped:N`)"
-                .into(),
-        ));
-    }
-    // First pass: coordinates.
-    let mut coords: Vec<String> = Vec::new();
-    let mut flex: Vec<Option<Flexible>> = (0..model.links.len()).map(|_| None).collect();
-    let mut pending: Option<usize> = None;
-    let mut rotor_of = vec![None; model.actuators.len()];
-    let mut first_of = vec![0usize; model.links.len()];
-    let mut parts_of: Vec<Vec<f64>> = vec![Vec::new(); model.links.len()];
-    let params = model.param_values();
-    for item in &model.chain {
-        match *item {
-            ChainItem::Actuator(a) => {
-                if model.actuators[a].has_rotor_coordinate() {
-                    rotor_of[a] = Some(coords.len());
-                    coords.push(format!("{}.rotor", model.actuators[a].name));
-                }
-                pending = Some(a);
-            }
-            ChainItem::Link(li) => {
-                let link = &model.links[li];
-                let a = pending.take().ok_or_else(|| {
-                    Failure::Numeric(format!("link `{}` has no actuator before it", link.name))
-                })?;
-                first_of[li] = coords.len();
-                if is_continuous(link) {
-                    let f = flexible(model, a, li)?;
-                    coords.push(format!("{}.angle", link.name));
-                    coords.extend(f.names.iter().cloned());
-                    flex[li] = Some(f);
-                } else {
-                    let l = flexdyn_dsl::lower::lower(
-                        model,
-                        &link.length.expr,
-                        &flexdyn_dsl::lower::Bindings::default(),
-                    )?;
-                    let lengths = flexdyn_dsl::derive::part_lengths(model, link, &l)?;
-                    let env = flexdyn_dsl::sym::Env {
-                        params: &params,
-                        q: &[],
-                        qd: &[],
-                        t: 0.0,
-                    };
-                    parts_of[li] = lengths.iter().map(|e| e.eval(&env)).collect();
-                    let from_ground = coords.is_empty();
-                    for k in 0..parts_of[li].len() {
-                        // Named as `flexdyn_dsl::derive` names them.
-                        coords.push(if k == 0 && from_ground {
-                            format!("{}.angle", model.actuators[a].name)
-                        } else if parts_of[li].len() == 1 {
-                            format!("{}.angle", link.name)
-                        } else {
-                            format!("{}.part{}", link.name, k + 1)
-                        });
-                    }
-                }
-            }
-            ChainItem::Payload(_) => {}
-        }
-    }
-    let n = coords.len();
-    let rest = vec![0.0; n];
-    let q = q.unwrap_or(&rest);
-    let unit = |i: usize| {
-        let mut f = DVector::zeros(n);
-        f[i] = 1.0;
-        f
-    };
-
-    let mut mm = DMatrix::<f64>::zeros(n, n);
-    let mut kk = DMatrix::<f64>::zeros(n, n);
-    let mut dd = DMatrix::<f64>::zeros(n, n);
-    let mut bb = DMatrix::<f64>::zeros(n, model.inputs.len());
-    let add_quadratic = |m: &mut DMatrix<f64>, c: f64, f: &Form| {
-        if c != 0.0 {
-            *m += f * f.transpose() * c;
-        }
-    };
-    // Tip of the body so far: the Jacobian JP (2 × n) of its position, its slope's form JΘ.
-    let mut jp = DMatrix::<f64>::zeros(2, n);
-    let mut js: Form = DVector::zeros(n);
-    let mut angle_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
-    let mut torque_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
-    let mut reducer_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
-    let mut tips: Vec<Option<(DMatrix<f64>, Form)>> = vec![None; model.links.len()];
-    let mut pending: Option<usize> = None;
-    let point = |mm: &mut DMatrix<f64>, m: f64, j: &DMatrix<f64>| {
-        if m != 0.0 {
-            *mm += j.transpose() * j * m;
-        }
-    };
-    for item in &model.chain {
-        match *item {
-            ChainItem::Actuator(a) => {
-                if let Some(m) = &model.actuators[a].mass {
-                    point(&mut mm, m.value, &jp);
-                }
-                pending = Some(a);
-            }
-            ChainItem::Payload(pl) => {
-                let pl = &model.payloads[pl];
-                point(&mut mm, pl.mass.value, &jp);
-                if let Some(i) = &pl.inertia {
-                    add_quadratic(&mut mm, i.value, &js);
-                }
-            }
-            ChainItem::Link(li) => {
-                let link = &model.links[li];
-                let a = pending.take().unwrap_or_default();
-                let act = &model.actuators[a];
-                let root = first_of[li];
-                // Joint angle φ = θ_root − Θ_prev; the rotor, its friction, its drive.
-                let phi = unit(root) - &js;
-                let gear = act.gear_ratio();
-                let ir = act.inertia.value;
-                let cr = act.viscous.as_ref().map_or(0.0, |c| c.value);
-                match (rotor_of[a], &act.stiffness) {
-                    (Some(r), Some(ke)) => {
-                        add_quadratic(&mut mm, ir, &(&js + unit(r)));
-                        add_quadratic(&mut dd, cr, &unit(r));
-                        let stretch = unit(r) / gear - &phi;
-                        add_quadratic(&mut kk, ke.value, &stretch);
-                        reducer_form[a] = Some(&stretch * ke.value);
-                        torque_form[a] = Some(unit(r));
-                        angle_form[a] = Some(unit(r) / gear);
-                    }
-                    _ => {
-                        add_quadratic(&mut mm, ir, &(&js + &phi * gear));
-                        add_quadratic(&mut dd, cr, &(&phi * gear));
-                        torque_form[a] = Some(&phi * gear);
-                        angle_form[a] = Some(phi);
-                    }
-                }
-                if let Some(f) = &flex[li] {
-                    let e = f.s.len();
-                    let th = q[root];
-                    let eta = DVector::from_fn(e, |i, _| q[root + 1 + i]);
-                    let r = rot(th);
-                    // G = [JP; e_θ; E] (3 + e rows).
-                    let mut g = DMatrix::<f64>::zeros(3 + e, n);
-                    g.view_mut((0, 0), (2, n)).copy_from(&jp);
-                    g[(2, root)] = 1.0;
-                    for i in 0..e {
-                        g[(3 + i, root + 1 + i)] = 1.0;
-                    }
-                    let mut big = DMatrix::<f64>::zeros(3 + e, 3 + e);
-                    big[(0, 0)] = f.m;
-                    big[(1, 1)] = f.m;
-                    let rtheta = r * perp(Vector2::new(f.sx, f.s.dot(&eta)));
-                    for i in 0..2 {
-                        big[(i, 2)] = rtheta[i];
-                        big[(2, i)] = rtheta[i];
-                    }
-                    for k in 0..e {
-                        let c = r * Vector2::new(0.0, f.s[k]);
-                        for i in 0..2 {
-                            big[(i, 3 + k)] = c[i];
-                            big[(3 + k, i)] = c[i];
-                        }
-                        big[(2, 3 + k)] = f.sxk[k];
-                        big[(3 + k, 2)] = f.sxk[k];
-                    }
-                    big[(2, 2)] = f.ixx + (eta.transpose() * &f.mee * &eta)[0];
-                    big.view_mut((3, 3), (e, e)).copy_from(&f.mee);
-                    mm += g.transpose() * big * &g;
-                    for i in 0..e {
-                        for j in 0..e {
-                            kk[(root + 1 + i, root + 1 + j)] += f.kee[(i, j)];
-                            dd[(root + 1 + i, root + 1 + j)] += f.dee[(i, j)];
-                        }
-                    }
-                    // The tip.
-                    let local = Vector2::new(f.l, f.tip_w.dot(&eta));
-                    let dtheta = r * perp(local);
-                    for i in 0..2 {
-                        for j in 0..n {
-                            jp[(i, j)] += dtheta[i] * g[(2, j)];
-                        }
-                        for k in 0..e {
-                            jp[(i, root + 1 + k)] += (r * Vector2::new(0.0, f.tip_w[k]))[i];
-                        }
-                    }
-                    js = unit(root);
-                    for k in 0..e {
-                        js[root + 1 + k] += f.tip_s[k];
-                    }
-                } else {
-                    let lengths = &parts_of[li];
-                    let mass = link.total_mass();
-                    let l = link.length.value;
-                    let rotary = matches!(
-                        link.method,
-                        Discretization::Lumped {
-                            rotary_inertia: true,
-                            ..
-                        }
-                    );
-                    for (k, lk) in lengths.iter().enumerate() {
-                        let c = root + k;
-                        let mk = mass * lk / l;
-                        let e_perp = perp(Vector2::new(q[c].cos(), q[c].sin()));
-                        let mut jc = jp.clone();
-                        for i in 0..2 {
-                            jc[(i, c)] += 0.5 * lk * e_perp[i];
-                        }
-                        point(&mut mm, mk, &jc);
-                        let own = match (&link.method, &link.inertia) {
-                            (Discretization::Rigid, Some(i)) => i.value,
-                            (Discretization::Rigid, None) => mk * lk * lk / 12.0,
-                            _ if rotary => mk * lk * lk / 12.0,
-                            _ => 0.0,
-                        };
-                        mm[(c, c)] += own;
-                        for i in 0..2 {
-                            jp[(i, c)] += lk * e_perp[i];
-                        }
-                    }
-                    if let Discretization::Lumped {
-                        joints, stiffness, ..
-                    } = &link.method
-                    {
-                        let ei = link.ei.as_ref().map_or(0.0, |e| e.value);
-                        let cj = link.joint_damping.as_ref().map_or(0.0, |c| c.value);
-                        for j in 0..*joints {
-                            let rel = unit(root + j + 1) - unit(root + j);
-                            let kj = match stiffness {
-                                StiffnessRule::Seed => ei * *joints as f64 / l,
-                                StiffnessRule::Local => ei / (0.5 * (lengths[j] + lengths[j + 1])),
-                            };
-                            add_quadratic(&mut kk, kj, &rel);
-                            add_quadratic(&mut dd, cj, &rel);
-                        }
-                    }
-                    js = unit(root + lengths.len() - 1);
-                }
-                tips[li] = Some((jp.clone(), js.clone()));
-            }
-        }
-    }
-    for (col, inp) in model.inputs.iter().enumerate() {
-        if let Some(f) = &torque_form[inp.actuator] {
-            bb.set_column(col, f);
-        }
-    }
-    let no = model.outputs.len();
-    let mut cq = DMatrix::zeros(no, n);
-    let mut cv = DMatrix::zeros(no, n);
-    for (r, o) in model.outputs.iter().enumerate() {
-        let row: Form = match &o.signal {
-            Signal::ActuatorAngle(a) => angle_form[*a].clone(),
-            Signal::OutputTorque(a) => reducer_form[*a].clone(),
-            Signal::TipPosition(l) => tips[*l]
-                .as_ref()
-                .map(|(j, _)| DVector::from_fn(n, |i, _| j[(1, i)])),
-            Signal::TipSlope(l) => tips[*l].as_ref().map(|(_, s)| s.clone()),
-            Signal::JointDeflection(l, i) => {
-                let parts = parts_of[*l].len();
-                (i + 1 < parts).then(|| unit(first_of[*l] + i + 1) - unit(first_of[*l] + i))
-            }
-        }
-        .ok_or_else(|| {
-            Failure::Usage(format!("output `{}` is not defined for this chain", o.name))
-        })?;
-        if o.rate {
-            cv.set_row(r, &row.transpose());
-        } else {
-            cq.set_row(r, &row.transpose());
-        }
-    }
-    Ok(NumericModel {
-        coords,
-        inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
-        outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
-        m: mm,
-        d: dd,
-        k: kk,
-        b: bb,
-        cq,
-        cv,
-    })
+    let chain = Chain::new(model)?;
+    let rest = vec![0.0; chain.dof()];
+    Ok(chain.at(model, q.unwrap_or(&rest), &rest)?.linear)
 }
 
 /// The coordinates of a pose with every spring relaxed (no gravity): each link's root
@@ -479,4 +590,76 @@ pub fn relaxed(model: &Model, joint: &dyn Fn(usize) -> f64) -> Vec<f64> {
         }
     }
     q
+}
+
+/// A chain with continuous links as the nonlinear integrator's mechanics: M(q) and
+/// f = B u − h(q, q̇) − D q̇ − K q from [`Chain::at`] (K, D and B are constant).
+#[derive(Debug)]
+pub struct ChainMechanics<'a> {
+    chain: Chain,
+    model: &'a Model,
+    k: DMatrix<f64>,
+    d: DMatrix<f64>,
+    b: DMatrix<f64>,
+}
+
+impl<'a> ChainMechanics<'a> {
+    /// The mechanics of `model`'s chain.
+    pub fn new(model: &'a Model) -> Result<Self, Failure> {
+        let chain = Chain::new(model)?;
+        let rest = vec![0.0; chain.dof()];
+        let lin = chain.at(model, &rest, &rest)?.linear;
+        Ok(ChainMechanics {
+            chain,
+            model,
+            k: lin.k,
+            d: lin.d,
+            b: lin.b,
+        })
+    }
+
+    fn snapshot(&self, q: &[f64], qd: &[f64]) -> Option<Snapshot> {
+        // Slices of the wrong length read as NaN (the trait's contract), never a panic.
+        let n = self.chain.dof();
+        if q.len() != n || qd.len() != n {
+            return None;
+        }
+        self.chain.at(self.model, q, qd).ok()
+    }
+}
+
+impl flexdyn_runtime::sim::nonlinear::Mechanics for ChainMechanics<'_> {
+    fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+    fn outputs(&self) -> usize {
+        self.model.outputs.len()
+    }
+    fn mass(&self, q: &[f64], m: &mut DMatrix<f64>) {
+        let zero = vec![0.0; self.chain.dof()];
+        match self.snapshot(q, &zero) {
+            Some(s) => m.copy_from(&s.linear.m),
+            None => m.fill(f64::NAN),
+        }
+    }
+    fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
+        let Some(s) = self.snapshot(q, qd) else {
+            f.fill(f64::NAN);
+            return;
+        };
+        let n = self.chain.dof();
+        let (qv, qdv) = (DVector::from_column_slice(q), DVector::from_column_slice(qd));
+        let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
+        let r = &self.b * uv - s.h - &self.d * qdv - &self.k * qv;
+        f[..n].copy_from_slice(r.as_slice());
+    }
+    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
+        match self.snapshot(q, qd) {
+            Some(s) => y.copy_from_slice(s.y.as_slice()),
+            None => y.fill(f64::NAN),
+        }
+    }
+    fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        Some((&self.k, &self.d))
+    }
 }

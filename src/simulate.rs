@@ -275,29 +275,7 @@ pub fn run(
         })?,
     };
     let mut notes = Vec::new();
-    let mode = match settings.mode {
-        // The large-motion equations of a chain with continuous links are not derived yet
-        // (`crate::chain` linearises about a pose): refused when asked for, and by default
-        // the linear run, said in a note.
-        Some(Mode::Nonlinear) if crate::chain::applies(model) => {
-            return Err(Failure::Usage(
-                "--nonlinear: the large-motion equations of a chain with continuous links \
-                 (ritz, elements) are not available yet; `--linear` runs its linearisation \
-                 about rest, or discretise the links with `--method lumped:N`"
-                    .into(),
-            ));
-        }
-        None if crate::chain::applies(model) => {
-            notes.push(
-                "a chain with continuous links runs its linearisation about rest (its \
-                 large-motion equations are not available yet; `--method lumped:N` has them)"
-                    .into(),
-            );
-            Mode::Linear
-        }
-        Some(m) => m,
-        None => default_mode(model),
-    };
+    let mode = settings.mode.unwrap_or_else(|| default_mode(model));
     let inputs = ExperimentInputs::new(model, exp)?;
     let grid = Grid {
         dt: exp.sample.value,
@@ -393,6 +371,18 @@ pub fn run(
                 )
                 .map_err(named(model))?
             }
+        }
+        Mode::Nonlinear if crate::chain::applies(model) => {
+            // Several links with continuous ones: the floating-frame chain's full equations.
+            let mech = crate::chain::ChainMechanics::new(model)?;
+            let dry = continuous_dry(model)?;
+            let nm = pipeline::linear_model(model)?;
+            let (q0, qd0) = initial_state(model, exp, &nm.m, &nm.k)?;
+            let options = nonlinear_options(settings.tolerances);
+            sim::nonlinear::run(
+                &mech, &dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
+            )
+            .map_err(named(model))?
         }
         Mode::Nonlinear if has_continuous_link(model) => {
             // A continuous link is linear about rest: between the friction switches the

@@ -216,3 +216,117 @@ fn every_method_on_the_forearm_converges_to_the_same_frequencies() {
         );
     }
 }
+
+/// h(q, q̇) of the floating-frame chain: for a lumped chain it is the symbolic derivation's
+/// Σ C_ij sin(q_i − q_j) q̇_j² (rigid parts: Kane's bias accelerations), and with a
+/// continuous forearm it is Lagrange's h_i = Σ_jk (∂M_ij/∂q_k − ½ ∂M_jk/∂q_i) q̇_j q̇_k with
+/// ∂M/∂q by central differences of M(q) (step 1e-5: truncation ~1e-10, tolerance 1e-7 of
+/// |M|·|q̇|²), at random states with deflections.
+#[test]
+fn velocity_terms_are_lagranges() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    // Lumped: against the symbolic derivation.
+    let lumped = load(include_str!("../examples/two_link.flex"));
+    let d = flexdyn::dsl::derive::derive(&lumped).expect("derive");
+    let hs = d.velocity_terms();
+    let c = chain::Chain::new(&lumped).expect("chain");
+    let params = lumped.param_values();
+    for _ in 0..5 {
+        let q: Vec<f64> = (0..c.dof()).map(|_| 3.0 * rnd()).collect();
+        let qd: Vec<f64> = (0..c.dof()).map(|_| 5.0 * rnd()).collect();
+        let snap = c.at(&lumped, &q, &qd).expect("at");
+        let env = flexdyn::dsl::sym::Env { params: &params, q: &q, qd: &qd, t: 0.0 };
+        let scale = snap.linear.m.amax() * qd.iter().map(|v| v * v).sum::<f64>();
+        for i in 0..c.dof() {
+            let want = hs[i].eval(&env);
+            assert!((snap.h[i] - want).abs() <= 1e-12 * scale, "h[{i}] = {} vs {want}", snap.h[i]);
+        }
+    }
+    // Continuous forearm: against the Christoffel form from M(q).
+    let m = two_link("elements(3)");
+    let c = chain::Chain::new(&m).expect("chain");
+    let n = c.dof();
+    for _ in 0..3 {
+        let q: Vec<f64> = (0..n).map(|i| if c.coords[i].contains(".w") || c.coords[i].contains(".s") { 0.05 * rnd() } else { 3.0 * rnd() }).collect();
+        let qd: Vec<f64> = (0..n).map(|_| 4.0 * rnd()).collect();
+        let snap = c.at(&m, &q, &qd).expect("at");
+        let step = 1e-5;
+        let dm: Vec<DMatrix<f64>> = (0..n)
+            .map(|k| {
+                let (mut a, mut b) = (q.clone(), q.clone());
+                a[k] += step;
+                b[k] -= step;
+                let ma = c.at(&m, &a, &qd).expect("at").linear.m;
+                let mb = c.at(&m, &b, &qd).expect("at").linear.m;
+                (ma - mb) / (2.0 * step)
+            })
+            .collect();
+        let scale = snap.linear.m.amax() * qd.iter().map(|v| v * v).sum::<f64>();
+        for i in 0..n {
+            let mut want = 0.0;
+            for j in 0..n {
+                for k in 0..n {
+                    want += (dm[k][(i, j)] - 0.5 * dm[i][(j, k)]) * qd[j] * qd[k];
+                }
+            }
+            assert!((snap.h[i] - want).abs() <= 1e-7 * scale, "h[{i}] = {} vs {want} ({})", snap.h[i], c.coords[i]);
+        }
+    }
+}
+
+/// The two-link arm with a continuous forearm, undamped and unforced, set spinning (shoulder
+/// at 3 rad/s, elbow at −8 rad/s relative): its energy ½q̇ᵀM(q)q̇ + ½qᵀKq is conserved by the
+/// nonlinear run to 1e-6 relative over 1 s (integrator rtol 1e-8), while the elbow turns by
+/// several radians.
+#[test]
+fn the_undamped_chain_conserves_energy_in_a_large_motion() {
+    let src = include_str!("../examples/two_link.flex");
+    let i = src.find("link fore {").expect("fore");
+    let j = i + src[i..].find('}').expect("end");
+    let src = format!(
+        "{}link fore {{\n    length = l2\n    density = rho\n    EI = EI2\n    discretize = elements(4)\n}}{}",
+        &src[..i],
+        &src[j + 1..]
+    )
+    .replace("viscous = 1.0 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+    .replace("viscous = 0.2 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+    .replace("    joint_damping = 0.01 [N*m*s/rad]\n", "")
+    .replace(
+        "    tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0\n    tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+        "    duration = 1 [s]\n    tau1 = 0\n    tau2 = 0\n    initial shoulder.angle.rate = 3 [rad/s]\n    initial elbow.angle.rate = -8 [rad/s]",
+    )
+    .replace("    duration = 1.5 [s]\n", "");
+    let m = load(&src);
+    let c = chain::Chain::new(&m).expect("chain");
+    let mut energies = Vec::new();
+    let mut elbow: Vec<f64> = Vec::new();
+    let mut observe = |_t: f64, q: &[f64], qd: &[f64]| {
+        let s = c.at(&m, q, &vec![0.0; q.len()]).expect("at");
+        let (qv, qdv) = (
+            nalgebra::DVector::from_column_slice(q),
+            nalgebra::DVector::from_column_slice(qd),
+        );
+        let e = 0.5 * (qdv.transpose() * &s.linear.m * &qdv)[0]
+            + 0.5 * (qv.transpose() * &s.linear.k * &qv)[0];
+        energies.push(e);
+    };
+    let settings = flexdyn::simulate::Settings {
+        mode: Some(flexdyn::simulate::Mode::Nonlinear),
+        ..Default::default()
+    };
+    let run = flexdyn::simulate::run(&m, &settings, &mut |_| {}, Some(&mut observe))
+        .unwrap_or_else(|e| panic!("{e}"));
+    elbow.extend(run.record.y[1].iter());
+    let e0 = energies[0];
+    assert!(e0 > 0.1, "the arm moves: E = {e0}");
+    let drift = energies.iter().fold(0.0f64, |a, e| a.max((e - e0).abs())) / e0;
+    assert!(drift < 1e-6, "energy drifts by {drift:.2e} of {e0}");
+    let turned = elbow.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(turned > 2.0, "the elbow turns by {turned} rad");
+}
