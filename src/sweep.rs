@@ -925,7 +925,8 @@ pub fn track(sets: &[Vec<C64>]) -> Vec<Branch> {
     let mut branches: Vec<Branch> = Vec::new();
     for (k, set) in sets.iter().enumerate() {
         // Scale below which distances are not told apart: a small fraction of the set's size.
-        let size = set.iter().map(|z| z.norm()).fold(0.0f64, f64::max);
+        let norms: Vec<f64> = set.iter().map(|z| z.norm()).collect();
+        let size = norms.iter().copied().fold(0.0f64, f64::max);
         let floor = 1e-9 * size.max(1e-300);
         let preds: Vec<Option<C64>> = branches
             .iter()
@@ -947,10 +948,13 @@ pub fn track(sets: &[Vec<C64>]) -> Vec<Branch> {
         let mut cost = vec![vec![UNMATCHED; size_n]; size_n];
         for (i, pred) in preds.iter().enumerate() {
             let Some(pred) = pred else { continue };
-            for (j, z) in set.iter().enumerate() {
-                let s = pred.norm().max(z.norm()).max(floor);
-                let r = (pred - z).norm() / s;
-                cost[i][j] = r * r;
+            let pn = pred.norm();
+            for (j, (z, zn)) in set.iter().zip(&norms).enumerate() {
+                // |pred − z|²/s², by parts scaled by s (|pred − z| ≤ 2s: no overflow).
+                let s = pn.max(*zn).max(floor);
+                let d = pred - z;
+                let (x, y) = (d.re / s, d.im / s);
+                cost[i][j] = x * x + y * y;
             }
         }
         let assign = greedy(&cost).unwrap_or_else(|| hungarian(&cost));

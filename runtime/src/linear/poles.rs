@@ -43,12 +43,16 @@ pub struct Mode {
 
 /// Canonical order: ascending `|λ|`, then ascending `Im λ`, then ascending `Re λ`.
 pub fn sort_canonical(v: &mut [C64]) {
-    v.sort_by(|a, b| {
-        a.norm()
-            .total_cmp(&b.norm())
+    // |λ| once per entry, not twice per comparison (a `hypot` each).
+    let mut keyed: Vec<(f64, C64)> = v.iter().map(|z| (z.norm(), *z)).collect();
+    keyed.sort_by(|(na, a), (nb, b)| {
+        na.total_cmp(nb)
             .then(a.im.total_cmp(&b.im))
             .then(a.re.total_cmp(&b.re))
     });
+    for (dst, (_, z)) in v.iter_mut().zip(keyed) {
+        *dst = z;
+    }
 }
 
 /// Modes from a pole list: one per conjugate pair (its `Im > 0` member) and one per real pole,

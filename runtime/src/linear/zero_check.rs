@@ -42,13 +42,44 @@ pub(crate) struct Quadratic {
     n2: f64,
     n1: f64,
     n0: f64,
+    /// `A₁ = 0` (an even problem: zeros in `±` pairs).
+    a1_zero: bool,
 }
 
-/// Real matrix times complex vector (two real products, no complex copy of the matrix).
+/// `A₂x`, `A₁x`, `A₀x` of a [`Quadratic`] and a vector `x`.
+struct Applied {
+    a2x: DVector<C64>,
+    a1x: DVector<C64>,
+    a0x: DVector<C64>,
+}
+
+/// Real matrix times complex vector, column by column into one complex result (no copies
+/// of `x`'s parts, one allocation: these products run several times for every zero).
 fn rmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
-    let re = a * x.map(|z| z.re);
-    let im = a * x.map(|z| z.im);
-    DVector::from_fn(a.nrows(), |i, _| C64::new(re[i], im[i]))
+    let mut out = DVector::<C64>::zeros(a.nrows());
+    for (j, col) in a.column_iter().enumerate() {
+        let xj = x[j];
+        if xj.re == 0.0 && xj.im == 0.0 {
+            continue;
+        }
+        for (o, &aij) in out.iter_mut().zip(col.iter()) {
+            o.re += aij * xj.re;
+            o.im += aij * xj.im;
+        }
+    }
+    out
+}
+
+/// `Aᵀx` for real `A`, complex `x`.
+fn tmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
+    DVector::from_fn(a.ncols(), |j, _| {
+        let mut acc = C64::new(0.0, 0.0);
+        for (aij, xi) in a.column(j).iter().zip(x.iter()) {
+            acc.re += aij * xi.re;
+            acc.im += aij * xi.im;
+        }
+        acc
+    })
 }
 
 /// ‖v‖₂ without overflow or underflow of the squares (scaled by the largest entry): a zero
@@ -61,8 +92,21 @@ fn safe_norm<T: Copy>(v: impl Iterator<Item = T> + Clone, abs: impl Fn(T) -> f64
     big * v.map(|x| (abs(x) / big).powi(2)).sum::<f64>().sqrt()
 }
 
+/// ‖v‖₂ of a complex vector, as [`safe_norm`] over its real and imaginary parts (the same
+/// value, without a `hypot` per entry).
 fn cnorm(v: &DVector<C64>) -> f64 {
-    safe_norm(v.iter().copied(), |z: C64| z.norm())
+    let big = v
+        .iter()
+        .map(|z| z.re.abs().max(z.im.abs()))
+        .fold(0.0, f64::max);
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    let s: f64 = v
+        .iter()
+        .map(|z| (z.re / big).powi(2) + (z.im / big).powi(2))
+        .sum();
+    big * s.sqrt()
 }
 
 fn rnorm(a: &DMatrix<f64>) -> f64 {
@@ -76,7 +120,9 @@ fn cdot(y: &DVector<C64>, v: &DVector<C64>) -> C64 {
 impl Quadratic {
     pub(crate) fn new(a2: DMatrix<f64>, a1: DMatrix<f64>, a0: DMatrix<f64>) -> Self {
         let (n2, n1, n0) = (rnorm(&a2), rnorm(&a1), rnorm(&a0));
+        let a1_zero = a1.iter().all(|&v| v == 0.0);
         Self {
+            a1_zero,
             a2,
             a1,
             a0,
@@ -120,28 +166,48 @@ impl Quadratic {
     /// the size of the matrices themselves, so a zero at 1e302 (a joint damping of 1e300)
     /// gets a finite estimate instead of one overflowing through `|μ|²`.
     pub(crate) fn error_estimate(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
+        self.estimate(mu, &self.apply(x), x, y)
+    }
+
+    /// `A₂x`, `A₁x`, `A₀x`: what both the estimate and the Rayleigh update read of `x`.
+    fn apply(&self, x: &DVector<C64>) -> Applied {
+        Applied {
+            a2x: rmul(&self.a2, x),
+            a1x: rmul(&self.a1, x),
+            a0x: rmul(&self.a0, x),
+        }
+    }
+
+    /// [`Quadratic::error_estimate`] with the products `p` of `x` already formed.
+    fn estimate(&self, mu: C64, p: &Applied, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
         let sigma = Self::scale_of(mu);
         let t = mu / sigma;
         let rt = t.norm();
-        let (a2x, a1x, a0x) = (rmul(&self.a2, x), rmul(&self.a1, x), rmul(&self.a0, x));
         let alpha = rt * rt * (sigma * self.n2) + rt * self.n1 + self.n0 / sigma;
         let (xn, yn) = (cnorm(x), cnorm(y));
-        let q = &a2x * (t * t * sigma) + &a1x * t + &a0x * C64::new(1.0 / sigma, 0.0);
+        let (c2, c0, d2) = (t * t * sigma, 1.0 / sigma, t * (2.0 * sigma));
+        let n = x.len();
+        // Q(μ)x/σ and yᴴQ′(μ)x in one pass over the products.
+        let mut q = DVector::<C64>::zeros(n);
+        let mut ydq = C64::new(0.0, 0.0);
+        for i in 0..n {
+            q[i] = p.a2x[i] * c2 + p.a1x[i] * t + p.a0x[i] * c0;
+            ydq += y[i].conj() * (p.a2x[i] * d2 + p.a1x[i]);
+        }
         let eta = cnorm(&q) / (alpha * xn);
         let eta0 = 2.0 * f64::EPSILON;
-        let dq = &a2x * (t * (2.0 * sigma)) + &a1x;
-        let denom = rt * cdot(y, &dq).norm();
+        let denom = rt * ydq.norm();
         let est = (eta + eta0) * alpha * xn * yn / denom;
         if est.is_finite() { est } else { f64::INFINITY }
     }
 
     /// Two-sided Rayleigh functional: the root nearest `mu` of `yᴴQ(s)x = 0` (a scalar
-    /// quadratic, solved without cancellation). Its error is second order in the
-    /// eigenvector errors.
-    fn rayleigh(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> Option<C64> {
-        let a = cdot(y, &rmul(&self.a2, x));
-        let b = cdot(y, &rmul(&self.a1, x));
-        let c = cdot(y, &rmul(&self.a0, x));
+    /// quadratic, solved without cancellation), given the products `p` of `x`. Its error is
+    /// second order in the eigenvector errors.
+    fn rayleigh(&self, mu: C64, p: &Applied, y: &DVector<C64>) -> Option<C64> {
+        let a = cdot(y, &p.a2x);
+        let b = cdot(y, &p.a1x);
+        let c = cdot(y, &p.a0x);
         let zero = C64::new(0.0, 0.0);
         let r = if a.norm() <= 1e-300 {
             if b == zero {
@@ -173,12 +239,12 @@ impl Quadratic {
     /// within a quarter of the distance to the nearest other zero (a step towards another
     /// zero is not a refinement). A real `mu` stays real (the coefficients are real; a real
     /// zero of a real problem is real) and one in the upper half plane stays there.
-    fn update(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>, reach: f64) -> Option<C64> {
-        let mut r = self.rayleigh(mu, x, y)?;
+    fn update(&self, mu: C64, p: &Applied, y: &DVector<C64>, reach: f64) -> Option<C64> {
+        let mut r = self.rayleigh(mu, p, y)?;
         if mu.im == 0.0 {
             r = C64::new(r.re, 0.0);
         }
-        if mu.re == 0.0 && self.a1.iter().all(|&v| v == 0.0) {
+        if mu.re == 0.0 && self.a1_zero {
             r = C64::new(0.0, r.im);
         }
         let ok = (r - mu).norm() <= reach && !(mu.im > 0.0 && r.im <= 0.0);
@@ -186,30 +252,27 @@ impl Quadratic {
     }
 
     /// Refinement without given eigenvectors: up to three rounds of inverse iteration on a
-    /// dense LU of `Q(μ)` (and of `Q(μ)ᴴ` for the left vector) and the Rayleigh update;
-    /// the value with the smallest error estimate is kept. `O(dim³)` per round.
+    /// dense LU of `Q(μ)` (its solves give the right vector, its adjoint solves the left one,
+    /// [`inverse_iteration`]) and the Rayleigh update; the value with the smallest error
+    /// estimate is kept. `O(dim³)` per round.
     pub(crate) fn refine_dense(&self, mu0: C64, gap: f64) -> (C64, f64) {
-        let n = self.dim();
-        let start =
-            DVector::<C64>::from_fn(n, |i, _| C64::new(1.0 + 0.37 * (i as f64 * 1.3).sin(), 0.0));
+        let start = start_vector(self.dim());
         let mut best = (mu0, f64::INFINITY);
         let mut mu = mu0;
         for _round in 0..3 {
             let q = self.eval(mu);
-            let Some(x) = inverse_iteration(&q, &start) else {
+            let Some((x, y)) = inverse_iteration(&q, &start) else {
                 break;
             };
-            let Some(y) = inverse_iteration(&q.adjoint(), &start) else {
-                break;
-            };
-            let est = self.error_estimate(mu, &x, &y);
+            let p = self.apply(&x);
+            let est = self.estimate(mu, &p, &x, &y);
             if est < best.1 {
                 best = (mu, est);
             }
             if est <= 8.0 * f64::EPSILON {
                 break;
             }
-            match self.update(mu, &x, &y, 0.25 * gap - (mu - mu0).norm()) {
+            match self.update(mu, &p, &y, 0.25 * gap - (mu - mu0).norm()) {
                 Some(r) if r != mu => mu = r,
                 _ => break,
             }
@@ -218,7 +281,35 @@ impl Quadratic {
     }
 }
 
-/// Two steps of `x ← A⁻¹x / ‖·‖_∞` from `start`; `None` if the LU breaks down.
+/// A fixed, generic start vector for inverse iteration (no structure shared with
+/// mechanical modes).
+fn start_vector(n: usize) -> DVector<C64> {
+    DVector::<C64>::from_fn(n, |i, _| C64::new(1.0 + 0.37 * (i as f64 * 1.3).sin(), 0.0))
+}
+
+/// `|Re z| + |Im z|` (LAPACK's `cabs1`): within √2 of `|z|`, enough to choose pivots and
+/// scales, without the `hypot` of `|z|`.
+fn cabs1(z: C64) -> f64 {
+    z.re.abs() + z.im.abs()
+}
+
+/// `a / b` by Smith's algorithm: the plain complex division forms `|b|²`, which underflows
+/// for `|b|` below 1e-154 and overflows above 1e154.
+fn cdiv(a: C64, b: C64) -> C64 {
+    if b.re.abs() >= b.im.abs() {
+        let r = b.im / b.re;
+        let d = b.re + b.im * r;
+        C64::new((a.re + a.im * r) / d, (a.im - a.re * r) / d)
+    } else {
+        let r = b.re / b.im;
+        let d = b.re * r + b.im;
+        C64::new((a.re * r + a.im) / d, (a.im * r - a.re) / d)
+    }
+}
+
+/// Two steps of `x ← A⁻¹x / ‖·‖_∞` and two of `y ← A⁻ᴴy / ‖·‖_∞` from `start`: the right
+/// and left near-null vectors of `A`, on one LU of it (`Aᴴ = UᴴLᴴP` for `PA = LU`); `None`
+/// if the LU breaks down.
 ///
 /// A is first scaled by a power of two to largest entry ~1 (the same null vectors): the
 /// complex divisions of the LU solve form |pivot|², which underflows for a pivot below
@@ -226,7 +317,10 @@ impl Quadratic {
 /// If A is singular to working precision (a zero pivot, or a solve that overflows), μ is
 /// exact and A + 4ε·I is solved instead (LAPACK's perturbation of inverse iteration): its
 /// solution is the near-null vector, where a coordinate unit vector is not.
-fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C64>> {
+fn inverse_iteration(
+    a: &DMatrix<C64>,
+    start: &DVector<C64>,
+) -> Option<(DVector<C64>, DVector<C64>)> {
     let big = a.iter().map(|z| z.norm()).fold(0.0, f64::max);
     let scale = if big > 0.0 && big.is_finite() {
         2f64.powi(-(big.log2().round() as i32))
@@ -234,11 +328,15 @@ fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C
         1.0
     };
     let scaled = a.map(|z| z * scale);
-    let iterate = |m: DMatrix<C64>| -> Option<DVector<C64>> {
-        let lu = crate::linalg::lu("zero-check inverse iteration matrix", m).ok()?;
+    let factor = |m: DMatrix<C64>| crate::linalg::lu("zero-check inverse iteration matrix", m).ok();
+    let iterate = |lu: &crate::linalg::Lu<C64>, adjoint: bool| -> Option<DVector<C64>> {
         let mut x = start.clone();
         for _ in 0..2 {
-            x = lu.solve_vector(&x).ok()?;
+            x = if adjoint {
+                adjoint_solve(lu, &x)?
+            } else {
+                lu.solve_vector(&x).ok()?
+            };
             let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
             if !(s.is_finite() && s > 0.0) {
                 return None;
@@ -249,61 +347,129 @@ fn inverse_iteration(a: &DMatrix<C64>, start: &DVector<C64>) -> Option<DVector<C
         }
         Some(x)
     };
-    iterate(scaled.clone()).or_else(|| {
-        let n = scaled.nrows();
-        let shift = C64::new(4.0 * f64::EPSILON, 0.0);
-        iterate(scaled + DMatrix::from_diagonal_element(n, n, shift))
-    })
+    let plain = factor(scaled.clone());
+    let mut perturbed: Option<Option<crate::linalg::Lu<C64>>> = None;
+    let mut vector = |adjoint: bool| -> Option<DVector<C64>> {
+        if let Some(v) = plain.as_ref().and_then(|lu| iterate(lu, adjoint)) {
+            return Some(v);
+        }
+        let lu = perturbed.get_or_insert_with(|| {
+            let n = scaled.nrows();
+            let shift = C64::new(4.0 * f64::EPSILON, 0.0);
+            factor(&scaled + DMatrix::from_diagonal_element(n, n, shift))
+        });
+        lu.as_ref().and_then(|lu| iterate(lu, adjoint))
+    };
+    let x = vector(false)?;
+    let y = vector(true)?;
+    Some((x, y))
 }
 
-/// Solves `(H − θI)x = r` for upper Hessenberg `H` (entries below the subdiagonal
-/// ignored) by Gaussian elimination with adjacent-row pivoting, `O(N²)`. A zero pivot is
-/// replaced by `ε‖H‖` (inverse iteration wants the near-singular solve).
-fn hessenberg_solve(h: &DMatrix<C64>, theta: C64, r: &DVector<C64>, hnorm: f64) -> DVector<C64> {
-    let n = h.nrows();
-    let mut u = h.clone();
-    for i in 0..n {
-        u[(i, i)] -= theta;
-    }
-    let mut b = r.clone();
-    let tiny = f64::EPSILON * hnorm.max(f64::MIN_POSITIVE);
-    for k in 0..n {
-        if k + 1 < n && u[(k + 1, k)].norm() > u[(k, k)].norm() {
-            for j in k..n {
-                let t = u[(k, j)];
-                u[(k, j)] = u[(k + 1, j)];
-                u[(k + 1, j)] = t;
+/// `A⁻ᴴ r` from the LU `PA = LU` of `A` (`Aᴴ = UᴴLᴴP`); `None` on a zero pivot or overflow.
+fn adjoint_solve(lu: &crate::linalg::Lu<C64>, r: &DVector<C64>) -> Option<DVector<C64>> {
+    let f = lu.inner();
+    let w = f.u().ad_solve_upper_triangular(r)?;
+    let mut v = f.l().ad_solve_lower_triangular(&w)?;
+    f.p().inv_permute_rows(&mut v);
+    v.iter().all(|z| z.is_finite()).then_some(v)
+}
+
+/// Gaussian elimination with adjacent-row pivoting of the upper Hessenberg `S = H − μT`
+/// (`H` upper Hessenberg, `T` upper triangular), `O(N²)`, kept for solves with `S` and with
+/// `Sᴴ` (`E_{N−2}⋯E_0 S = U`, `E_k` a swap of rows `k, k+1` or none, then
+/// `row k+1 −= l_k·row k`). A pivot below `ε·scale` is replaced by it (inverse iteration
+/// wants the near-singular solve).
+struct HessenbergLu {
+    u: DMatrix<C64>,
+    l: Vec<C64>,
+    swap: Vec<bool>,
+}
+
+impl HessenbergLu {
+    fn new(h: &DMatrix<f64>, t: &DMatrix<f64>, mu: C64, scale: f64) -> Self {
+        let n = h.nrows();
+        let zero = C64::new(0.0, 0.0);
+        let mut u = DMatrix::<C64>::from_fn(n, n, |i, j| {
+            if i > j + 1 {
+                zero
+            } else {
+                C64::new(h[(i, j)], 0.0) - mu * t[(i, j)]
             }
-            b.swap_rows(k, k + 1);
-        }
-        if u[(k, k)].norm() < tiny {
-            u[(k, k)] = C64::new(tiny, 0.0);
-        }
-        if k + 1 < n {
-            let l = u[(k + 1, k)] / u[(k, k)];
-            if l != C64::new(0.0, 0.0) {
+        });
+        let mut l = vec![zero; n.saturating_sub(1)];
+        let mut swap = vec![false; n.saturating_sub(1)];
+        let tiny = f64::EPSILON * scale.max(f64::MIN_POSITIVE);
+        for k in 0..n {
+            if k + 1 < n && cabs1(u[(k + 1, k)]) > cabs1(u[(k, k)]) {
                 for j in k..n {
-                    let t = u[(k, j)];
-                    u[(k + 1, j)] -= l * t;
+                    u.swap((k, j), (k + 1, j));
                 }
-                let t = b[k];
-                b[k + 1] -= l * t;
+                swap[k] = true;
+            }
+            if cabs1(u[(k, k)]) < tiny {
+                u[(k, k)] = C64::new(tiny, 0.0);
+            }
+            if k + 1 < n {
+                let lk = cdiv(u[(k + 1, k)], u[(k, k)]);
+                u[(k + 1, k)] = zero;
+                if lk != zero {
+                    for j in k + 1..n {
+                        let t = u[(k, j)];
+                        u[(k + 1, j)] -= lk * t;
+                    }
+                }
+                l[k] = lk;
             }
         }
+        Self { u, l, swap }
     }
-    let mut x = DVector::<C64>::zeros(n);
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for j in i + 1..n {
-            s -= u[(i, j)] * x[j];
+
+    /// `S⁻¹ r`.
+    fn solve(&self, mut b: DVector<C64>) -> DVector<C64> {
+        let n = b.len();
+        for k in 0..n.saturating_sub(1) {
+            if self.swap[k] {
+                b.swap_rows(k, k + 1);
+            }
+            let t = b[k];
+            b[k + 1] -= self.l[k] * t;
         }
-        x[i] = s / u[(i, i)];
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for j in i + 1..n {
+                s -= self.u[(i, j)] * b[j];
+            }
+            b[i] = cdiv(s, self.u[(i, i)]);
+        }
+        b
     }
-    x
+
+    /// `S⁻ᴴ r`: `Uᴴ v = r`, then `y = E_0ᴴ⋯E_{N−2}ᴴ v`.
+    fn solve_adjoint(&self, mut v: DVector<C64>) -> DVector<C64> {
+        let n = v.len();
+        for i in 0..n {
+            let mut s = v[i];
+            for j in 0..i {
+                s -= self.u[(j, i)].conj() * v[j];
+            }
+            v[i] = cdiv(s, self.u[(i, i)].conj());
+        }
+        for k in (0..n.saturating_sub(1)).rev() {
+            let t = v[k + 1];
+            v[k] -= self.l[k].conj() * t;
+            if self.swap[k] {
+                v.swap_rows(k, k + 1);
+            }
+        }
+        v
+    }
 }
 
 fn normalised(mut x: DVector<C64>) -> Option<DVector<C64>> {
-    let s = x.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let s = x
+        .iter()
+        .map(|z| z.re.abs().max(z.im.abs()))
+        .fold(0.0, f64::max);
     if !(s.is_finite() && s > 0.0) {
         return None;
     }
@@ -311,22 +477,165 @@ fn normalised(mut x: DVector<C64>) -> Option<DVector<C64>> {
     Some(x)
 }
 
-/// The quadratic eigenproblem `Q(μ) = M̂μ² + D̂μ + K̂` (`M̂` invertible but possibly nearly
-/// singular), by shift-and-invert on its first companion linearisation
-/// `L(μ) = A − μB`, `A = [[0, I], [−K̂, −D̂]]`, `B = diag(I, M̂)`:
-/// `C = (A − σB)⁻¹B` has eigenvalues `θ = 1/(μ − σ)`. No `M̂⁻¹` is formed: a nearly
-/// singular `M̂` only sends genuinely large zeros to `θ ≈ 0`, where they do not disturb the
-/// others (the companion `M̂⁻¹K̂` instead spreads `ε‖M̂⁻¹K̂‖` over every eigenvalue).
-/// Eigenvectors come from inverse iteration on the Hessenberg form of `C` (`O(N²)` each);
-/// each eigenvalue is then refined on `Q` itself ([`Quadratic::refine_with`]).
-pub(crate) struct ShiftInvert {
-    q: Quadratic,
-    sigma: f64,
-    c: DMatrix<f64>,
-    hq: DMatrix<f64>,
-    h: DMatrix<C64>,
-    hnorm: f64,
-    lu_t: crate::linalg::Lu<f64>,
+/// Givens rotation `(c, s)` with `[c s; −s c]·[f; g] = [r; 0]`.
+fn givens(f: f64, g: f64) -> (f64, f64) {
+    let r = f.hypot(g);
+    if r == 0.0 { (1.0, 0.0) } else { (f / r, g / r) }
+}
+
+/// Hessenberg–triangular reduction of the pencil `(A, B)` in place: orthogonal `U`, `V`
+/// with `UᵀAV = H` upper Hessenberg and `UᵀBV = T` upper triangular (Householder QR of `B`,
+/// then Givens rotations that zero `A` below its subdiagonal from the left and restore
+/// `T` from the right; Golub–Van Loan, algorithm 7.7.1). Returns `(U, V)`.
+fn hessenberg_triangular(
+    a: &mut DMatrix<f64>,
+    b: &mut DMatrix<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = a.nrows();
+    let mut u = DMatrix::<f64>::identity(n, n);
+    let mut v = DMatrix::<f64>::identity(n, n);
+    // B = QR by Householder reflections; columns already triangular (the identity block of
+    // the companion form) are skipped.
+    for k in 0..n.saturating_sub(1) {
+        if (k + 1..n).all(|i| b[(i, k)] == 0.0) {
+            continue;
+        }
+        let big = (k..n).map(|i| b[(i, k)].abs()).fold(0.0, f64::max);
+        let mut w: Vec<f64> = (k..n).map(|i| b[(i, k)] / big).collect();
+        let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        w[0] += if w[0] >= 0.0 { wn } else { -wn };
+        let f = 2.0 / w.iter().map(|x| x * x).sum::<f64>();
+        // H = I − f·wwᵀ on rows k.. of B and A; U ← U H on columns k...
+        for j in k..n {
+            let s = f * (0..n - k).map(|i| w[i] * b[(k + i, j)]).sum::<f64>();
+            for i in 0..n - k {
+                b[(k + i, j)] -= s * w[i];
+            }
+        }
+        for j in 0..n {
+            let s = f * (0..n - k).map(|i| w[i] * a[(k + i, j)]).sum::<f64>();
+            for i in 0..n - k {
+                a[(k + i, j)] -= s * w[i];
+            }
+        }
+        for r in 0..n {
+            let s = f * (0..n - k).map(|i| w[i] * u[(r, k + i)]).sum::<f64>();
+            for i in 0..n - k {
+                u[(r, k + i)] -= s * w[i];
+            }
+        }
+        for i in k + 1..n {
+            b[(i, k)] = 0.0;
+        }
+    }
+    for j in 0..n.saturating_sub(2) {
+        for i in (j + 2..n).rev() {
+            if a[(i, j)] != 0.0 {
+                // Rows i−1, i: zero A[i, j] (fills B[i, i−1]).
+                let (c, s) = givens(a[(i - 1, j)], a[(i, j)]);
+                let rows = |m: &mut DMatrix<f64>, from: usize| {
+                    for col in from..n {
+                        let (x, y) = (m[(i - 1, col)], m[(i, col)]);
+                        m[(i - 1, col)] = c * x + s * y;
+                        m[(i, col)] = -s * x + c * y;
+                    }
+                };
+                rows(a, j);
+                rows(b, i - 1);
+                a[(i, j)] = 0.0;
+                for r in 0..n {
+                    let (x, y) = (u[(r, i - 1)], u[(r, i)]);
+                    u[(r, i - 1)] = c * x + s * y;
+                    u[(r, i)] = -s * x + c * y;
+                }
+            }
+            if b[(i, i - 1)] != 0.0 {
+                // Columns i−1, i: zero B[i, i−1] again.
+                let (c, s) = givens(b[(i, i)], b[(i, i - 1)]);
+                let cols = |m: &mut DMatrix<f64>, to: usize| {
+                    for r in 0..to {
+                        let (x, y) = (m[(r, i - 1)], m[(r, i)]);
+                        m[(r, i - 1)] = c * x - s * y;
+                        m[(r, i)] = s * x + c * y;
+                    }
+                };
+                cols(a, n);
+                cols(b, i + 1);
+                cols(&mut v, n);
+                b[(i, i - 1)] = 0.0;
+            }
+        }
+    }
+    (u, v)
+}
+
+/// Eigenvalues of the quadratic eigenproblem `Q(μ) = M̂μ² + D̂μ + K̂` (`M̂` invertible but
+/// possibly nearly singular), unrefined, all `2·dim` of them, by shift-and-invert on its first
+/// companion linearisation `L(μ) = A − μB`, `A = [[0, I], [−K̂, −D̂]]`, `B = diag(I, M̂)`:
+/// `C = (A − σB)⁻¹B` has eigenvalues `θ = 1/(μ − σ)`. No `M̂⁻¹` is formed: a nearly singular
+/// `M̂` only sends genuinely large zeros to `θ ≈ 0`, where they do not disturb the others
+/// (the companion `M̂⁻¹K̂` instead spreads `ε‖M̂⁻¹K̂‖` over every eigenvalue). Each is then
+/// refined on `Q` itself ([`Pencil::refine`]).
+pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
+    let m = q.dim();
+    let mut best: Option<(f64, f64, DMatrix<f64>)> = None;
+    for &sigma in &SHIFTS {
+        let mut l = DMatrix::<f64>::zeros(2 * m, 2 * m);
+        for i in 0..m {
+            l[(i, i)] = -sigma;
+            l[(i, m + i)] = 1.0;
+        }
+        for j in 0..m {
+            for i in 0..m {
+                l[(m + i, j)] = -q.a0[(i, j)];
+                l[(m + i, m + j)] = -q.a1[(i, j)] - sigma * q.a2[(i, j)];
+            }
+        }
+        let u = crate::linalg::lu("shifted zero pencil A − σB", l.clone())?.u();
+        let (lo, hi) = (0..2 * m).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+            let v = u[(i, i)].abs();
+            (lo.min(v), hi.max(v))
+        });
+        let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+        if best.as_ref().is_none_or(|b| ratio > b.0) {
+            best = Some((ratio, sigma, l));
+        }
+        if ratio > 1e-8 {
+            break;
+        }
+    }
+    let Some((_, sigma, l)) = best else {
+        return Err(LinearError::Singular {
+            what: "shifted zero pencil A − σB",
+        });
+    };
+    let mut bmat = DMatrix::<f64>::zeros(2 * m, 2 * m);
+    for i in 0..m {
+        bmat[(i, i)] = 1.0;
+    }
+    bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
+    let c = crate::linalg::solve("shifted zero pencil A − σB", l, &bmat).map_err(
+        super::error::breakdown(LinearError::Singular {
+            what: "shifted zero pencil A − σB",
+        }),
+    )?;
+    super::model::check_result_finite("shift-and-invert zero matrix", &c)?;
+    let theta = eig::eigenvalues(&c, "shift-and-invert zero matrix")?;
+    // θ = 0 exactly is a zero too large to resolve (M̂ invertible, so it is finite): it is
+    // kept, started at the largest value rounding allows, and refinement plus the estimate
+    // then say how well it is known.
+    let floor = f64::EPSILON * c.norm();
+    Ok(theta
+        .into_iter()
+        .map(|t| {
+            let t = if t.norm() > 0.0 {
+                t
+            } else {
+                C64::new(floor, 0.0)
+            };
+            C64::new(sigma, 0.0) + t.inv()
+        })
+        .collect())
 }
 
 /// Candidate shifts (scaled units, where the spectrum is spread around |μ| ≈ 1): irrational
@@ -339,129 +648,96 @@ const SHIFTS: [f64; 4] = [
     0.267_949_192_4,
 ];
 
-impl ShiftInvert {
-    pub(crate) fn new(q: Quadratic) -> Result<Self> {
+/// The refinement of the zeros of one pair: `Q` with its first companion linearisation
+/// `L(μ) = A − μB` (`A = [[0, I], [−A₀, −A₁]]`, `B = diag(I, A₂)`; `L(μ)[x; μx] = 0` iff
+/// `Q(μ)x = 0`, and the lower half of a left null vector of `L(μ)` is one of `Q(μ)`) in
+/// Hessenberg–triangular form `H = UᵀAV`, `T = UᵀBV`, reduced once (`O(N³)`, `N = 2·dim`).
+/// `H − μT` is upper Hessenberg for every `μ`, so the inverse iteration of each zero costs
+/// `O(N²)` per solve, and its vectors come from an orthogonal (backward stable) reduction
+/// of the pencil itself, with no inverse of `A − σB` in between.
+pub(crate) struct Pencil {
+    q: Quadratic,
+    h: DMatrix<f64>,
+    t: DMatrix<f64>,
+    /// Rows `0..dim` of `V`: a right vector of `Q` is the upper half of `V ẑ`.
+    v_top: DMatrix<f64>,
+    /// Rows `dim..N` of `U`: a left vector of `Q` is the lower half of `U ŵ`.
+    u_bottom: DMatrix<f64>,
+    hnorm: f64,
+    tnorm: f64,
+    /// The start vector of inverse iteration ([`start_vector`], `N` entries).
+    start: DVector<C64>,
+}
+
+impl Pencil {
+    pub(crate) fn new(q: Quadratic) -> Self {
         let m = q.dim();
-        let mut best: Option<(f64, f64, DMatrix<f64>)> = None;
-        for &sigma in &SHIFTS {
-            let mut l = DMatrix::<f64>::zeros(2 * m, 2 * m);
-            for i in 0..m {
-                l[(i, i)] = -sigma;
-                l[(i, m + i)] = 1.0;
-            }
-            for j in 0..m {
-                for i in 0..m {
-                    l[(m + i, j)] = -q.a0[(i, j)];
-                    l[(m + i, m + j)] = -q.a1[(i, j)] - sigma * q.a2[(i, j)];
-                }
-            }
-            let u = crate::linalg::lu("shifted zero pencil A − σB", l.clone())?.u();
-            let (lo, hi) = (0..2 * m).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
-                let v = u[(i, i)].abs();
-                (lo.min(v), hi.max(v))
-            });
-            let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
-            if best.as_ref().is_none_or(|b| ratio > b.0) {
-                best = Some((ratio, sigma, l));
-            }
-            if ratio > 1e-8 {
-                break;
-            }
-        }
-        let Some((_, sigma, l)) = best else {
-            return Err(LinearError::Singular {
-                what: "shifted zero pencil A − σB",
-            });
-        };
-        let mut bmat = DMatrix::<f64>::zeros(2 * m, 2 * m);
-        for i in 0..m {
-            bmat[(i, i)] = 1.0;
-        }
-        bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
-        let c = crate::linalg::solve("shifted zero pencil A − σB", l.clone(), &bmat).map_err(
-            super::error::breakdown(LinearError::Singular {
-                what: "shifted zero pencil A − σB",
-            }),
-        )?;
-        super::model::check_result_finite("shift-and-invert zero matrix", &c)?;
-        let lu_t = crate::linalg::lu("transposed zero pencil (A − σB)ᵀ", l.transpose())?;
-        let (hq, h) = c.clone().hessenberg().unpack();
-        let hnorm = h.norm();
-        let h = h.map(|v| C64::new(v, 0.0));
-        Ok(Self {
-            q,
-            sigma,
-            c,
-            hq,
-            h,
-            hnorm,
-            lu_t,
-        })
-    }
-
-    /// Eigenvalues `μ = σ + 1/θ` of `Q`, unrefined, all `2·dim` of them.
-    pub(crate) fn eigenvalues(&self) -> Result<Vec<C64>> {
-        let theta = eig::eigenvalues(&self.c, "shift-and-invert zero matrix")?;
-        // θ = 0 exactly is a zero too large to resolve (M̂ invertible, so it is finite):
-        // it is kept, started at the largest value rounding allows, and refinement plus the
-        // estimate then say how well it is known.
-        let floor = f64::EPSILON * self.c.norm();
-        Ok(theta
-            .into_iter()
-            .map(|t| {
-                let t = if t.norm() > 0.0 {
-                    t
-                } else {
-                    C64::new(floor, 0.0)
-                };
-                C64::new(self.sigma, 0.0) + t.inv()
-            })
-            .collect())
-    }
-
-    /// Right and left eigenvectors of `Q` at `μ` (from those of `C`).
-    fn vectors(&self, mu: C64) -> Option<(DVector<C64>, DVector<C64>)> {
-        let m = self.q.dim();
         let n2 = 2 * m;
-        let d = mu - self.sigma;
-        if d.norm() == 0.0 {
-            return None;
+        let mut a = DMatrix::<f64>::zeros(n2, n2);
+        let mut b = DMatrix::<f64>::zeros(n2, n2);
+        for i in 0..m {
+            a[(i, m + i)] = 1.0;
+            b[(i, i)] = 1.0;
         }
-        let theta = d.inv();
-        let start = DVector::<C64>::from_fn(n2, |i, _| {
-            C64::new(1.0 + 0.37 * (i as f64 * 1.3).sin(), 0.0)
-        });
-        let mut xh = start.clone();
+        for j in 0..m {
+            for i in 0..m {
+                a[(m + i, j)] = -q.a0[(i, j)];
+                a[(m + i, m + j)] = -q.a1[(i, j)];
+                b[(m + i, m + j)] = q.a2[(i, j)];
+            }
+        }
+        let (u, v) = hessenberg_triangular(&mut a, &mut b);
+        Self {
+            start: start_vector(n2),
+            hnorm: rnorm(&a),
+            tnorm: rnorm(&b),
+            v_top: v.rows(0, m).into_owned(),
+            u_bottom: u.rows(m, m).into_owned(),
+            h: a,
+            t: b,
+            q,
+        }
+    }
+
+    /// Right and left eigenvectors of `Q` at `μ`: two steps of inverse iteration each on
+    /// `H − μT` (one factorisation, [`HessenbergLu`]), mapped back through `V` and `U`, then
+    /// one step of inverse iteration on `Q(μ)` itself through the same factorisation:
+    /// `Q(μ)⁻¹x = −(upper half of (A − μB)⁻¹[0; x])`, `Q(μ)⁻ᴴy = −(lower half of
+    /// (A − μB)⁻ᴴ[y; 0])`. Why the last step: the upper half of a pencil eigenvector carries
+    /// the linearisation's backward error, which on `Q` can be `(1 + |μ|)`-fold and more
+    /// (estimates up to 600× those of dense vectors on the Ritz arm); after one step on `Q`
+    /// the residual is on `Q`'s own scale again (within a few × of dense vectors).
+    fn vectors(&self, mu: C64) -> Option<(DVector<C64>, DVector<C64>)> {
+        let lu = HessenbergLu::new(&self.h, &self.t, mu, self.hnorm + mu.norm() * self.tnorm);
+        let mut xh = self.start.clone();
         for _ in 0..2 {
-            xh = normalised(hessenberg_solve(&self.h, theta, &xh, self.hnorm))?;
+            xh = normalised(lu.solve(xh))?;
         }
-        // Left: (H − θI)ᴴ y = r; flipping rows and columns makes it upper Hessenberg.
-        let g = DMatrix::<C64>::from_fn(n2, n2, |i, j| self.h[(n2 - 1 - j, n2 - 1 - i)].conj());
-        let mut yh = start;
+        let mut yh = self.start.clone();
         for _ in 0..2 {
-            let flipped = DVector::from_fn(n2, |i, _| yh[n2 - 1 - i]);
-            let sol = hessenberg_solve(&g, theta.conj(), &flipped, self.hnorm);
-            yh = normalised(DVector::from_fn(n2, |i, _| sol[n2 - 1 - i]))?;
+            yh = normalised(lu.solve_adjoint(yh))?;
         }
-        let xc = rmul(&self.hq, &xh);
-        let uc = rmul(&self.hq, &yh);
-        // w = (A − σB)⁻ᴴ u: left eigenvector of the pencil; its lower half is that of Q.
-        let wr = self.lu_t.solve_vector(&uc.map(|z| z.re)).ok()?;
-        let wi = self.lu_t.solve_vector(&uc.map(|z| z.im)).ok()?;
-        let x = DVector::from_fn(m, |i, _| xc[i]);
-        let y = DVector::from_fn(m, |i, _| C64::new(wr[m + i], wi[m + i]));
-        Some((normalised(x)?, normalised(y)?))
+        let x = normalised(rmul(&self.v_top, &xh))?;
+        let y = normalised(rmul(&self.u_bottom, &yh))?;
+        // (The sign of −(…) is dropped: the vectors are directions.)
+        let x = normalised(rmul(&self.v_top, &lu.solve(tmul(&self.u_bottom, &x))))?;
+        let y = normalised(rmul(
+            &self.u_bottom,
+            &lu.solve_adjoint(tmul(&self.v_top, &y)),
+        ))?;
+        Some((x, y))
     }
 
     /// Refines `mu` (an eigenvalue estimate from any method) and estimates its error:
-    /// vectors by Hessenberg inverse iteration (`O(N²)`) at `mu` and at its Rayleigh update,
-    /// the better estimate kept; if that is still above [`DENSE_REFINE_ABOVE`] (the
-    /// Hessenberg vectors are only as good as `C`), [`Quadratic::refine_dense`] from there.
+    /// vectors by Hessenberg–triangular inverse iteration (`O(N²)`) at `mu` and at its
+    /// Rayleigh update, the better estimate kept; if that is still above
+    /// [`DENSE_REFINE_ABOVE`], [`Quadratic::refine_dense`] from there.
     pub(crate) fn refine(&self, mu: C64, gap: f64) -> (C64, f64) {
         let mut best = (mu, f64::INFINITY);
         if let Some((x, y)) = self.vectors(mu) {
-            best = (mu, self.q.error_estimate(mu, &x, &y));
-            if let Some(r) = self.q.update(mu, &x, &y, 0.25 * gap)
+            let p = self.q.apply(&x);
+            best = (mu, self.q.estimate(mu, &p, &x, &y));
+            if let Some(r) = self.q.update(mu, &p, &y, 0.25 * gap)
                 && let Some((x1, y1)) = self.vectors(r)
             {
                 let e1 = self.q.error_estimate(r, &x1, &y1);
@@ -561,12 +837,16 @@ pub(crate) fn refine_all(
 
 /// Canonical order ([`super::sort_canonical`]) carrying the error estimates along.
 pub(crate) fn sort_pairs(v: &mut [(C64, f64)]) {
-    v.sort_by(|(a, _), (b, _)| {
-        a.norm()
-            .total_cmp(&b.norm())
+    // |z| once per entry, not twice per comparison.
+    let mut keyed: Vec<(f64, (C64, f64))> = v.iter().map(|p| (p.0.norm(), *p)).collect();
+    keyed.sort_by(|(na, (a, _)), (nb, (b, _))| {
+        na.total_cmp(nb)
             .then(a.im.total_cmp(&b.im))
             .then(a.re.total_cmp(&b.re))
     });
+    for (dst, (_, p)) in v.iter_mut().zip(keyed) {
+        *dst = p;
+    }
 }
 
 /// A zero at the origin of multiplicity `k` is perturbed by rounding to a cluster of radius
@@ -604,6 +884,72 @@ mod tests {
     fn scalar(a2: f64, a1: f64, a0: f64) -> Quadratic {
         let m = |v| DMatrix::from_element(1, 1, v);
         Quadratic::new(m(a2), m(a1), m(a0))
+    }
+
+    /// A fixed, generic test matrix (no structure to hide an indexing error behind).
+    fn generic(n: usize, seed: f64) -> DMatrix<f64> {
+        DMatrix::from_fn(n, n, |i, j| {
+            (seed + 1.7 * i as f64 + 0.61 * (j * j) as f64).sin()
+        })
+    }
+
+    #[test]
+    fn hessenberg_triangular_form_is_an_orthogonal_equivalence() {
+        let n = 7;
+        let (a0, b0) = (generic(n, 0.3), generic(n, 1.1));
+        let (mut h, mut t) = (a0.clone(), b0.clone());
+        let (u, v) = hessenberg_triangular(&mut h, &mut t);
+        let eye = DMatrix::<f64>::identity(n, n);
+        assert!((u.transpose() * &u - &eye).amax() < 1e-14);
+        assert!((v.transpose() * &v - &eye).amax() < 1e-14);
+        // Structure is exact (entries set to 0), the equivalence holds to rounding.
+        for j in 0..n {
+            for i in j + 1..n {
+                assert_eq!(t[(i, j)], 0.0, "T({i},{j})");
+                if i > j + 1 {
+                    assert_eq!(h[(i, j)], 0.0, "H({i},{j})");
+                }
+            }
+        }
+        assert!((&u * &h * v.transpose() - &a0).amax() < 1e-14 * a0.amax() * n as f64);
+        assert!((&u * &t * v.transpose() - &b0).amax() < 1e-14 * b0.amax() * n as f64);
+    }
+
+    #[test]
+    fn hessenberg_lu_solves_with_the_matrix_and_its_adjoint() {
+        let n = 6;
+        let (mut h, mut t) = (generic(n, 0.7), generic(n, 2.3));
+        hessenberg_triangular(&mut h, &mut t);
+        let mu = C64::new(0.4, -1.3);
+        let s = DMatrix::<C64>::from_fn(n, n, |i, j| C64::new(h[(i, j)], 0.0) - mu * t[(i, j)]);
+        let lu = HessenbergLu::new(&h, &t, mu, 1.0);
+        let r = DVector::<C64>::from_fn(n, |i, _| C64::new(1.0 + i as f64, 0.5 - i as f64));
+        let x = lu.solve(r.clone());
+        let y = lu.solve_adjoint(r.clone());
+        let scale = s.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        assert!(cnorm(&(&s * &x - &r)) < 1e-13 * scale * cnorm(&x));
+        assert!(cnorm(&(s.adjoint() * &y - &r)) < 1e-13 * scale * cnorm(&y));
+    }
+
+    #[test]
+    fn pencil_vectors_are_null_vectors_of_the_quadratic() {
+        // Q(μ) = diag(μ² + 3μ + 2, μ² + 1) coupled by an off-diagonal 0.5 in A₀ and A₁: the
+        // vectors at each eigenvalue (from the shift-and-invert eigenvalues) leave a
+        // residual at rounding level, so the estimate is small.
+        let a2 = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]);
+        let a1 = DMatrix::from_row_slice(2, 2, &[3.0, 0.5, 0.5, 0.0]);
+        let a0 = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
+        let q = Quadratic::new(a2, a1, a0);
+        let mus = shift_invert_eigenvalues(&q).expect("eigenvalues");
+        assert_eq!(mus.len(), 4);
+        let p = Pencil::new(q);
+        for mu in mus {
+            let (r, est) = p.refine(mu, 0.5);
+            assert!(est < 1e-13, "{mu}: estimate {est:e}");
+            let qm = p.quadratic().eval(r);
+            let det = qm[(0, 0)] * qm[(1, 1)] - qm[(0, 1)] * qm[(1, 0)];
+            assert!(det.norm() < 1e-12, "{r}: det Q = {det}");
+        }
     }
 
     #[test]

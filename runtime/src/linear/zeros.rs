@@ -15,9 +15,12 @@
 //!     `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling `s = γμ`,
 //!     `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren): `M̂` is never inverted, so a nearly
 //!     singular `M̂` (cubic elements: `c M⁻¹ b` small, some zeros very large) does not spoil
-//!     the low zeros (`zero_check::ShiftInvert`).
+//!     the low zeros (`zero_check::shift_invert_eigenvalues`).
 //!   - Every zero is then refined on `Q` (two-sided Rayleigh functional with eigenvectors
-//!     from inverse iteration) and given an error estimate (backward error × condition);
+//!     from inverse iteration on the Hessenberg–triangular form of the companion pencil,
+//!     reduced once per pair, `zero_check::Pencil`; dense inverse iteration on `Q` where
+//!     those vectors leave the estimate above 1e-10) and given an error estimate
+//!     (backward error × condition);
 //!     zeros within rounding of the origin where `K̂` is singular are the structural zeros
 //!     at 0 and are set to exactly 0.
 //! * **Rate output** `y = c q'`: `G(s) = s · c P(s)⁻¹ b`, so a zero at `s = 0` plus the
@@ -38,8 +41,8 @@ use nalgebra::{DMatrix, DVector, SVD};
 use super::modal::Modal;
 use super::poles::{damping_in_modes, modal_scale, scaled_first_order, second_order_poles};
 use super::zero_check::{
-    Quadratic, ShiftInvert, numerically_singular, origin_multiplicity_tolerance, refine_all,
-    sort_pairs,
+    Pencil, Quadratic, numerically_singular, origin_multiplicity_tolerance, refine_all,
+    shift_invert_eigenvalues, sort_pairs,
 };
 use super::{C64, LinearError, Result, SecondOrder, StateSpace, eig};
 
@@ -273,8 +276,9 @@ fn eigenvalue_scale(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> f64
 /// `[[P, b], [cᵀ, 0]]` becomes block triangular and `det = ±‖b‖‖c‖ det(WᵀPT)`: the
 /// deflation of the two infinite zeros is exact and orthogonal (backward stable), leaving
 /// the square quadratic `Q(s) = WᵀP(s)T`. Its eigenvalues come from shift-and-invert
-/// ([`super::zero_check::ShiftInvert`], no `(WᵀMT)⁻¹`), colocated ones from the symmetric
-/// modal path; every one is then refined and error-estimated on `Q`.
+/// ([`super::zero_check::shift_invert_eigenvalues`], no `(WᵀMT)⁻¹`), colocated ones from the
+/// symmetric modal path; every one is then refined and error-estimated on `Q`
+/// ([`super::zero_check::Pencil`]).
 fn constrained(
     sys: &SecondOrder,
     b: &DVector<f64>,
@@ -321,18 +325,18 @@ fn constrained(
     };
     let q = Quadratic::new(mh, dh / gamma, kh / (gamma * gamma));
     let m = q.dim();
-    let si = ShiftInvert::new(q)?;
     let mu: Vec<C64> = match initial {
         Some(z) => z.iter().map(|s| s / gamma).collect(),
-        None => si.eigenvalues()?,
+        None => shift_invert_eigenvalues(&q)?,
     };
-    let even = si.quadratic().a1.iter().all(|&x| x == 0.0);
+    let pencil = Pencil::new(q);
+    let even = pencil.quadratic().a1.iter().all(|&x| x == 0.0);
     let checked = refine_all(
         &mu,
         even,
-        || numerically_singular(&si.quadratic().a0),
+        || numerically_singular(&pencil.quadratic().a0),
         origin_multiplicity_tolerance(m),
-        |z, gap| si.refine(z, gap),
+        |z, gap| pencil.refine(z, gap),
     )?;
     let zeros = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
     Ok(Some((zeros, gain, method)))
