@@ -56,30 +56,42 @@ struct Applied {
 /// Real matrix times complex vector, column by column into one complex result (no copies
 /// of `x`'s parts, one allocation: these products run several times for every zero).
 fn rmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
-    let mut out = DVector::<C64>::zeros(a.nrows());
-    for (j, col) in a.column_iter().enumerate() {
-        let xj = x[j];
-        if xj.re == 0.0 && xj.im == 0.0 {
-            continue;
-        }
-        for (o, &aij) in out.iter_mut().zip(col.iter()) {
-            o.re += aij * xj.re;
-            o.im += aij * xj.im;
+    let rows = a.nrows();
+    let mut out = vec![C64::new(0.0, 0.0); rows];
+    if rows > 0 {
+        for (col, xj) in a.as_slice().chunks_exact(rows).zip(x.iter()) {
+            if xj.re == 0.0 && xj.im == 0.0 {
+                continue;
+            }
+            for (o, &aij) in out.iter_mut().zip(col) {
+                o.re += aij * xj.re;
+                o.im += aij * xj.im;
+            }
         }
     }
-    out
+    DVector::from_vec(out)
 }
 
 /// `Aᵀx` for real `A`, complex `x`.
 fn tmul(a: &DMatrix<f64>, x: &DVector<C64>) -> DVector<C64> {
-    DVector::from_fn(a.ncols(), |j, _| {
-        let mut acc = C64::new(0.0, 0.0);
-        for (aij, xi) in a.column(j).iter().zip(x.iter()) {
-            acc.re += aij * xi.re;
-            acc.im += aij * xi.im;
-        }
-        acc
-    })
+    let rows = a.nrows();
+    let x = x.as_slice();
+    let out: Vec<C64> = if rows == 0 {
+        vec![C64::new(0.0, 0.0); a.ncols()]
+    } else {
+        a.as_slice()
+            .chunks_exact(rows)
+            .map(|col| {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (&aij, xi) in col.iter().zip(x) {
+                    re += aij * xi.re;
+                    im += aij * xi.im;
+                }
+                C64::new(re, im)
+            })
+            .collect()
+    };
+    DVector::from_vec(out)
 }
 
 /// ‖v‖₂ without overflow or underflow of the squares (scaled by the largest entry): a zero
@@ -380,7 +392,10 @@ fn adjoint_solve(lu: &crate::linalg::Lu<C64>, r: &DVector<C64>) -> Option<DVecto
 /// `row k+1 −= l_k·row k`). A pivot below `ε·scale` is replaced by it (inverse iteration
 /// wants the near-singular solve).
 struct HessenbergLu {
-    u: DMatrix<C64>,
+    n: usize,
+    /// `U`, row-major (rows contiguous: the elimination, the back substitution and the
+    /// column-oriented `Uᴴ` substitution all run along rows).
+    u: Vec<C64>,
     l: Vec<C64>,
     swap: Vec<bool>,
 }
@@ -389,44 +404,42 @@ impl HessenbergLu {
     fn new(h: &DMatrix<f64>, t: &DMatrix<f64>, mu: C64, scale: f64) -> Self {
         let n = h.nrows();
         let zero = C64::new(0.0, 0.0);
-        let mut u = DMatrix::<C64>::from_fn(n, n, |i, j| {
-            if i > j + 1 {
-                zero
-            } else {
-                C64::new(h[(i, j)], 0.0) - mu * t[(i, j)]
+        let mut u = vec![zero; n * n];
+        for i in 0..n {
+            for j in i.saturating_sub(1)..n {
+                u[i * n + j] = C64::new(h[(i, j)], 0.0) - mu * t[(i, j)];
             }
-        });
+        }
         let mut l = vec![zero; n.saturating_sub(1)];
         let mut swap = vec![false; n.saturating_sub(1)];
         let tiny = f64::EPSILON * scale.max(f64::MIN_POSITIVE);
         for k in 0..n {
-            if k + 1 < n && cabs1(u[(k + 1, k)]) > cabs1(u[(k, k)]) {
-                for j in k..n {
-                    u.swap((k, j), (k + 1, j));
-                }
+            let (upper, lower) = u.split_at_mut((k + 1) * n);
+            let row_k = &mut upper[k * n..];
+            if k + 1 < n && cabs1(lower[k]) > cabs1(row_k[k]) {
+                row_k[k..].swap_with_slice(&mut lower[k..n]);
                 swap[k] = true;
             }
-            if cabs1(u[(k, k)]) < tiny {
-                u[(k, k)] = C64::new(tiny, 0.0);
+            if cabs1(row_k[k]) < tiny {
+                row_k[k] = C64::new(tiny, 0.0);
             }
             if k + 1 < n {
-                let lk = cdiv(u[(k + 1, k)], u[(k, k)]);
-                u[(k + 1, k)] = zero;
+                let lk = cdiv(lower[k], row_k[k]);
+                lower[k] = zero;
                 if lk != zero {
-                    for j in k + 1..n {
-                        let t = u[(k, j)];
-                        u[(k + 1, j)] -= lk * t;
+                    for (dst, &src) in lower[k + 1..n].iter_mut().zip(&row_k[k + 1..]) {
+                        *dst -= lk * src;
                     }
                 }
                 l[k] = lk;
             }
         }
-        Self { u, l, swap }
+        Self { n, u, l, swap }
     }
 
     /// `S⁻¹ r`.
     fn solve(&self, mut b: DVector<C64>) -> DVector<C64> {
-        let n = b.len();
+        let n = self.n;
         for k in 0..n.saturating_sub(1) {
             if self.swap[k] {
                 b.swap_rows(k, k + 1);
@@ -434,25 +447,29 @@ impl HessenbergLu {
             let t = b[k];
             b[k + 1] -= self.l[k] * t;
         }
+        let x = b.as_mut_slice();
         for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                s -= self.u[(i, j)] * b[j];
+            let row = &self.u[i * n..(i + 1) * n];
+            let mut s = x[i];
+            for (uij, xj) in row[i + 1..].iter().zip(&x[i + 1..]) {
+                s -= uij * xj;
             }
-            b[i] = cdiv(s, self.u[(i, i)]);
+            x[i] = cdiv(s, row[i]);
         }
         b
     }
 
-    /// `S⁻ᴴ r`: `Uᴴ v = r`, then `y = E_0ᴴ⋯E_{N−2}ᴴ v`.
+    /// `S⁻ᴴ r`: `Uᴴ v = r` (by rows of `U`), then `y = E_0ᴴ⋯E_{N−2}ᴴ v`.
     fn solve_adjoint(&self, mut v: DVector<C64>) -> DVector<C64> {
-        let n = v.len();
-        for i in 0..n {
-            let mut s = v[i];
-            for j in 0..i {
-                s -= self.u[(j, i)].conj() * v[j];
+        let n = self.n;
+        let x = v.as_mut_slice();
+        for j in 0..n {
+            let row = &self.u[j * n..(j + 1) * n];
+            let vj = cdiv(x[j], row[j].conj());
+            x[j] = vj;
+            for (xi, uji) in x[j + 1..].iter_mut().zip(&row[j + 1..]) {
+                *xi -= uji.conj() * vj;
             }
-            v[i] = cdiv(s, self.u[(i, i)].conj());
         }
         for k in (0..n.saturating_sub(1)).rev() {
             let t = v[k + 1];
