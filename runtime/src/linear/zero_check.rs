@@ -342,10 +342,12 @@ fn inverse_iteration(
     let scaled = a.map(|z| z * scale);
     let factor = |m: DMatrix<C64>| crate::linalg::lu("zero-check inverse iteration matrix", m).ok();
     let iterate = |lu: &crate::linalg::Lu<C64>, adjoint: bool| -> Option<DVector<C64>> {
+        // The triangular factors for the adjoint solves, unpacked once for both steps.
+        let factors = adjoint.then(|| (lu.inner().l(), lu.inner().u()));
         let mut x = start.clone();
         for _ in 0..2 {
-            x = if adjoint {
-                adjoint_solve(lu, &x)?
+            x = if let Some((l, u)) = &factors {
+                adjoint_solve(lu, l, u, &x)?
             } else {
                 lu.solve_vector(&x).ok()?
             };
@@ -377,12 +379,17 @@ fn inverse_iteration(
     Some((x, y))
 }
 
-/// `A⁻ᴴ r` from the LU `PA = LU` of `A` (`Aᴴ = UᴴLᴴP`); `None` on a zero pivot or overflow.
-fn adjoint_solve(lu: &crate::linalg::Lu<C64>, r: &DVector<C64>) -> Option<DVector<C64>> {
-    let f = lu.inner();
-    let w = f.u().ad_solve_upper_triangular(r)?;
-    let mut v = f.l().ad_solve_lower_triangular(&w)?;
-    f.p().inv_permute_rows(&mut v);
+/// `A⁻ᴴ r` from the LU `PA = LU` of `A` (`Aᴴ = UᴴLᴴP`; `l`, `u` its unpacked factors);
+/// `None` on a zero pivot or overflow.
+fn adjoint_solve(
+    lu: &crate::linalg::Lu<C64>,
+    l: &DMatrix<C64>,
+    u: &DMatrix<C64>,
+    r: &DVector<C64>,
+) -> Option<DVector<C64>> {
+    let w = u.ad_solve_upper_triangular(r)?;
+    let mut v = l.ad_solve_lower_triangular(&w)?;
+    lu.inner().p().inv_permute_rows(&mut v);
     v.iter().all(|z| z.is_finite()).then_some(v)
 }
 
@@ -500,6 +507,32 @@ fn givens(f: f64, g: f64) -> (f64, f64) {
     if r == 0.0 { (1.0, 0.0) } else { (f / r, g / r) }
 }
 
+/// Rows `i−1`, `i` of `m` (columns `from..`) ← `[c s; −s c]` times them.
+fn rotate_rows(m: &mut DMatrix<f64>, i: usize, from: usize, c: f64, s: f64) {
+    let n = m.nrows();
+    let cols = m.ncols();
+    let d = m.as_mut_slice();
+    for col in from..cols {
+        let k = col * n + i;
+        let (x, y) = (d[k - 1], d[k]);
+        d[k - 1] = c * x + s * y;
+        d[k] = -s * x + c * y;
+    }
+}
+
+/// Columns `i−1`, `i` of `m` (rows `..to`) ← them times `[c s; −s c]`
+/// (`x ← c·x − s·y`, `y ← s·x + c·y`); contiguous in column-major storage.
+fn rotate_columns(m: &mut DMatrix<f64>, i: usize, to: usize, c: f64, s: f64) {
+    let n = m.nrows();
+    let (left, right) = m.as_mut_slice().split_at_mut(i * n);
+    let p = &mut left[(i - 1) * n..(i - 1) * n + to];
+    for (x, y) in p.iter_mut().zip(&mut right[..to]) {
+        let (a, b) = (*x, *y);
+        *x = c * a - s * b;
+        *y = s * a + c * b;
+    }
+}
+
 /// Hessenberg–triangular reduction of the pencil `(A, B)` in place: orthogonal `U`, `V`
 /// with `UᵀAV = H` upper Hessenberg and `UᵀBV = T` upper triangular (Householder QR of `B`,
 /// then Givens rotations that zero `A` below its subdiagonal from the left and restore
@@ -548,37 +581,19 @@ fn hessenberg_triangular(
     for j in 0..n.saturating_sub(2) {
         for i in (j + 2..n).rev() {
             if a[(i, j)] != 0.0 {
-                // Rows i−1, i: zero A[i, j] (fills B[i, i−1]).
+                // Rows i−1, i: zero A[i, j] (fills B[i, i−1]); U ← U Gᵀ.
                 let (c, s) = givens(a[(i - 1, j)], a[(i, j)]);
-                let rows = |m: &mut DMatrix<f64>, from: usize| {
-                    for col in from..n {
-                        let (x, y) = (m[(i - 1, col)], m[(i, col)]);
-                        m[(i - 1, col)] = c * x + s * y;
-                        m[(i, col)] = -s * x + c * y;
-                    }
-                };
-                rows(a, j);
-                rows(b, i - 1);
+                rotate_rows(a, i, j, c, s);
+                rotate_rows(b, i, i - 1, c, s);
                 a[(i, j)] = 0.0;
-                for r in 0..n {
-                    let (x, y) = (u[(r, i - 1)], u[(r, i)]);
-                    u[(r, i - 1)] = c * x + s * y;
-                    u[(r, i)] = -s * x + c * y;
-                }
+                rotate_columns(&mut u, i, n, c, -s);
             }
             if b[(i, i - 1)] != 0.0 {
                 // Columns i−1, i: zero B[i, i−1] again.
                 let (c, s) = givens(b[(i, i)], b[(i, i - 1)]);
-                let cols = |m: &mut DMatrix<f64>, to: usize| {
-                    for r in 0..to {
-                        let (x, y) = (m[(r, i - 1)], m[(r, i)]);
-                        m[(r, i - 1)] = c * x - s * y;
-                        m[(r, i)] = s * x + c * y;
-                    }
-                };
-                cols(a, n);
-                cols(b, i + 1);
-                cols(&mut v, n);
+                rotate_columns(a, i, n, c, s);
+                rotate_columns(b, i, i + 1, c, s);
+                rotate_columns(&mut v, i, n, c, s);
                 b[(i, i - 1)] = 0.0;
             }
         }
@@ -595,7 +610,7 @@ fn hessenberg_triangular(
 /// refined on `Q` itself ([`Pencil::refine`]).
 pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
     let m = q.dim();
-    let mut best: Option<(f64, f64, DMatrix<f64>)> = None;
+    let mut best: Option<(f64, f64, crate::linalg::Lu<f64>)> = None;
     for &sigma in &SHIFTS {
         let mut l = DMatrix::<f64>::zeros(2 * m, 2 * m);
         for i in 0..m {
@@ -608,20 +623,21 @@ pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
                 l[(m + i, m + j)] = -q.a1[(i, j)] - sigma * q.a2[(i, j)];
             }
         }
-        let u = crate::linalg::lu("shifted zero pencil A − σB", l.clone())?.u();
+        let lu = crate::linalg::lu("shifted zero pencil A − σB", l)?;
+        let u = lu.u();
         let (lo, hi) = (0..2 * m).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
             let v = u[(i, i)].abs();
             (lo.min(v), hi.max(v))
         });
         let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
         if best.as_ref().is_none_or(|b| ratio > b.0) {
-            best = Some((ratio, sigma, l));
+            best = Some((ratio, sigma, lu));
         }
         if ratio > 1e-8 {
             break;
         }
     }
-    let Some((_, sigma, l)) = best else {
+    let Some((_, sigma, lu)) = best else {
         return Err(LinearError::Singular {
             what: "shifted zero pencil A − σB",
         });
@@ -631,11 +647,12 @@ pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
         bmat[(i, i)] = 1.0;
     }
     bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
-    let c = crate::linalg::solve("shifted zero pencil A − σB", l, &bmat).map_err(
-        super::error::breakdown(LinearError::Singular {
+    // The factorisation that chose σ is the one solved with.
+    let c = lu
+        .solve(&bmat)
+        .map_err(super::error::breakdown(LinearError::Singular {
             what: "shifted zero pencil A − σB",
-        }),
-    )?;
+        }))?;
     super::model::check_result_finite("shift-and-invert zero matrix", &c)?;
     let theta = eig::eigenvalues(&c, "shift-and-invert zero matrix")?;
     // θ = 0 exactly is a zero too large to resolve (M̂ invertible, so it is finite): it is
