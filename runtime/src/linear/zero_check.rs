@@ -403,6 +403,8 @@ struct HessenbergLu {
     /// `U`, row-major (rows contiguous: the elimination, the back substitution and the
     /// column-oriented `Uᴴ` substitution all run along rows).
     u: Vec<C64>,
+    /// `1/u_kk` (Smith's division once per pivot; the solves then multiply).
+    inv: Vec<C64>,
     l: Vec<C64>,
     swap: Vec<bool>,
 }
@@ -441,7 +443,9 @@ impl HessenbergLu {
                 l[k] = lk;
             }
         }
-        Self { n, u, l, swap }
+        let one = C64::new(1.0, 0.0);
+        let inv = (0..n).map(|k| cdiv(one, u[k * n + k])).collect();
+        Self { n, u, inv, l, swap }
     }
 
     /// `S⁻¹ r`.
@@ -461,7 +465,7 @@ impl HessenbergLu {
             for (uij, xj) in row[i + 1..].iter().zip(&x[i + 1..]) {
                 s -= uij * xj;
             }
-            x[i] = cdiv(s, row[i]);
+            x[i] = s * self.inv[i];
         }
         b
     }
@@ -472,7 +476,7 @@ impl HessenbergLu {
         let x = v.as_mut_slice();
         for j in 0..n {
             let row = &self.u[j * n..(j + 1) * n];
-            let vj = cdiv(x[j], row[j].conj());
+            let vj = x[j] * self.inv[j].conj();
             x[j] = vj;
             for (xi, uji) in x[j + 1..].iter_mut().zip(&row[j + 1..]) {
                 *xi -= uji.conj() * vj;
