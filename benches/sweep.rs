@@ -27,6 +27,7 @@ fn spec(points: usize) -> Spec {
         points,
         log: true,
         skip_invalid: false,
+        at: None,
     }
 }
 

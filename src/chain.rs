@@ -146,6 +146,9 @@ fn perp(v: Vector2<f64>) -> Vector2<f64> {
 /// A linear form of q (a row of coefficients).
 type Form = DVector<f64>;
 
+/// A link's tip: its position, the position's Jacobian, its slope's form.
+type Tip = (Vector2<f64>, DMatrix<f64>, Form);
+
 /// A chain's bodies, ready to be evaluated at any (q, q̇).
 #[derive(Clone, Debug)]
 pub struct Chain {
@@ -288,8 +291,7 @@ impl Chain {
         let mut angle_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
         let mut torque_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
         let mut reducer_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
-        let mut tips: Vec<Option<(Vector2<f64>, DMatrix<f64>, Form)>> =
-            vec![None; model.links.len()];
+        let mut tips: Vec<Option<Tip>> = vec![None; model.links.len()];
         let mut pending: Option<usize> = None;
         // A point mass m with position Jacobian J and bias acceleration a: Jᵀ m J into M and
         // Jᵀ m a into h (Kane's form of Lagrange's equations).
@@ -648,7 +650,10 @@ impl flexdyn_runtime::sim::nonlinear::Mechanics for ChainMechanics<'_> {
             return;
         };
         let n = self.chain.dof();
-        let (qv, qdv) = (DVector::from_column_slice(q), DVector::from_column_slice(qd));
+        let (qv, qdv) = (
+            DVector::from_column_slice(q),
+            DVector::from_column_slice(qd),
+        );
         let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
         let r = &self.b * uv - s.h - &self.d * qdv - &self.k * qv;
         f[..n].copy_from_slice(r.as_slice());

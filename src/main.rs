@@ -127,6 +127,10 @@ enum Command {
         /// Leave out values that make the model invalid (each is said) instead of stopping.
         #[arg(long)]
         skip_invalid: bool,
+        /// Linearise about a pose at every value (`--at "shoulder=0.3, elbow=-30 [deg]"`;
+        /// with gravity, the static equilibrium there).
+        #[arg(long)]
+        at: Option<String>,
     },
     /// Fit modal damping ratios (one per flexible mode inside the measured band) to a
     /// measured frequency response (CSV omega,re,im) or time record (CSV t,INPUT,OUTPUT).
@@ -260,9 +264,11 @@ fn dispatch(command: Command) -> Result<(), Error> {
             json,
             plot,
             skip_invalid,
+            at,
         } => {
             let l = load(&file)?;
             let args = cli::sweep::Args {
+                at,
                 param,
                 from,
                 to,

@@ -520,7 +520,7 @@ fn solve(
 pub fn quantity(text: &str, want: Option<Dim>, what: &str) -> Result<f64, String> {
     let t = text.trim();
     if t.is_empty() || t.contains(['\n', '\r', '#', ';', '{', '}']) {
-        return Err("expected a value such as `0.3` or `-30 [deg]`".into());
+        return Err("expected a value such as `200 [N*m/rad]`, `0.5` or `-30 [deg]`".into());
     }
     // The language reads the value: a one-parameter model around it.
     let src = format!(

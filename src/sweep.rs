@@ -53,47 +53,15 @@ impl Bound {
             }
             return Ok(Bound::Times(k));
         }
-        if t.is_empty() || t.contains(['\n', '\r', '#', ';', '{', '}']) {
-            return Err(usage(
-                "expected a value such as `200 [N*m/rad]`, `0.5` or `1e4x`".into(),
-            ));
-        }
-        // The language reads the value: a one-parameter model around it.
-        let prefix = "model sweep_bound\nparam v = ";
-        let src = format!(
-            "{prefix}{t}\nlink a {{ length = 1 [m]; mass = 1 [kg] }}\nactuator m {{ inertia = 1 [kg*m^2] }}\nchain = ground, m, a\n"
-        );
-        let loaded = flexdyn_dsl::load_str("bound", &src).map_err(|e| {
-            let msgs: Vec<String> = e
-                .diagnostics
-                .errors()
-                .map(|d| match &d.help {
-                    Some(h) => format!("{} ({h})", d.message),
-                    None => d.message.clone(),
-                })
-                .collect();
-            usage(msgs.join("; "))
-        })?;
-        let v = &loaded.model.params[0];
-        if v.deps.iter().len() > 0 {
-            return Err(usage("a bound cannot name parameters".into()));
-        }
         let p = model
             .params
             .iter()
             .find(|p| p.name == param)
             .ok_or_else(|| unknown_param(model, param))?;
-        if let (Some(d), want) = (v.dim, p.dim.unwrap_or(Dim::NONE))
-            && d != want
-        {
-            return Err(usage(format!(
-                "the unit is of {d}, but parameter `{param}` is in {want}"
-            )));
-        }
-        if !v.value.is_finite() {
-            return Err(usage("the value is not finite".into()));
-        }
-        Ok(Bound::Value(v.value))
+        let want = p.dim.unwrap_or(Dim::NONE);
+        crate::pose::quantity(t, Some(want), &format!("parameter `{param}`"))
+            .map(Bound::Value)
+            .map_err(usage)
     }
 
     fn resolve(self, nominal: f64) -> f64 {
@@ -131,6 +99,9 @@ pub struct Spec {
     pub log: bool,
     /// Leave out values that make the model invalid (and say which) instead of failing.
     pub skip_invalid: bool,
+    /// Linearise about this pose at every value (`--at`; with gravity, its static
+    /// equilibrium); `None`: rest, or held at rest under gravity.
+    pub at: Option<crate::pose::Pose>,
 }
 
 /// A value left out with `skip_invalid`.
@@ -398,11 +369,20 @@ pub struct Prepared {
     coords: Vec<String>,
     inputs: Vec<String>,
     outputs: Vec<String>,
+    /// The pose of `Spec::at`, for the values rebuilt one by one.
+    at: Option<crate::pose::Pose>,
 }
 
 impl Prepared {
     /// Derive the model once for sweeping `param` (a usage error if it has none such).
     pub fn new(model: &Model, param: &str) -> Result<Prepared> {
+        Prepared::at(model, param, None)
+    }
+
+    /// [`Prepared::new`] about a pose: a pose, gravity on a lumped or rigid chain, or a chain
+    /// with continuous links rebuild the model at each value (the static equilibrium moves
+    /// with the parameter).
+    pub fn at(model: &Model, param: &str, at: Option<crate::pose::Pose>) -> Result<Prepared> {
         let swept = model
             .param_index(param)
             .ok_or_else(|| unknown_param(model, param))?;
@@ -465,8 +445,15 @@ impl Prepared {
                 coords,
                 inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
                 outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+                at: at.clone(),
             })
         };
+        let lumped = method.is_none();
+        if at.is_some() || crate::chain::applies(model) || (lumped && model.gravity_value() != 0.0)
+        {
+            let (nm, _) = crate::pose::linear_model_posed(model, at.as_ref())?;
+            return per_value(nm.coords);
+        }
         let (coords, lin, gravity, modal_ratios) = match method {
             None => {
                 let d = flexdyn_dsl::derive::derive(model)?;
@@ -523,6 +510,7 @@ impl Prepared {
             coords,
             inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
             outputs: model.outputs.iter().map(|o| o.name.clone()).collect(),
+            at: None,
         })
     }
 
@@ -620,10 +608,12 @@ impl Prepared {
         match &self.kind {
             Kind::PerValue => {
                 let m = self.model_at(&p, &vals);
-                crate::pipeline::linear_model(&m).map_err(|e| match e {
-                    Error::Numeric(s) => Failure::Numeric(s),
-                    other => Failure::Invalid(other.to_string()),
-                })
+                crate::pose::linear_model_posed(&m, self.at.as_ref())
+                    .map(|(nm, _)| nm)
+                    .map_err(|e| match e {
+                        Error::Numeric(s) => Failure::Numeric(s),
+                        other => Failure::Invalid(other.to_string()),
+                    })
             }
             Kind::Symbolic {
                 tape,
@@ -790,7 +780,7 @@ pub fn values(from: f64, to: f64, points: usize, log: bool) -> Result<Vec<f64>> 
 /// Sweep a parameter: poles and every pair's zeros at each value, tracked into branches.
 /// `progress` is called with the number of values done (from several threads).
 pub fn sweep(model: &Model, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> Result<Sweep> {
-    let prep = Prepared::new(model, &spec.param)?;
+    let prep = Prepared::at(model, &spec.param, spec.at.clone())?;
     run(&prep, spec, progress)
 }
 

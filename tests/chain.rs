@@ -241,11 +241,20 @@ fn velocity_terms_are_lagranges() {
         let q: Vec<f64> = (0..c.dof()).map(|_| 3.0 * rnd()).collect();
         let qd: Vec<f64> = (0..c.dof()).map(|_| 5.0 * rnd()).collect();
         let snap = c.at(&lumped, &q, &qd).expect("at");
-        let env = flexdyn::dsl::sym::Env { params: &params, q: &q, qd: &qd, t: 0.0 };
+        let env = flexdyn::dsl::sym::Env {
+            params: &params,
+            q: &q,
+            qd: &qd,
+            t: 0.0,
+        };
         let scale = snap.linear.m.amax() * qd.iter().map(|v| v * v).sum::<f64>();
         for i in 0..c.dof() {
             let want = hs[i].eval(&env);
-            assert!((snap.h[i] - want).abs() <= 1e-12 * scale, "h[{i}] = {} vs {want}", snap.h[i]);
+            assert!(
+                (snap.h[i] - want).abs() <= 1e-12 * scale,
+                "h[{i}] = {} vs {want}",
+                snap.h[i]
+            );
         }
     }
     // Continuous forearm: against the Christoffel form from M(q).
@@ -253,7 +262,15 @@ fn velocity_terms_are_lagranges() {
     let c = chain::Chain::new(&m).expect("chain");
     let n = c.dof();
     for _ in 0..3 {
-        let q: Vec<f64> = (0..n).map(|i| if c.coords[i].contains(".w") || c.coords[i].contains(".s") { 0.05 * rnd() } else { 3.0 * rnd() }).collect();
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                if c.coords[i].contains(".w") || c.coords[i].contains(".s") {
+                    0.05 * rnd()
+                } else {
+                    3.0 * rnd()
+                }
+            })
+            .collect();
         let qd: Vec<f64> = (0..n).map(|_| 4.0 * rnd()).collect();
         let snap = c.at(&m, &q, &qd).expect("at");
         let step = 1e-5;
@@ -275,7 +292,12 @@ fn velocity_terms_are_lagranges() {
                     want += (dm[k][(i, j)] - 0.5 * dm[i][(j, k)]) * qd[j] * qd[k];
                 }
             }
-            assert!((snap.h[i] - want).abs() <= 1e-7 * scale, "h[{i}] = {} vs {want} ({})", snap.h[i], c.coords[i]);
+            assert!(
+                (snap.h[i] - want).abs() <= 1e-7 * scale,
+                "h[{i}] = {} vs {want} ({})",
+                snap.h[i],
+                c.coords[i]
+            );
         }
     }
 }

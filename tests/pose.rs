@@ -372,3 +372,49 @@ fn rigid_two_link_equals_the_textbook_manipulator() {
         }
     }
 }
+
+/// `sweep --at` linearises about the pose at every value: at the nominal value its poles are
+/// those of `analyze --at` (sorted alike, to 1e-12), and they differ from the poles at rest.
+#[test]
+fn sweep_at_a_pose_is_analyze_at_that_pose() {
+    let poles = |args: &[&str]| -> Vec<[f64; 2]> {
+        let out = flexdyn(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let j: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let p = if j.get("values").is_some() {
+            &j["poles"][0]
+        } else {
+            &j["poles"]
+        };
+        p.as_array()
+            .expect("poles")
+            .iter()
+            .map(|z| [z[0].as_f64().expect("re"), z[1].as_f64().expect("im")])
+            .collect()
+    };
+    let file = "examples/two_link.flex";
+    let at = "elbow=90 [deg]";
+    let swept = poles(&[
+        "sweep", file, "--param", "l2", "--from", "1x", "--to", "1.1x", "--points", "2", "--at",
+        at, "--json",
+    ]);
+    let analysed = poles(&["analyze", file, "--at", at, "--json"]);
+    let rest = poles(&["analyze", file, "--json"]);
+    assert_eq!(swept.len(), analysed.len());
+    let scale = analysed.iter().fold(0.0f64, |a, z| a.max(z[0].hypot(z[1])));
+    for (a, b) in swept.iter().zip(&analysed) {
+        assert!(
+            (a[0] - b[0]).abs() + (a[1] - b[1]).abs() <= 1e-12 * scale,
+            "{a:?} vs {b:?}"
+        );
+    }
+    let moved = rest
+        .iter()
+        .zip(&analysed)
+        .any(|(a, b)| (a[1] - b[1]).abs() > 1e-3 * scale);
+    assert!(moved, "the pose changes the modes");
+}

@@ -24,6 +24,7 @@ fn run(src: &str, param: &str, from: Bound, to: Bound, points: usize, log: bool)
         points,
         log,
         skip_invalid: false,
+        at: None,
     };
     sweep(&load(src), &spec, &|_| {}).expect("sweep")
 }

@@ -251,6 +251,11 @@ pub fn command(model: &flexdyn::Model, a: &Args) -> Result<(), Failure> {
         points: a.points.unwrap_or(sweep::DEFAULT_POINTS),
         log: a.log,
         skip_invalid: a.skip_invalid,
+        at: a
+            .at
+            .as_deref()
+            .map(|t| flexdyn::pose::Pose::parse(t, &model))
+            .transpose()?,
     };
     let bar = if spec.points >= 200 {
         progress_bar(spec.points)
@@ -296,4 +301,5 @@ pub struct Args {
     pub json: bool,
     pub plot: Option<PathBuf>,
     pub skip_invalid: bool,
+    pub at: Option<String>,
 }
