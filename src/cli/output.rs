@@ -10,8 +10,9 @@
 //!   temporaries and the folders it created are removed) and names the path (exit 2).
 //! * **Temporaries** are created exclusively (`create_new`: `O_CREAT|O_EXCL`, which does not
 //!   follow a link planted at the name) in the destination's folder, under a name with a
-//!   64-bit random part, so they cannot be predicted, and a rename replaces the destination in
-//!   one step: a reader sees the old file or the new one, never half of one.
+//!   64-bit random part, so they cannot be predicted, and a rename (an exchange of names
+//!   over an existing file on Linux, see `replace`) puts it in place in one step: a reader
+//!   sees the old file or the new one, never half of one.
 //! * **Durability is asked for, not assumed.** With `FLEXDYN_FSYNC=1` every temporary is
 //!   fsynced before its rename and the folder after it, so the new file survives a power
 //!   cut too; by default it is not (as compilers and most tools do): the two fsyncs took
@@ -232,7 +233,7 @@ impl Outputs {
                     quiet_pipe(out.write_all(&s.bytes).and_then(|()| out.flush()))
                 }
                 Ready::Rename { temp, target } => {
-                    let r = fs::rename(&temp, &target);
+                    let r = replace(&temp, &target);
                     if r.is_err() {
                         let _ = fs::remove_file(&temp);
                     } else if durable() {
@@ -434,6 +435,27 @@ fn ensure_folder(dir: &Path, created: &mut Vec<PathBuf>) -> Result<(), Failure> 
         }
     }
     Ok(())
+}
+
+/// Put `temp` in place of `target` in one step. Over an existing file on Linux the names are
+/// exchanged (`renameat2(RENAME_EXCHANGE)`, as atomic as a rename) and the old file, now at
+/// the temporary name, is unlinked: a plain rename over an existing file makes ext4 start
+/// writing the new file's blocks at once (its `auto_da_alloc` guard against zero-length files
+/// after a crash), 0.6 ms of a 4 ms run. Durability is `FLEXDYN_FSYNC`'s job, not a side
+/// effect. Where exchange is not supported (or there is no old file) it is a rename.
+fn replace(temp: &Path, target: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{CWD, RenameFlags, renameat_with};
+        use rustix::io::Errno;
+        match renameat_with(CWD, temp, CWD, target, RenameFlags::EXCHANGE) {
+            Ok(()) => return fs::remove_file(temp),
+            // No old file, or a file system without exchange: a plain rename.
+            Err(Errno::NOENT | Errno::INVAL | Errno::NOSYS | Errno::OPNOTSUPP | Errno::XDEV) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    fs::rename(temp, target)
 }
 
 /// Whether outputs are made durable (`FLEXDYN_FSYNC` set to anything but empty or `0`).
