@@ -265,6 +265,13 @@ impl Chain {
             parts_of,
         } = self;
         let n = coords.len();
+        if q.len() != n || qd.len() != n {
+            return Err(Failure::Numeric(format!(
+                "the chain has {n} coordinates, the state {} and {}",
+                q.len(),
+                qd.len()
+            )));
+        }
         let unit = |i: usize| {
             let mut f = DVector::zeros(n);
             f[i] = 1.0;
