@@ -1,6 +1,6 @@
 //! Derive stage, multi-link chains with continuous links: the chain's kinetic energy from
 //! each body's mass invariants in its floating frame, evaluated numerically at a pose, and
-//! the linear model about it (no gravity).
+//! the linear model about it.
 //!
 //! **Bodies and coordinates.** In chain order: an actuator with internal elasticity adds its
 //! rotor angle (relative to its stator, motor side); a rigid link adds its absolute angle;
@@ -170,19 +170,21 @@ pub struct Snapshot {
     pub h: DVector<f64>,
     /// The outputs' values y(q, q̇).
     pub y: DVector<f64>,
+    /// The gravitational potential V_g(q) (gravity along −y).
+    pub potential: f64,
+    /// ∂V_g/∂q: Σ m g ∂y/∂q over the masses, and each continuous link's
+    /// g ∂/∂p (m r_y + [R (S_x, Sᵀη)]_y) through its G.
+    pub gravity: DVector<f64>,
+    /// Per actuator: its joint angle `ACTUATOR.angle` as a linear form of q.
+    pub angles: Vec<Option<DVector<f64>>>,
+    /// Per link: the position of its tip.
+    pub tips: Vec<Option<Vector2<f64>>>,
 }
 
 impl Chain {
     /// The bodies of `model`'s chain (the invariants of each continuous link are assembled
-    /// here, once). No gravity.
+    /// here, once).
     pub fn new(model: &Model) -> Result<Chain, Failure> {
-        if model.gravity_value() != 0.0 {
-            return Err(Failure::Usage(
-                "gravity on a chain with continuous links is not supported yet (lumped or rigid \
-                 links are: `--method lumped:N`)"
-                    .into(),
-            ));
-        }
         // First pass: coordinates.
         let mut coords: Vec<String> = Vec::new();
         let mut flex: Vec<Option<Flexible>> = (0..model.links.len()).map(|_| None).collect();
@@ -295,6 +297,18 @@ impl Chain {
         let mut js: Form = DVector::zeros(n);
         let mut bias = Vector2::zeros();
         let mut h = DVector::<f64>::zeros(n);
+        let grav = model.gravity_value();
+        let mut potential = 0.0;
+        let mut gvec = DVector::<f64>::zeros(n);
+        // A point mass's weight: m g y into V_g, m g ∂y/∂q into its gradient.
+        let weigh = |v: &mut f64, gv: &mut DVector<f64>, m: f64, y: f64, j: &DMatrix<f64>| {
+            if grav != 0.0 && m != 0.0 {
+                *v += m * grav * y;
+                for i in 0..j.ncols() {
+                    gv[i] += m * grav * j[(1, i)];
+                }
+            }
+        };
         let mut angle_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
         let mut torque_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
         let mut reducer_form: Vec<Option<Form>> = vec![None; model.actuators.len()];
@@ -317,12 +331,14 @@ impl Chain {
                 ChainItem::Actuator(a) => {
                     if let Some(m) = &model.actuators[a].mass {
                         point(&mut mm, &mut h, m.value, &jp, &bias);
+                        weigh(&mut potential, &mut gvec, m.value, pos[1], &jp);
                     }
                     pending = Some(a);
                 }
                 ChainItem::Payload(pl) => {
                     let pl = &model.payloads[pl];
                     point(&mut mm, &mut h, pl.mass.value, &jp, &bias);
+                    weigh(&mut potential, &mut gvec, pl.mass.value, pos[1], &jp);
                     if let Some(i) = &pl.inertia {
                         add_quadratic(&mut mm, i.value, &js);
                     }
@@ -405,6 +421,17 @@ impl Chain {
                         gdq[0] = bias[0];
                         gdq[1] = bias[1];
                         h += g.transpose() * (&big * gdq + qvv);
+                        if grav != 0.0 {
+                            // V_g = g (m r_y + [R a]_y); ∂/∂p = g (0, m, [R S a]_y, [R (0, Sₖ)]_y).
+                            potential += grav * (f.m * pos[1] + (r * a_vec)[1]);
+                            let mut dp = DVector::<f64>::zeros(3 + e);
+                            dp[1] = grav * f.m;
+                            dp[2] = grav * (r * perp(a_vec))[1];
+                            for k in 0..e {
+                                dp[3 + k] = grav * (r * Vector2::new(0.0, f.s[k]))[1];
+                            }
+                            gvec += g.transpose() * dp;
+                        }
                         mm += g.transpose() * big * &g;
                         for i in 0..e {
                             for j in 0..e {
@@ -454,6 +481,13 @@ impl Chain {
                             // The centre's bias: the root's, minus q̇_c² (l_k/2) e(q_c).
                             let centre_bias = bias - along * (0.5 * lk * qd[c] * qd[c]);
                             point(&mut mm, &mut h, mk, &jc, &centre_bias);
+                            weigh(
+                                &mut potential,
+                                &mut gvec,
+                                mk,
+                                pos[1] + 0.5 * lk * along[1],
+                                &jc,
+                            );
                             let own = match (&link.method, &link.inertia) {
                                 (Discretization::Rigid, Some(i)) => i.value,
                                 (Discretization::Rigid, None) => mk * lk * lk / 12.0,
@@ -543,12 +577,21 @@ impl Chain {
             cq,
             cv,
         };
-        Ok(Snapshot { linear, h, y })
+        Ok(Snapshot {
+            linear,
+            h,
+            y,
+            potential,
+            gravity: gvec,
+            angles: angle_form,
+            tips: tips.iter().map(|t| t.as_ref().map(|t| t.0)).collect(),
+        })
     }
 }
 
-/// The linear model of a chain with continuous links about the pose `q` (absolute
-/// coordinates, the order of the module docs; `None`: rest). No gravity.
+/// The linear model of a chain with continuous links at `q` (absolute coordinates, the order
+/// of the module docs; `None`: rest): M(q), K, D, B and the outputs' Jacobians, without
+/// gravity's stiffness (`crate::pose` adds it at an equilibrium).
 pub fn linear_model(model: &Model, q: Option<&[f64]>) -> Result<NumericModel, Failure> {
     let chain = Chain::new(model)?;
     let rest = vec![0.0; chain.dof()];
@@ -602,7 +645,7 @@ pub fn relaxed(model: &Model, joint: &dyn Fn(usize) -> f64) -> Vec<f64> {
 }
 
 /// A chain with continuous links as the nonlinear integrator's mechanics: M(q) and
-/// f = B u − h(q, q̇) − D q̇ − K q from [`Chain::at`] (K, D and B are constant).
+/// f = B u − h(q, q̇) − ∂V_g/∂q − D q̇ − K q from [`Chain::at`] (K, D and B are constant).
 #[derive(Debug)]
 pub struct ChainMechanics<'a> {
     chain: Chain,
@@ -662,7 +705,7 @@ impl flexdyn_runtime::sim::nonlinear::Mechanics for ChainMechanics<'_> {
             DVector::from_column_slice(qd),
         );
         let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
-        let r = &self.b * uv - s.h - &self.d * qdv - &self.k * qv;
+        let r = &self.b * uv - s.h - s.gravity - &self.d * qdv - &self.k * qv;
         f[..n].copy_from_slice(r.as_slice());
     }
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {

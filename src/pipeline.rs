@@ -113,6 +113,9 @@ fn modal(e: flexdyn_runtime::modal::ModalError) -> Failure {
 pub fn linear_model(model: &Model) -> Result<NumericModel, Failure> {
     use flexdyn_dsl::continuous;
     if crate::chain::applies(model) {
+        if model.gravity_value() != 0.0 {
+            return Err(not_an_equilibrium());
+        }
         return crate::chain::linear_model(model, None);
     }
     let method = model

@@ -197,7 +197,7 @@ pub fn linear_model_posed(
     });
     match pose {
         Some(p) => linear_model_at(model, p).map(|(nm, op)| (nm, Some(op))),
-        None if chain && model.gravity_value() != 0.0 => {
+        None if (chain || crate::chain::applies(model)) && model.gravity_value() != 0.0 => {
             linear_model_at(model, &Pose::rest()).map(|(nm, op)| (nm, Some(op)))
         }
         None => crate::pipeline::linear_model(model).map(|nm| (nm, None)),
@@ -207,28 +207,7 @@ pub fn linear_model_posed(
 /// Derive, find the static equilibrium at `pose`, and linearise there (stable or not).
 pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, OperatingPoint), Failure> {
     if crate::chain::applies(model) {
-        // A chain with continuous links, without gravity: the relaxed pose.
-        let q = crate::chain::relaxed(model, &|a| pose.angle(a));
-        let nm = crate::chain::linear_model(model, Some(&q))?;
-        let mut held: Vec<usize> = Vec::new();
-        for i in &model.inputs {
-            if !held.contains(&i.actuator) {
-                held.push(i.actuator);
-            }
-        }
-        let op = OperatingPoint {
-            pose: held
-                .into_iter()
-                .map(|a| (model.actuators[a].name.clone(), pose.angle(a)))
-                .collect(),
-            q,
-            outputs: Vec::new(),
-            holding: model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect(),
-            tip_displacement: Vec::new(),
-            iterations: 0,
-            residual: 0.0,
-        };
-        return Ok((nm, op));
+        return chain_equilibrium(model, pose);
     }
     if let Some(l) = model.links.iter().find(|l| {
         !matches!(
@@ -551,4 +530,140 @@ pub fn quantity(text: &str, want: Option<Dim>, what: &str) -> Result<f64, String
         return Err("the value is not finite".into());
     }
     Ok(v.value)
+}
+
+/// The static equilibrium of a chain with continuous links at `pose` (`crate::chain`): the
+/// same Newton iteration as for lumped chains on K q + g(q) = B_c τ, A q = pose, from the
+/// relaxed pose, with ∂g/∂q by central differences of the exact gradient g (step 1e-6: its
+/// truncation error ~1e-12 relative, below the iteration's tolerance, and in the linearised
+/// stiffness).
+fn chain_equilibrium(
+    model: &Model,
+    pose: &Pose,
+) -> Result<(NumericModel, OperatingPoint), Failure> {
+    let chain = crate::chain::Chain::new(model)?;
+    let n = chain.dof();
+    let zero = vec![0.0; n];
+    let relaxed = crate::chain::relaxed(model, &|a| pose.angle(a));
+    let at = |q: &[f64]| chain.at(model, q, &zero);
+    let rest = at(&relaxed)?;
+    let mut commanded: Vec<(usize, usize)> = Vec::new();
+    for (col, inp) in model.inputs.iter().enumerate() {
+        if !commanded.iter().any(|(a, _)| *a == inp.actuator) {
+            commanded.push((inp.actuator, col));
+        }
+    }
+    for (a, _) in &pose.joints {
+        if !commanded.iter().any(|(c, _)| c == a) {
+            return Err(Failure::Usage(format!(
+                "--at: actuator `{}` has no input, so nothing holds its joint",
+                model.actuators[*a].name
+            )));
+        }
+    }
+    let nc = commanded.len();
+    let k = rest.linear.k.clone();
+    let mut bc = DMatrix::zeros(n, nc);
+    let mut a = DMatrix::zeros(nc, n);
+    let mut target = DVector::zeros(nc);
+    for (r, (act, col)) in commanded.iter().enumerate() {
+        bc.set_column(r, &rest.linear.b.column(*col));
+        if let Some(f) = &rest.angles[*act] {
+            a.set_row(r, &f.transpose());
+        }
+        target[r] = pose.angle(*act);
+    }
+    let gravity = |q: &[f64]| at(q).map(|s| s.gravity);
+    let hessian = |q: &[f64]| -> Result<DMatrix<f64>, Failure> {
+        let mut h = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let step = 1e-6 * q[j].abs().max(1.0);
+            let (mut up, mut down) = (q.to_vec(), q.to_vec());
+            up[j] += step;
+            down[j] -= step;
+            let d = (gravity(&up)? - gravity(&down)?) / (2.0 * step);
+            h.set_column(j, &d);
+        }
+        Ok(h)
+    };
+    // The forces in play: the largest generalised weight (every part horizontal).
+    let horizontal = crate::chain::relaxed(model, &|_| 0.0);
+    let weight = gravity(&horizontal)?.amax();
+    let mut x = DVector::zeros(n + nc);
+    x.rows_mut(0, n)
+        .copy_from(&DVector::from_column_slice(&relaxed));
+    let residual = |x: &DVector<f64>| -> Result<(DVector<f64>, f64), Failure> {
+        let q = x.rows(0, n).clone_owned();
+        let f = &k * &q + gravity(q.as_slice())? - &bc * x.rows(n, nc);
+        let c = &a * &q - &target;
+        let scale = weight + k.amax() * q.amax() + (&bc * x.rows(n, nc)).amax();
+        let mut r = DVector::zeros(n + nc);
+        r.rows_mut(0, n).copy_from(&f);
+        r.rows_mut(n, nc).copy_from(&c);
+        let rel = if f.amax() == 0.0 {
+            c.amax()
+        } else {
+            (f.amax() / scale.max(f64::MIN_POSITIVE)).max(c.amax())
+        };
+        Ok((r, rel))
+    };
+    let (mut r, mut err) = residual(&x)?;
+    let mut iterations = 0;
+    while err > TOLERANCE {
+        if iterations == MAX_ITERATIONS {
+            return Err(Failure::Numeric(format!(
+                "no static equilibrium found at the pose: Newton's method stopped after \
+                 {MAX_ITERATIONS} steps with a relative residual of {err:.1e}"
+            )));
+        }
+        let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
+        let mut j = DMatrix::zeros(n + nc, n + nc);
+        j.view_mut((0, 0), (n, n)).copy_from(&(&k + hessian(&q)?));
+        j.view_mut((0, n), (n, nc)).copy_from(&(-&bc));
+        j.view_mut((n, 0), (nc, n)).copy_from(&a);
+        let step = flexdyn_runtime::linalg::lu("the static equilibrium's Jacobian", j)
+            .and_then(|lu| lu.solve_vector(&(-&r)))
+            .map_err(|e| Failure::Numeric(format!("no static equilibrium at the pose: {e}")))?;
+        let mut t = 1.0;
+        loop {
+            let trial = &x + &step * t;
+            let (rt, et) = residual(&trial)?;
+            if rt.norm() < r.norm() || t < 1e-6 {
+                x = trial;
+                r = rt;
+                err = et;
+                break;
+            }
+            t *= 0.5;
+        }
+        iterations += 1;
+    }
+    let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
+    let snap = at(&q)?;
+    let mut nm = snap.linear;
+    nm.k += hessian(&q)?;
+    let mut holding: Vec<(String, f64)> =
+        model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect();
+    for (r, (_, col)) in commanded.iter().enumerate() {
+        holding[*col].1 = x[n + r];
+    }
+    let tip_displacement = (0..model.links.len())
+        .filter_map(|l| {
+            let (p, p0) = (snap.tips[l]?, rest.tips[l]?);
+            Some((model.links[l].name.clone(), p[0] - p0[0], p[1] - p0[1]))
+        })
+        .collect();
+    let op = OperatingPoint {
+        pose: commanded
+            .iter()
+            .map(|(a, _)| (model.actuators[*a].name.clone(), pose.angle(*a)))
+            .collect(),
+        outputs: snap.y.iter().copied().collect(),
+        q,
+        holding,
+        tip_displacement,
+        iterations,
+        residual: err,
+    };
+    Ok((nm, op))
 }

@@ -376,7 +376,7 @@ pub fn run(
             // Several links with continuous ones: the floating-frame chain's full equations.
             let mech = crate::chain::ChainMechanics::new(model)?;
             let dry = continuous_dry(model)?;
-            let nm = pipeline::linear_model(model)?;
+            let nm = crate::chain::linear_model(model, None)?;
             let (q0, qd0) = initial_state(model, exp, &nm.m, &nm.k)?;
             let options = nonlinear_options(settings.tolerances);
             sim::nonlinear::run(
@@ -637,7 +637,11 @@ fn continuous_dry(model: &Model) -> Result<Vec<Dry>, Failure> {
             span: Span::default(),
         });
     }
-    let b = pipeline::linear_model(&aug)?.b;
+    let b = if crate::chain::applies(model) {
+        crate::chain::linear_model(&aug, None)?.b
+    } else {
+        pipeline::linear_model(&aug)?.b
+    };
     let m_in = model.inputs.len();
     Ok(acts
         .iter()
@@ -689,7 +693,9 @@ fn initial_state(
         });
     }
     // Continuous links have no symbolic chain derivation: their linear model gives the rows.
-    let rows = if has_continuous_link(model) {
+    let rows = if crate::chain::applies(model) {
+        crate::chain::linear_model(&aug, None)?.cq
+    } else if has_continuous_link(model) {
         pipeline::linear_model(&aug)?.cq
     } else {
         let lin = derive::derive(&aug)?.linearize();

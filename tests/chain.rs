@@ -352,3 +352,166 @@ fn the_undamped_chain_conserves_energy_in_a_large_motion() {
     let turned = elbow.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     assert!(turned > 2.0, "the elbow turns by {turned} rad");
 }
+
+fn under_gravity(forearm: &str, ei: Option<f64>) -> flexdyn::dsl::Model {
+    let mut src = String::new();
+    let base = include_str!("../examples/two_link.flex");
+    let i = base.find("link fore {").expect("fore");
+    let j = i + base[i..].find('}').expect("end");
+    src.push_str(&base[..i]);
+    src.push_str(&format!(
+        "link fore {{\n    length = l2\n    density = rho\n    EI = EI2\n    discretize = {forearm}\n}}"
+    ));
+    src.push_str(&base[j + 1..]);
+    let mut src = src.replace(
+        "chain = ground, shoulder, upper, elbow, fore, gripper",
+        "chain = ground, shoulder, upper, elbow, fore, gripper\ngravity = 9.81 [m/s^2]",
+    );
+    if let Some(ei) = ei {
+        src = src
+            .replace(
+                "param EI1 = 120 [N*m^2]",
+                &format!("param EI1 = {ei} [N*m^2]"),
+            )
+            .replace(
+                "param EI2 = 60 [N*m^2]",
+                &format!("param EI2 = {ei} [N*m^2]"),
+            );
+    }
+    load(&src)
+}
+
+/// Gravity on a chain with continuous links: ∂V_g/∂q is the gradient of V_g (central
+/// differences at random deflected states, 1e-7); held horizontal, a nearly rigid arm
+/// (EI = 1e8 N·m²) needs the weights' moments, τ₁ = g[m_u l₁/2 + (m_e + m_f + m_g) l₁ +
+/// m_f l₂/2 + m_g l₂] and τ₂ = g(m_f l₂/2 + m_g l₂), to 1e-6; hanging, it needs nothing.
+#[test]
+fn gravity_on_a_chain_with_continuous_links() {
+    let m = under_gravity("elements(4)", None);
+    let c = chain::Chain::new(&m).expect("chain");
+    let n = c.dof();
+    let mut seed = 0x1234_5678_9abc_def1u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let zero = vec![0.0; n];
+    for _ in 0..3 {
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                if c.coords[i].starts_with("fore.") && i > 3 {
+                    0.05 * rnd()
+                } else {
+                    3.0 * rnd()
+                }
+            })
+            .collect();
+        let s = c.at(&m, &q, &zero).expect("at");
+        let scale = s.gravity.amax();
+        for i in 0..n {
+            let h = 1e-6;
+            let (mut up, mut down) = (q.clone(), q.clone());
+            up[i] += h;
+            down[i] -= h;
+            let d = (c.at(&m, &up, &zero).expect("at").potential
+                - c.at(&m, &down, &zero).expect("at").potential)
+                / (2.0 * h);
+            assert!(
+                (d - s.gravity[i]).abs() <= 1e-7 * scale,
+                "∂V/∂q[{i}] = {d} vs {}",
+                s.gravity[i]
+            );
+        }
+    }
+    let stiff = under_gravity("elements(4)", Some(1e8));
+    let (_, op) = flexdyn::pose::linear_model_posed(&stiff, None).expect("held");
+    let op = op.expect("an operating point");
+    let g = 9.81;
+    let (l1, l2, rho) = (0.8, 0.6, 1.35);
+    let (mu, me, mf, mg) = (rho * l1, 1.2, rho * l2, 0.5);
+    let t1 = g * (mu * l1 / 2.0 + (me + mf + mg) * l1 + mf * l2 / 2.0 + mg * l2);
+    let t2 = g * (mf * l2 / 2.0 + mg * l2);
+    assert!(
+        (op.holding[0].1 - t1).abs() <= 1e-6 * t1,
+        "{:?} vs {t1}",
+        op.holding
+    );
+    assert!(
+        (op.holding[1].1 - t2).abs() <= 1e-6 * t2,
+        "{:?} vs {t2}",
+        op.holding
+    );
+    let pose = Pose::parse("shoulder = -90 [deg]", &m).expect("pose");
+    let (_, hanging) = flexdyn::pose::linear_model_at(&m, &pose).expect("hanging");
+    for (name, t) in &hanging.holding {
+        assert!(t.abs() < 1e-9, "holding {name} = {t}");
+    }
+}
+
+/// Released from rest held horizontal with no torque, the undamped arm with a continuous
+/// forearm falls and swings under gravity: T + ½qᵀKq + V_g stays constant to 1e-6 of the
+/// energy exchanged.
+#[test]
+fn the_falling_chain_conserves_energy() {
+    let base = include_str!("../examples/two_link.flex");
+    let i = base.find("link fore {").expect("fore");
+    let j = i + base[i..].find('}').expect("end");
+    let src = format!(
+        "{}link fore {{\n    length = l2\n    density = rho\n    EI = EI2\n    discretize = elements(3)\n}}{}",
+        &base[..i],
+        &base[j + 1..]
+    )
+    .replace(
+        "chain = ground, shoulder, upper, elbow, fore, gripper",
+        "chain = ground, shoulder, upper, elbow, fore, gripper\ngravity = 9.81 [m/s^2]",
+    )
+    .replace("viscous = 1.0 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+    .replace("viscous = 0.2 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+    .replace("    joint_damping = 0.01 [N*m*s/rad]\n", "")
+    .replace(
+        "    tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0\n    tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+        "    tau1 = 0\n    tau2 = 0",
+    )
+    .replace("duration = 1.5 [s]", "duration = 0.6 [s]");
+    let m = load(&src);
+    let c = chain::Chain::new(&m).expect("chain");
+    let mut energies = Vec::new();
+    let mut lowest = 0.0f64;
+    let mut observe = |_t: f64, q: &[f64], qd: &[f64]| {
+        lowest = lowest.min(q[0]);
+        let s = c.at(&m, q, &vec![0.0; q.len()]).expect("at");
+        let (qv, qdv) = (
+            nalgebra::DVector::from_column_slice(q),
+            nalgebra::DVector::from_column_slice(qd),
+        );
+        energies.push(
+            0.5 * (qdv.transpose() * &s.linear.m * &qdv)[0]
+                + 0.5 * (qv.transpose() * &s.linear.k * &qv)[0]
+                + s.potential,
+        );
+    };
+    let settings = flexdyn::simulate::Settings {
+        mode: Some(flexdyn::simulate::Mode::Nonlinear),
+        ..Default::default()
+    };
+    flexdyn::simulate::run(&m, &settings, &mut |_| {}, Some(&mut observe))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e0 = energies[0];
+    let low = energies.iter().fold(f64::INFINITY, |a, e| a.min(*e));
+    let high = energies.iter().fold(f64::NEG_INFINITY, |a, e| a.max(*e));
+    // The potential it falls through, for scale: the weights' drop of a few cm at least.
+    let s0 = c
+        .at(&m, &vec![0.0; c.dof()], &vec![0.0; c.dof()])
+        .expect("at");
+    let scale = s0.gravity.amax();
+    assert!(
+        high - low <= 1e-6 * scale,
+        "energy from {low} to {high} (E0 {e0}, scale {scale})"
+    );
+    assert!(
+        lowest < -0.3,
+        "the arm falls: the shoulder reaches only {lowest} rad"
+    );
+}
