@@ -294,13 +294,7 @@ pub fn run(
         None => (None, None),
     };
     let held = held.as_ref();
-    if held.is_some() && crate::chain::applies(model) {
-        return Err(Failure::Usage(
-            "--at: a chain with continuous links is analysed at a pose (`analyze --at`), not \
-             yet simulated from one"
-                .into(),
-        ));
-    }
+
     if held.is_some() && mode == Mode::Linear && inputs.0.reads_outputs() {
         // The linear run is of deviations, the law reads total outputs.
         return Err(Failure::Usage(
@@ -377,7 +371,12 @@ pub fn run(
             let mech = crate::chain::ChainMechanics::new(model)?;
             let dry = continuous_dry(model)?;
             let nm = crate::chain::linear_model(model, None)?;
-            let (q0, qd0) = initial_state(model, exp, &nm.m, &nm.k)?;
+            let (mut q0, qd0) = initial_state(model, exp, &nm.m, &nm.k)?;
+            if let Some(op) = held {
+                for (q, s) in q0.iter_mut().zip(&op.q) {
+                    *q += s;
+                }
+            }
             let options = nonlinear_options(settings.tolerances);
             sim::nonlinear::run(
                 &mech, &dry, inputs_at, &q0, &qd0, grid, options, progress, observe,

@@ -515,3 +515,65 @@ fn the_falling_chain_conserves_energy() {
         "the arm falls: the shoulder reaches only {lowest} rad"
     );
 }
+
+/// `simulate --at` on a chain with continuous links under gravity: started from the static
+/// equilibrium with the holding torques and no disturbance, the nonlinear run stays there
+/// (every output within 1e-7 of its start), above the horizontal as well as below it, and the
+/// linear run about a stable pose reports the equilibrium's outputs y* throughout.
+#[test]
+fn a_held_chain_stays_at_its_equilibrium() {
+    let held = |at: &str, mode: flexdyn::simulate::Mode| {
+        let z = under_gravity_quiet("elements(4)");
+        let settings = flexdyn::simulate::Settings {
+            mode: Some(mode),
+            at: Some(Pose::parse(at, &z).expect("pose")),
+            ..Default::default()
+        };
+        flexdyn::simulate::run(&z, &settings, &mut |_| {}, None).unwrap_or_else(|e| panic!("{e}"))
+    };
+    for (at, mode) in [
+        (
+            "shoulder=0.3, elbow=-40 [deg]",
+            flexdyn::simulate::Mode::Nonlinear,
+        ),
+        (
+            "shoulder=-60 [deg], elbow=20 [deg]",
+            flexdyn::simulate::Mode::Nonlinear,
+        ),
+        (
+            "shoulder=-60 [deg], elbow=20 [deg]",
+            flexdyn::simulate::Mode::Linear,
+        ),
+    ] {
+        let run = held(at, mode);
+        for (name, y) in run.outputs.iter().zip(&run.record.y) {
+            let drift = y.iter().fold(0.0f64, |a, v| a.max((v - y[0]).abs()));
+            assert!(drift < 1e-7, "{at} {mode:?}: {name} drifts by {drift}");
+        }
+        assert!(
+            run.record.u[0].iter().all(|u| *u != 0.0),
+            "{at}: the shoulder holds a torque"
+        );
+    }
+}
+
+fn under_gravity_quiet(forearm: &str) -> flexdyn::dsl::Model {
+    let base = include_str!("../examples/two_link.flex");
+    let i = base.find("link fore {").expect("fore");
+    let j = i + base[i..].find('}').expect("end");
+    let src = format!(
+        "{}link fore {{\n    length = l2\n    density = rho\n    EI = EI2\n    discretize = {forearm}\n}}{}",
+        &base[..i],
+        &base[j + 1..]
+    )
+    .replace(
+        "chain = ground, shoulder, upper, elbow, fore, gripper",
+        "chain = ground, shoulder, upper, elbow, fore, gripper\ngravity = 9.81 [m/s^2]",
+    )
+    .replace(
+        "    tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0\n    tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+        "    tau1 = 0\n    tau2 = 0",
+    )
+    .replace("duration = 1.5 [s]", "duration = 0.4 [s]");
+    load(&src)
+}
