@@ -257,6 +257,35 @@ impl Chain {
         self.coords.len()
     }
 
+    /// The coordinates of a pose with every spring relaxed (no gravity): each link's root
+    /// tangent at the previous tip's slope plus its joint angle `joint(actuator)`, lumped
+    /// parts in line, no deflection, each elastic rotor at n times its joint angle.
+    pub fn relaxed(&self, model: &Model, joint: &dyn Fn(usize) -> f64) -> Vec<f64> {
+        let mut q = vec![0.0; self.dof()];
+        let mut slope = 0.0;
+        let mut pending = None;
+        for item in &model.chain {
+            match *item {
+                ChainItem::Actuator(a) => {
+                    if let Some(r) = self.rotor_of[a] {
+                        q[r] = model.actuators[a].gear_ratio() * joint(a);
+                    }
+                    pending = Some(a);
+                }
+                ChainItem::Link(li) => {
+                    let root = slope + pending.take().map_or(0.0, joint);
+                    let first = self.first_of[li];
+                    // A continuous link: its root angle (its deflections stay 0).
+                    let angles = self.parts_of[li].len().max(1);
+                    q[first..first + angles].fill(root);
+                    slope = root;
+                }
+                ChainItem::Payload(_) => {}
+            }
+        }
+        q
+    }
+
     /// The equations at (q, q̇).
     pub fn at(&self, model: &Model, q: &[f64], qd: &[f64]) -> Result<Snapshot, Failure> {
         let Chain {
@@ -596,52 +625,6 @@ pub fn linear_model(model: &Model, q: Option<&[f64]>) -> Result<NumericModel, Fa
     let chain = Chain::new(model)?;
     let rest = vec![0.0; chain.dof()];
     Ok(chain.at(model, q.unwrap_or(&rest), &rest)?.linear)
-}
-
-/// The coordinates of a pose with every spring relaxed (no gravity): each link's root
-/// tangent at the previous tip's slope plus its joint angle, lumped parts in line, no
-/// deflection, each elastic rotor at n times its joint angle.
-pub fn relaxed(model: &Model, joint: &dyn Fn(usize) -> f64) -> Vec<f64> {
-    let mut q = Vec::new();
-    let mut slope = 0.0;
-    let mut pending = None;
-    for item in &model.chain {
-        match *item {
-            ChainItem::Actuator(a) => {
-                if model.actuators[a].has_rotor_coordinate() {
-                    q.push(model.actuators[a].gear_ratio() * joint(a));
-                }
-                pending = Some(a);
-            }
-            ChainItem::Link(li) => {
-                let root = slope + pending.take().map_or(0.0, joint);
-                let link = &model.links[li];
-                let count = match &link.method {
-                    Discretization::Rigid => 1,
-                    Discretization::Lumped { joints, .. } => joints + 1,
-                    _ => 0,
-                };
-                if count > 0 {
-                    q.extend(std::iter::repeat_n(root, count));
-                } else {
-                    q.push(root);
-                    let e = match &link.method {
-                        Discretization::RitzDegree {
-                            degree,
-                            moment_free_tip,
-                        } => degree - 1 - usize::from(*moment_free_tip),
-                        Discretization::RitzShapes(s) => s.len(),
-                        Discretization::Elements(n) => 2 * n,
-                        _ => 0,
-                    };
-                    q.extend(std::iter::repeat_n(0.0, e));
-                }
-                slope = root;
-            }
-            ChainItem::Payload(_) => {}
-        }
-    }
-    q
 }
 
 /// A chain with continuous links as the nonlinear integrator's mechanics: M(q) and

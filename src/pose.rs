@@ -143,11 +143,6 @@ impl serde::Serialize for OperatingPoint {
 struct Statics<'a> {
     d: &'a Derived,
     params: Vec<f64>,
-    k: DMatrix<f64>,
-    /// Columns of B of the commanded actuators (one input each).
-    bc: DMatrix<f64>,
-    /// Rows: the commanded joints' angles as linear forms of q.
-    a: DMatrix<f64>,
     /// ∂V_g/∂q and its Jacobian, symbolic (empty without gravity).
     g: Vec<Expr>,
     dg: Vec<Vec<(usize, Expr)>>,
@@ -228,34 +223,10 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
     let params = model.param_values();
     let k = eval_matrix(&d.stiffness, &params, n, n)?;
     let b = eval_matrix(&d.input, &params, n, model.inputs.len())?;
-    // One input per commanded actuator (the first that names it).
-    let mut commanded: Vec<(usize, usize)> = Vec::new(); // (actuator, input column)
-    for (col, inp) in model.inputs.iter().enumerate() {
-        if !commanded.iter().any(|(a, _)| *a == inp.actuator) {
-            commanded.push((inp.actuator, col));
-        }
-    }
-    commanded.sort_by_key(|(a, _)| {
-        model
-            .chain
-            .iter()
-            .position(|c| *c == flexdyn_dsl::model::ChainItem::Actuator(*a))
-    });
-    for (a, _) in &pose.joints {
-        if !commanded.iter().any(|(c, _)| c == a) {
-            return Err(Failure::Usage(format!(
-                "--at: actuator `{}` has no input, so nothing holds its joint (give it an \
-                 `input NAME = {}.torque`)",
-                model.actuators[*a].name, model.actuators[*a].name
-            )));
-        }
-    }
+    let commanded = commanded(model, pose)?;
     let nc = commanded.len();
-    let mut bc = DMatrix::zeros(n, nc);
     let mut a = DMatrix::zeros(nc, n);
-    let mut target = DVector::zeros(nc);
-    for (r, (act, col)) in commanded.iter().enumerate() {
-        bc.set_column(r, &b.column(*col));
+    for (r, (act, _)) in commanded.iter().enumerate() {
         let form = d.joint_angles[*act].as_ref().ok_or_else(|| {
             Failure::Usage(format!(
                 "--at: actuator `{}` is not in the chain",
@@ -271,7 +242,6 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
         for (i, c) in form {
             a[(r, *i)] += c.eval(&env);
         }
-        target[r] = pose.angle(*act);
     }
     let (g, dg) = if d.gravity_potential.is_zero() {
         (Vec::new(), Vec::new())
@@ -293,14 +263,24 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
     let st = Statics {
         d: &d,
         params,
-        k,
-        bc,
-        a,
         g,
         dg,
     };
-    let relaxed = solve(&st, &target, false, DVector::zeros(n + commanded.len()))?;
-    let (x, iterations, residual) = solve(&st, &target, true, relaxed.0.clone())?;
+    let mut problem = Problem::new(pose, &commanded, k, &b, a);
+    let none = |_: &[f64]| Ok(DVector::zeros(n));
+    let flat = |_: &[f64]| Ok(DMatrix::zeros(n, n));
+    let relaxed = problem.solve(DVector::zeros(n + nc), &none, &flat)?;
+    // The largest generalised gravity force the chain can exert: at q = 0 every part is
+    // horizontal, so each entry is at its largest.
+    problem.weight = if st.g.is_empty() {
+        0.0
+    } else {
+        st.gravity(&vec![0.0; n]).amax()
+    };
+    let (x, iterations, residual) =
+        problem.solve(relaxed.0.clone(), &|q| Ok(st.gravity(q)), &|q| {
+            Ok(st.gravity_stiffness(q))
+        })?;
     let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
     let tau = x.rows(n, nc);
 
@@ -312,7 +292,7 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
         let trig = if i == j { 1.0 } else { (q[i] - q[j]).cos() };
         c.eval(&env) * trig + d.rotary_inertia[i][j].eval(&env)
     });
-    let kl = &st.k + st.gravity_stiffness(&q);
+    let kl = &problem.k + st.gravity_stiffness(&q);
     let no = model.outputs.len();
     let mut cq = DMatrix::zeros(no, n);
     let mut cv = DMatrix::zeros(no, n);
@@ -352,11 +332,7 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
             "the linearisation at the pose is not finite".into(),
         ));
     }
-    let mut holding: Vec<(String, f64)> =
-        model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect();
-    for (r, (_, col)) in commanded.iter().enumerate() {
-        holding[*col].1 = tau[r];
-    }
+    let holding = holding(model, &commanded, &tau.clone_owned());
     let tip = |x: &DVector<f64>, l: usize| -> (f64, f64) {
         let env = st.env(&[], &[]);
         d.link_tips[l].iter().fold((0.0, 0.0), |(px, py), (i, c)| {
@@ -373,10 +349,7 @@ pub fn equilibrium(model: &Model, pose: &Pose) -> Result<(NumericModel, Operatin
         })
         .collect();
     let op = OperatingPoint {
-        pose: commanded
-            .iter()
-            .map(|(a, _)| (model.actuators[*a].name.clone(), pose.angle(*a)))
-            .collect(),
+        pose: pose_names(model, pose, &commanded),
         outputs: d
             .outputs
             .iter()
@@ -414,82 +387,153 @@ pub fn linear_model_at(
     Ok((nm, op))
 }
 
-/// Newton on F(q, τ) = [K q + g(q) − B_c τ; A q − pose] from `x` (the relaxed pose, which
-/// already satisfies the joint equations); `gravity` false solves the linear problem
-/// without g. Returns (x, steps, relative residual).
-fn solve(
-    st: &Statics,
-    target: &DVector<f64>,
-    gravity: bool,
-    mut x: DVector<f64>,
-) -> Result<(DVector<f64>, usize, f64), Failure> {
-    let n = st.d.dof();
-    let nc = target.len();
-    // The size of the forces in play: the largest generalised gravity force the chain can
-    // exert (at q = 0 every part is horizontal, so each entry is at its largest), and the
-    // springs' and motors' forces at x. Not g(x) itself: hanging straight down it vanishes.
-    let weight = if gravity && !st.g.is_empty() {
-        st.gravity(&vec![0.0; n]).amax()
-    } else {
-        0.0
-    };
-    let residual = |x: &DVector<f64>| -> (DVector<f64>, f64) {
-        let q = x.rows(0, n).clone_owned();
-        let mut f = &st.k * &q - &st.bc * x.rows(n, nc);
-        let scale = weight + st.k.amax() * q.amax() + (&st.bc * x.rows(n, nc)).amax();
-        if gravity && !st.g.is_empty() {
-            f += st.gravity(q.as_slice());
-        }
-        let c = &st.a * &q - target;
-        let mut r = DVector::zeros(n + nc);
-        r.rows_mut(0, n).copy_from(&f);
-        r.rows_mut(n, nc).copy_from(&c);
-        // Forces relative to the forces in play, joint angles in rad.
-        let rel = (f.amax() / scale.max(f64::MIN_POSITIVE)).max(c.amax());
-        (r, if f.amax() == 0.0 { c.amax() } else { rel })
-    };
-    let jacobian = |x: &DVector<f64>| -> DMatrix<f64> {
-        let mut j = DMatrix::zeros(n + nc, n + nc);
-        let mut kq = st.k.clone();
-        if gravity && !st.g.is_empty() {
-            kq += st.gravity_stiffness(x.rows(0, n).as_slice());
-        }
-        j.view_mut((0, 0), (n, n)).copy_from(&kq);
-        j.view_mut((0, n), (n, nc)).copy_from(&(-&st.bc));
-        j.view_mut((n, 0), (nc, n)).copy_from(&st.a);
-        j
-    };
-    let (mut r, mut err) = residual(&x);
-    for it in 0..=MAX_ITERATIONS {
-        if err <= TOLERANCE {
-            return Ok((x, it, err));
-        }
-        if it == MAX_ITERATIONS {
-            break;
-        }
-        let lu = flexdyn_runtime::linalg::lu("the static equilibrium's Jacobian", jacobian(&x))
-            .map_err(|e| Failure::Numeric(format!("no static equilibrium at the pose: {e}")))?;
-        let step = lu
-            .solve_vector(&(-&r))
-            .map_err(|e| Failure::Numeric(format!("no static equilibrium at the pose: {e}")))?;
-        let mut t = 1.0;
-        loop {
-            let trial = &x + &step * t;
-            let (rt, et) = residual(&trial);
-            if rt.norm() < r.norm() || t < 1e-6 {
-                x = trial;
-                r = rt;
-                err = et;
-                break;
-            }
-            t *= 0.5;
+/// The commanded joints of a pose: one input per actuator (the first that names it), as
+/// (actuator, input column) in the chain's order; a pose that names an actuator without an
+/// input is refused (nothing holds its joint).
+fn commanded(model: &Model, pose: &Pose) -> Result<Vec<(usize, usize)>, Failure> {
+    let mut commanded: Vec<(usize, usize)> = Vec::new();
+    for (col, inp) in model.inputs.iter().enumerate() {
+        if !commanded.iter().any(|(a, _)| *a == inp.actuator) {
+            commanded.push((inp.actuator, col));
         }
     }
-    Err(Failure::Numeric(format!(
-        "no static equilibrium found at the pose: Newton's method stopped after {MAX_ITERATIONS} \
-         steps with a relative residual of {err:.1e} (tolerance {TOLERANCE:.0e}); the arm may be \
-         too soft to hold this pose"
-    )))
+    commanded.sort_by_key(|(a, _)| {
+        model
+            .chain
+            .iter()
+            .position(|c| *c == flexdyn_dsl::model::ChainItem::Actuator(*a))
+    });
+    for (a, _) in &pose.joints {
+        if !commanded.iter().any(|(c, _)| c == a) {
+            return Err(Failure::Usage(format!(
+                "--at: actuator `{}` has no input, so nothing holds its joint (give it an \
+                 `input NAME = {}.torque`)",
+                model.actuators[*a].name, model.actuators[*a].name
+            )));
+        }
+    }
+    Ok(commanded)
+}
+
+/// Each input's holding torque τ (0 for an input that commands no joint).
+fn holding(model: &Model, commanded: &[(usize, usize)], tau: &DVector<f64>) -> Vec<(String, f64)> {
+    let mut out: Vec<(String, f64)> = model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect();
+    for (r, (_, col)) in commanded.iter().enumerate() {
+        out[*col].1 = tau[r];
+    }
+    out
+}
+
+/// The commanded joints' names and angles.
+fn pose_names(model: &Model, pose: &Pose, commanded: &[(usize, usize)]) -> Vec<(String, f64)> {
+    commanded
+        .iter()
+        .map(|(a, _)| (model.actuators[*a].name.clone(), pose.angle(*a)))
+        .collect()
+}
+
+/// Gravity's generalised force (T = a vector) or its Jacobian (a matrix) at q.
+type Gravity<'a, T> = dyn Fn(&[f64]) -> Result<T, Failure> + 'a;
+
+/// The static problem at a pose in x = (q, τ): K q + g(q) − B_c τ = 0, A q = pose.
+struct Problem {
+    k: DMatrix<f64>,
+    /// Columns of B of the commanded actuators (one input each).
+    bc: DMatrix<f64>,
+    /// Rows: the commanded joints' angles as linear forms of q.
+    a: DMatrix<f64>,
+    target: DVector<f64>,
+    /// The size of the forces gravity can exert, for the relative residual (not g(x)
+    /// itself: hanging straight down it vanishes).
+    weight: f64,
+}
+
+impl Problem {
+    fn new(
+        pose: &Pose,
+        commanded: &[(usize, usize)],
+        k: DMatrix<f64>,
+        b: &DMatrix<f64>,
+        a: DMatrix<f64>,
+    ) -> Problem {
+        let nc = commanded.len();
+        let mut bc = DMatrix::zeros(k.nrows(), nc);
+        let mut target = DVector::zeros(nc);
+        for (r, (act, col)) in commanded.iter().enumerate() {
+            bc.set_column(r, &b.column(*col));
+            target[r] = pose.angle(*act);
+        }
+        Problem {
+            k,
+            bc,
+            a,
+            target,
+            weight: 0.0,
+        }
+    }
+
+    /// Newton from `x` with Jacobian [[K + ∂g/∂q, −B_c], [A, 0]] and a step halved until the
+    /// residual falls, for gravity's generalised force `g(q)` and its Jacobian `dg(q)`.
+    /// Returns (x, steps, relative residual: the forces' against the forces in play, the
+    /// joint equations' in rad).
+    fn solve(
+        &self,
+        mut x: DVector<f64>,
+        g: &Gravity<'_, DVector<f64>>,
+        dg: &Gravity<'_, DMatrix<f64>>,
+    ) -> Result<(DVector<f64>, usize, f64), Failure> {
+        let (n, nc) = (self.k.nrows(), self.target.len());
+        let residual = |x: &DVector<f64>| -> Result<(DVector<f64>, f64), Failure> {
+            let q = x.rows(0, n).clone_owned();
+            let held = &self.bc * x.rows(n, nc);
+            let f = &self.k * &q + g(q.as_slice())? - &held;
+            let scale = self.weight + self.k.amax() * q.amax() + held.amax();
+            let c = &self.a * &q - &self.target;
+            let mut r = DVector::zeros(n + nc);
+            r.rows_mut(0, n).copy_from(&f);
+            r.rows_mut(n, nc).copy_from(&c);
+            let rel = if f.amax() == 0.0 {
+                c.amax()
+            } else {
+                (f.amax() / scale.max(f64::MIN_POSITIVE)).max(c.amax())
+            };
+            Ok((r, rel))
+        };
+        let (mut r, mut err) = residual(&x)?;
+        for it in 0..=MAX_ITERATIONS {
+            if err <= TOLERANCE {
+                return Ok((x, it, err));
+            }
+            if it == MAX_ITERATIONS {
+                break;
+            }
+            let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
+            let mut j = DMatrix::zeros(n + nc, n + nc);
+            j.view_mut((0, 0), (n, n)).copy_from(&(&self.k + dg(&q)?));
+            j.view_mut((0, n), (n, nc)).copy_from(&(-&self.bc));
+            j.view_mut((n, 0), (nc, n)).copy_from(&self.a);
+            let step = flexdyn_runtime::linalg::lu("the static equilibrium's Jacobian", j)
+                .and_then(|lu| lu.solve_vector(&(-&r)))
+                .map_err(|e| Failure::Numeric(format!("no static equilibrium at the pose: {e}")))?;
+            let mut t = 1.0;
+            loop {
+                let trial = &x + &step * t;
+                let (rt, et) = residual(&trial)?;
+                if rt.norm() < r.norm() || t < 1e-6 {
+                    x = trial;
+                    r = rt;
+                    err = et;
+                    break;
+                }
+                t *= 0.5;
+            }
+        }
+        Err(Failure::Numeric(format!(
+            "no static equilibrium found at the pose: Newton's method stopped after \
+             {MAX_ITERATIONS} steps with a relative residual of {err:.1e} (tolerance \
+             {TOLERANCE:.0e}); the arm may be too soft to hold this pose"
+        )))
+    }
 }
 
 /// A value written on the command line — a plain number (SI) or a value with a unit, e.g.
@@ -544,35 +588,17 @@ fn chain_equilibrium(
     let chain = crate::chain::Chain::new(model)?;
     let n = chain.dof();
     let zero = vec![0.0; n];
-    let relaxed = crate::chain::relaxed(model, &|a| pose.angle(a));
+    let relaxed = chain.relaxed(model, &|a| pose.angle(a));
     let at = |q: &[f64]| chain.at(model, q, &zero);
     let rest = at(&relaxed)?;
-    let mut commanded: Vec<(usize, usize)> = Vec::new();
-    for (col, inp) in model.inputs.iter().enumerate() {
-        if !commanded.iter().any(|(a, _)| *a == inp.actuator) {
-            commanded.push((inp.actuator, col));
-        }
-    }
-    for (a, _) in &pose.joints {
-        if !commanded.iter().any(|(c, _)| c == a) {
-            return Err(Failure::Usage(format!(
-                "--at: actuator `{}` has no input, so nothing holds its joint",
-                model.actuators[*a].name
-            )));
-        }
-    }
-    let nc = commanded.len();
-    let k = rest.linear.k.clone();
-    let mut bc = DMatrix::zeros(n, nc);
-    let mut a = DMatrix::zeros(nc, n);
-    let mut target = DVector::zeros(nc);
-    for (r, (act, col)) in commanded.iter().enumerate() {
-        bc.set_column(r, &rest.linear.b.column(*col));
+    let commanded = commanded(model, pose)?;
+    let mut a = DMatrix::zeros(commanded.len(), n);
+    for (r, (act, _)) in commanded.iter().enumerate() {
         if let Some(f) = &rest.angles[*act] {
             a.set_row(r, &f.transpose());
         }
-        target[r] = pose.angle(*act);
     }
+    let mut problem = Problem::new(pose, &commanded, rest.linear.k.clone(), &rest.linear.b, a);
     let gravity = |q: &[f64]| at(q).map(|s| s.gravity);
     let hessian = |q: &[f64]| -> Result<DMatrix<f64>, Failure> {
         let mut h = DMatrix::zeros(n, n);
@@ -586,67 +612,18 @@ fn chain_equilibrium(
         }
         Ok(h)
     };
-    // The forces in play: the largest generalised weight (every part horizontal).
-    let horizontal = crate::chain::relaxed(model, &|_| 0.0);
-    let weight = gravity(&horizontal)?.amax();
-    let mut x = DVector::zeros(n + nc);
-    x.rows_mut(0, n)
+    // The largest generalised weight: every part horizontal.
+    let horizontal = chain.relaxed(model, &|_| 0.0);
+    problem.weight = gravity(&horizontal)?.amax();
+    let mut x0 = DVector::zeros(n + commanded.len());
+    x0.rows_mut(0, n)
         .copy_from(&DVector::from_column_slice(&relaxed));
-    let residual = |x: &DVector<f64>| -> Result<(DVector<f64>, f64), Failure> {
-        let q = x.rows(0, n).clone_owned();
-        let f = &k * &q + gravity(q.as_slice())? - &bc * x.rows(n, nc);
-        let c = &a * &q - &target;
-        let scale = weight + k.amax() * q.amax() + (&bc * x.rows(n, nc)).amax();
-        let mut r = DVector::zeros(n + nc);
-        r.rows_mut(0, n).copy_from(&f);
-        r.rows_mut(n, nc).copy_from(&c);
-        let rel = if f.amax() == 0.0 {
-            c.amax()
-        } else {
-            (f.amax() / scale.max(f64::MIN_POSITIVE)).max(c.amax())
-        };
-        Ok((r, rel))
-    };
-    let (mut r, mut err) = residual(&x)?;
-    let mut iterations = 0;
-    while err > TOLERANCE {
-        if iterations == MAX_ITERATIONS {
-            return Err(Failure::Numeric(format!(
-                "no static equilibrium found at the pose: Newton's method stopped after \
-                 {MAX_ITERATIONS} steps with a relative residual of {err:.1e}"
-            )));
-        }
-        let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
-        let mut j = DMatrix::zeros(n + nc, n + nc);
-        j.view_mut((0, 0), (n, n)).copy_from(&(&k + hessian(&q)?));
-        j.view_mut((0, n), (n, nc)).copy_from(&(-&bc));
-        j.view_mut((n, 0), (nc, n)).copy_from(&a);
-        let step = flexdyn_runtime::linalg::lu("the static equilibrium's Jacobian", j)
-            .and_then(|lu| lu.solve_vector(&(-&r)))
-            .map_err(|e| Failure::Numeric(format!("no static equilibrium at the pose: {e}")))?;
-        let mut t = 1.0;
-        loop {
-            let trial = &x + &step * t;
-            let (rt, et) = residual(&trial)?;
-            if rt.norm() < r.norm() || t < 1e-6 {
-                x = trial;
-                r = rt;
-                err = et;
-                break;
-            }
-            t *= 0.5;
-        }
-        iterations += 1;
-    }
+    let (x, iterations, err) = problem.solve(x0, &gravity, &hessian)?;
     let q: Vec<f64> = x.rows(0, n).iter().copied().collect();
     let snap = at(&q)?;
     let mut nm = snap.linear;
     nm.k += hessian(&q)?;
-    let mut holding: Vec<(String, f64)> =
-        model.inputs.iter().map(|i| (i.name.clone(), 0.0)).collect();
-    for (r, (_, col)) in commanded.iter().enumerate() {
-        holding[*col].1 = x[n + r];
-    }
+    let holding = holding(model, &commanded, &x.rows(n, commanded.len()).clone_owned());
     let tip_displacement = (0..model.links.len())
         .filter_map(|l| {
             let (p, p0) = (snap.tips[l]?, rest.tips[l]?);
@@ -654,10 +631,7 @@ fn chain_equilibrium(
         })
         .collect();
     let op = OperatingPoint {
-        pose: commanded
-            .iter()
-            .map(|(a, _)| (model.actuators[*a].name.clone(), pose.angle(*a)))
-            .collect(),
+        pose: pose_names(model, pose, &commanded),
         outputs: snap.y.iter().copied().collect(),
         q,
         holding,

@@ -140,6 +140,51 @@ impl sim::Inputs for ExperimentInputs {
     }
 }
 
+/// Where and how a nonlinear run starts: the experiment's initial state, moved to the held
+/// pose's q* when there is one.
+struct Start<'a> {
+    model: &'a Model,
+    exp: &'a Experiment,
+    held: Option<&'a crate::pose::OperatingPoint>,
+    options: NonlinearOptions,
+}
+
+impl Start<'_> {
+    /// Run `mech` with dry friction `dry`; `m0`, `k0` (M and K at rest) shape the initial
+    /// deflections.
+    #[allow(clippy::too_many_arguments)]
+    fn integrate<M: Mechanics>(
+        &self,
+        mech: &M,
+        dry: &[Dry],
+        m0: &DMatrix<f64>,
+        k0: &DMatrix<f64>,
+        inputs: &dyn sim::Inputs,
+        grid: Grid,
+        progress: sim::Progress<'_>,
+        observe: Option<sim::Observer<'_>>,
+    ) -> Result<Record, Failure> {
+        let (mut q0, qd0) = initial_state(self.model, self.exp, m0, k0)?;
+        if let Some(op) = self.held {
+            for (q, s) in q0.iter_mut().zip(&op.q) {
+                *q += s;
+            }
+        }
+        sim::nonlinear::run(
+            mech,
+            dry,
+            inputs,
+            &q0,
+            &qd0,
+            grid,
+            self.options,
+            progress,
+            observe,
+        )
+        .map_err(named(self.model))
+    }
+}
+
 /// Inputs plus constant holding torques: an experiment run from a held pose.
 struct Held<'a> {
     inner: &'a dyn sim::Inputs,
@@ -366,52 +411,47 @@ pub fn run(
                 .map_err(named(model))?
             }
         }
-        Mode::Nonlinear if crate::chain::applies(model) => {
-            // Several links with continuous ones: the floating-frame chain's full equations.
-            let mech = crate::chain::ChainMechanics::new(model)?;
-            let dry = continuous_dry(model)?;
-            let nm = crate::chain::linear_model(model, None)?;
-            let (mut q0, qd0) = initial_state(model, exp, &nm.m, &nm.k)?;
-            if let Some(op) = held {
-                for (q, s) in q0.iter_mut().zip(&op.q) {
-                    *q += s;
-                }
-            }
-            let options = nonlinear_options(settings.tolerances);
-            sim::nonlinear::run(
-                &mech, &dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
-            )
-            .map_err(named(model))?
-        }
-        Mode::Nonlinear if has_continuous_link(model) => {
-            // A continuous link is linear about rest: between the friction switches the
-            // equations are linear, and the stiff integrator runs them with the stiction
-            // events (`sim::nonlinear`).
-            let nm = pipeline::linear_model(model)?;
-            let dry = continuous_dry(model)?;
-            let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
-                .map_err(|e| Failure::Numeric(e.to_string()))?;
-            let (q0, qd0) = initial_state(model, exp, sys.m(), sys.k())?;
-            let mech = LinearMechanics::new(&sys);
-            let options = nonlinear_options(settings.tolerances);
-            sim::nonlinear::run(
-                &mech, &dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
-            )
-            .map_err(named(model))?
-        }
         Mode::Nonlinear => {
-            let mech = TapeMechanics::new(model)?;
-            let (mut q0, qd0) = initial_state(model, exp, &mech.m0, &mech.k)?;
-            if let Some(op) = held {
-                for (q, s) in q0.iter_mut().zip(&op.q) {
-                    *q += s;
-                }
+            let start = Start {
+                model,
+                exp,
+                held,
+                options: nonlinear_options(settings.tolerances),
+            };
+            if crate::chain::applies(model) {
+                // Several links with continuous ones: the floating-frame chain's full
+                // equations.
+                let nm = crate::chain::linear_model(model, None)?;
+                let mech = crate::chain::ChainMechanics::new(model)?;
+                let dry = continuous_dry(model)?;
+                start.integrate(
+                    &mech, &dry, &nm.m, &nm.k, inputs_at, grid, progress, observe,
+                )?
+            } else if has_continuous_link(model) {
+                // A continuous link is linear about rest: between the friction switches the
+                // equations are linear, and the stiff integrator runs them with the stiction
+                // events (`sim::nonlinear`).
+                let nm = pipeline::linear_model(model)?;
+                let dry = continuous_dry(model)?;
+                let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv)
+                    .map_err(|e| Failure::Numeric(e.to_string()))?;
+                let mech = LinearMechanics::new(&sys);
+                start.integrate(
+                    &mech,
+                    &dry,
+                    sys.m(),
+                    sys.k(),
+                    inputs_at,
+                    grid,
+                    progress,
+                    observe,
+                )?
+            } else {
+                let mech = TapeMechanics::new(model)?;
+                start.integrate(
+                    &mech, &mech.dry, &mech.m0, &mech.k, inputs_at, grid, progress, observe,
+                )?
             }
-            let options = nonlinear_options(settings.tolerances);
-            sim::nonlinear::run(
-                &mech, &mech.dry, inputs_at, &q0, &qd0, grid, options, progress, observe,
-            )
-            .map_err(named(model))?
         }
     };
     if let Some(op) = held {
@@ -498,33 +538,16 @@ impl TapeMechanics {
     /// Derive the model (with one extra input column per dry-friction actuator, whose
     /// generalised force is the friction direction w) and compile its terms.
     pub fn new(model: &Model) -> Result<Self, Failure> {
-        let mut aug = model.clone();
-        let dry_acts: Vec<usize> = (0..model.actuators.len())
-            .filter(|&a| model.actuators[a].coulomb.is_some())
-            .collect();
-        for &a in &dry_acts {
-            aug.inputs.push(Input {
-                name: format!("#dry{a}"),
-                actuator: a,
-                span: Span::default(),
-            });
-        }
+        let (aug, dry_acts) = with_friction_inputs(model);
         let d: Derived = derive::derive(&aug)?;
         let n = d.dof();
         let params = model.param_values();
-        let m_in = model.inputs.len();
         let mass_exprs: Vec<Expr> = d.mass_matrix().into_iter().flatten().collect();
         let mut force_exprs = d.velocity_terms();
         force_exprs.extend(d.gravity_forces());
         let b_all = eval_params(&d.input, &params, n, aug.inputs.len())?;
-        let dry = dry_acts
-            .iter()
-            .enumerate()
-            .map(|(k, &a)| Dry {
-                w: b_all.column(m_in + k).iter().copied().collect(),
-                level: model.actuators[a].coulomb.as_ref().map_or(0.0, |c| c.value),
-            })
-            .collect();
+        let dry = dry_elements(model, &dry_acts, &b_all);
+        let m_in = model.inputs.len();
         let lin = d.linearize();
         Ok(TapeMechanics {
             n,
@@ -622,12 +645,25 @@ fn has_continuous_link(model: &Model) -> bool {
 /// the generalised force of a unit torque on its rotor (an extra input column of the linear
 /// model) and the level a_s.
 fn continuous_dry(model: &Model) -> Result<Vec<Dry>, Failure> {
-    let acts: Vec<usize> = (0..model.actuators.len())
-        .filter(|&a| model.actuators[a].coulomb.is_some())
-        .collect();
+    let (aug, acts) = with_friction_inputs(model);
     if acts.is_empty() {
         return Ok(Vec::new());
     }
+    let b = if crate::chain::applies(model) {
+        crate::chain::linear_model(&aug, None)?.b
+    } else {
+        pipeline::linear_model(&aug)?.b
+    };
+    Ok(dry_elements(model, &acts, &b))
+}
+
+/// `model` with one more input per actuator with `coulomb` (`#dryA`): its column of B is the
+/// friction element's direction w (the generalised force of a unit torque on the rotor).
+/// Returns the model and those actuators.
+fn with_friction_inputs(model: &Model) -> (Model, Vec<usize>) {
+    let acts: Vec<usize> = (0..model.actuators.len())
+        .filter(|&a| model.actuators[a].coulomb.is_some())
+        .collect();
     let mut aug = model.clone();
     for &a in &acts {
         aug.inputs.push(Input {
@@ -636,20 +672,20 @@ fn continuous_dry(model: &Model) -> Result<Vec<Dry>, Failure> {
             span: Span::default(),
         });
     }
-    let b = if crate::chain::applies(model) {
-        crate::chain::linear_model(&aug, None)?.b
-    } else {
-        pipeline::linear_model(&aug)?.b
-    };
+    (aug, acts)
+}
+
+/// The dry-friction elements of `acts` from the B of [`with_friction_inputs`]' model (its
+/// columns past the model's own inputs).
+fn dry_elements(model: &Model, acts: &[usize], b: &DMatrix<f64>) -> Vec<Dry> {
     let m_in = model.inputs.len();
-    Ok(acts
-        .iter()
+    acts.iter()
         .enumerate()
         .map(|(k, &a)| Dry {
             w: b.column(m_in + k).iter().copied().collect(),
             level: model.actuators[a].coulomb.as_ref().map_or(0.0, |c| c.value),
         })
-        .collect())
+        .collect()
 }
 
 fn initial_state(

@@ -115,9 +115,12 @@ fn lumped_chains_agree_with_the_symbolic_derivation_at_a_pose() {
     let floating = chain::linear_model(&model, Some(&op.q)).expect("floating frame");
     same_model(&floating, &symbolic, 1e-12);
     // And the pose itself: the relaxed coordinates are the symbolic equilibrium's.
-    let relaxed = chain::relaxed(&model, &|a| {
-        pose.joints.iter().find(|j| j.0 == a).map_or(0.0, |j| j.1)
-    });
+    let relaxed = chain::Chain::new(&model)
+        .expect("chain")
+        .relaxed(&model, &|a| {
+            pose.joints.iter().find(|j| j.0 == a).map_or(0.0, |j| j.1)
+        });
+    assert_eq!(relaxed.len(), op.q.len());
     for (a, b) in relaxed.iter().zip(&op.q) {
         assert!((a - b).abs() < 1e-12, "{relaxed:?} vs {:?}", op.q);
     }
