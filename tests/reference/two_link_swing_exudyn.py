@@ -45,7 +45,9 @@ the joint angles is ~0.05 rad. Consistent with that: before the arm is fast (t <
 two agree to 2e-6 rad in q1; the gap grows with the rates; and scaling EI by 4 (the same as
 swinging twice as slowly) shrinks it 7-8 times (EI x 16: 4e-5 / 1.6e-4), as an error of
 second order in the elastic amplitude does, where a first-order modelling difference would
-shrink 2-4 times.
+shrink 2-4 times. Decisively, two_link_swing_floating_frame.py (an independent floating-frame
+model) reproduces flexdyn's elements(8) to 1e-6 rad in q1 without foreshortening, and this
+reference to 6e-5 rad in q1 with it.
 
 The arm (tests/models/two_link_swing_elements.flex, = benches/models/two_link_swing.flex without
 joint damping): upper link l1 = 0.8 m, forearm l2 = 0.6 m, both rho = 1.35 kg/m, EI1 = 120,
