@@ -84,13 +84,13 @@ fn max_diff(a: &Record, b: &Record, angles: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// One timed run, its work and its accuracy against `reference`.
+/// One timed run, its work and its accuracy against `reference` (run at `ref_rtol`).
 fn report(
     name: &str,
     c: &Case,
     integrator: Integrator,
     rtol: f64,
-    reference: &Record,
+    (reference, ref_rtol): (&Record, f64),
     angles: usize,
 ) {
     let t0 = Instant::now();
@@ -104,7 +104,7 @@ fn report(
         r.stats.rejected,
         r.stats.evaluations,
         r.stats.events,
-        rtol * 1e-2,
+        ref_rtol,
         max_diff(&r, reference, angles),
     );
 }
@@ -128,13 +128,52 @@ fn bench(cr: &mut Criterion) {
     }
     // Output rotor (rad); the others are a rate and the tip slope.
     cases.push(("friction arm 25 joints".to_string(), load(FRICTION), 1));
+    // `FLEXDYN_BENCH_QUICK=1e-6,1e-7`: only the accuracy reports, at those tolerances.
+    if let Some(q) = std::env::var_os("FLEXDYN_BENCH_QUICK") {
+        let rtols: Vec<f64> = q
+            .to_string_lossy()
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect();
+        let only = std::env::var("FLEXDYN_BENCH_CASE").unwrap_or_default();
+        for (name, model, angles) in &cases {
+            if !name.contains(&only) {
+                continue;
+            }
+            let c = Case::new(model);
+            let ref_rtol = rtols.iter().fold(f64::INFINITY, |a, &b| a.min(b)) * 1e-2;
+            let reference = c.run(Integrator::Sdirk4, ref_rtol);
+            for &rtol in &rtols {
+                report(
+                    name,
+                    &c,
+                    Integrator::Sdirk4,
+                    rtol,
+                    (&reference, ref_rtol),
+                    *angles,
+                );
+                if radau {
+                    report(
+                        name,
+                        &c,
+                        Integrator::Radau5,
+                        rtol,
+                        (&reference, ref_rtol),
+                        *angles,
+                    );
+                }
+            }
+        }
+        return;
+    }
     for (name, model, angles) in &cases {
         let c = Case::new(model);
         let reference = c.run(Integrator::Sdirk4, rtol * 1e-2);
-        report(name, &c, Integrator::Sdirk4, rtol, &reference, *angles);
+        let r = (&reference, rtol * 1e-2);
+        report(name, &c, Integrator::Sdirk4, rtol, r, *angles);
         if radau {
             // One run only: the crate's Radau5 takes up to a minute here.
-            report(name, &c, Integrator::Radau5, rtol, &reference, *angles);
+            report(name, &c, Integrator::Radau5, rtol, r, *angles);
         }
         g.bench_function(format!("{name} sdirk4"), |b| {
             b.iter(|| black_box(c.run(Integrator::Sdirk4, rtol)).t.len())

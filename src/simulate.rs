@@ -20,7 +20,7 @@ use flexdyn_dsl::ast::Span;
 use flexdyn_dsl::derive::{self, Derived};
 use flexdyn_dsl::eval::{InputLaws, TimeFn};
 use flexdyn_dsl::model::{Experiment, Input, Model, Output, Signal};
-use flexdyn_dsl::sym::{Env, Expr, Tape, compile};
+use flexdyn_dsl::sym::{Env, Expr, Program, compile};
 use flexdyn_dsl::{Diagnostic, Diagnostics};
 use flexdyn_runtime::linear::SecondOrder;
 use flexdyn_runtime::model::{MechanicalModel, linearize};
@@ -61,7 +61,8 @@ pub struct Settings {
     pub experiment: Option<String>,
     /// Forced mode (default: see the module docs).
     pub mode: Option<Mode>,
-    /// Nonlinear integrator tolerances (default rtol 1e-8, atol 1e-10).
+    /// Nonlinear integrator tolerances (default
+    /// [`flexdyn_runtime::sim::nonlinear::NONLINEAR_TOLERANCES`]).
     pub tolerances: Option<sim::ode::Tolerances>,
     /// Start from the static equilibrium at this pose (`--at`): the run begins at q*
     /// (plus the experiment's `initial` deviations), the experiment's inputs are added to
@@ -243,8 +244,8 @@ impl sim::Inputs for OpenLoop {
     }
 }
 
-/// The nonlinear integrator's settings with the caller's tolerances (default rtol 1e-8,
-/// atol 1e-10).
+/// The nonlinear integrator's settings with the caller's tolerances (default
+/// [`NONLINEAR_TOLERANCES`](flexdyn_runtime::sim::nonlinear::NONLINEAR_TOLERANCES)).
 fn nonlinear_options(tolerances: Option<sim::ode::Tolerances>) -> NonlinearOptions {
     let mut options = NonlinearOptions::default();
     if let Some(t) = tolerances {
@@ -498,6 +499,19 @@ pub fn run(
     })
 }
 
+/// The nonzero entries of `a`, row and column with the value.
+fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
+    let mut nz = Vec::new();
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            if a[(i, j)] != 0.0 {
+                nz.push((i, j, a[(i, j)]));
+            }
+        }
+    }
+    nz
+}
+
 fn eval_params(
     e: &[Vec<Expr>],
     p: &[f64],
@@ -511,15 +525,20 @@ fn eval_params(
 pub struct TapeMechanics {
     n: usize,
     params: Vec<f64>,
-    /// M(q), row-major n × n.
-    mass: Tape,
+    /// M(q), row-major n × n, bound to the parameters (as are the others).
+    mass: Program,
     /// h(q, q̇) and ∂V_g/∂q, n each.
-    forces: Tape,
-    outputs: Tape,
+    forces: Program,
+    outputs: Program,
     p: usize,
     k: DMatrix<f64>,
     d: DMatrix<f64>,
     b: DMatrix<f64>,
+    /// The nonzero entries (i, j, value) of K, D and B: fictitious-joint stiffness is
+    /// banded and D mostly diagonal, so `forces` need not sweep the dense n × n arrays.
+    k_nz: Vec<(usize, usize, f64)>,
+    d_nz: Vec<(usize, usize, f64)>,
+    b_nz: Vec<(usize, usize, f64)>,
     /// M at rest (for the initial-value problem).
     m0: DMatrix<f64>,
     dry: Vec<Dry>,
@@ -542,22 +561,34 @@ impl TapeMechanics {
         let d: Derived = derive::derive(&aug)?;
         let n = d.dof();
         let params = model.param_values();
-        let mass_exprs: Vec<Expr> = d.mass_matrix().into_iter().flatten().collect();
+        // Each entry from the upper triangle, so that M comes out exactly symmetric whatever
+        // the canonical forms of M_ij and M_ji (`mass` relies on it).
+        let mm = d.mass_matrix();
+        let mass_exprs: Vec<Expr> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i.min(j), i.max(j))))
+            .map(|(i, j)| mm[i][j].clone())
+            .collect();
         let mut force_exprs = d.velocity_terms();
         force_exprs.extend(d.gravity_forces());
         let b_all = eval_params(&d.input, &params, n, aug.inputs.len())?;
         let dry = dry_elements(model, &dry_acts, &b_all);
         let m_in = model.inputs.len();
         let lin = d.linearize();
+        let k = eval_params(&d.stiffness, &params, n, n)?;
+        let damping = eval_params(&d.damping, &params, n, n)?;
+        let b = b_all.columns(0, m_in).into_owned();
         Ok(TapeMechanics {
             n,
-            mass: compile(&mass_exprs),
-            forces: compile(&force_exprs),
-            outputs: compile(&d.outputs),
+            mass: Program::bind(&compile(&mass_exprs), &params),
+            forces: Program::bind(&compile(&force_exprs), &params),
+            outputs: Program::bind(&compile(&d.outputs), &params),
             p: d.outputs.len(),
-            k: eval_params(&d.stiffness, &params, n, n)?,
-            d: eval_params(&d.damping, &params, n, n)?,
-            b: b_all.columns(0, m_in).into_owned(),
+            k_nz: nonzeros(&k),
+            d_nz: nonzeros(&damping),
+            b_nz: nonzeros(&b),
+            k,
+            d: damping,
+            b,
             m0: eval_params(&lin.mass, &params, n, n)?,
             params,
             dry,
@@ -593,14 +624,9 @@ impl Mechanics for TapeMechanics {
         self.p
     }
     fn mass(&self, q: &[f64], m: &mut DMatrix<f64>) {
-        let n = self.n;
-        let mut buf = vec![0.0; n * n];
-        self.mass.eval(&self.env(q, &[]), &mut buf);
-        for i in 0..n {
-            for j in 0..n {
-                m[(i, j)] = buf[i * n + j];
-            }
-        }
+        // Row-major into nalgebra's column-major storage: the transpose, which is M itself
+        // (the derivation's M_ij and M_ji are one expression, so one slot of the program).
+        self.mass.eval(&self.env(q, &[]), m.as_mut_slice());
     }
     fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
         let n = self.n;
@@ -610,14 +636,16 @@ impl Mechanics for TapeMechanics {
         };
         self.forces.eval(&self.env(q, qd), &mut s[..]);
         for i in 0..n {
-            let mut v = -s[i] - s[n + i];
-            for j in 0..n {
-                v -= self.d[(i, j)] * qd[j] + self.k[(i, j)] * q[j];
-            }
-            for (j, uj) in u.iter().enumerate() {
-                v += self.b[(i, j)] * uj;
-            }
-            f[i] = v;
+            f[i] = -s[i] - s[n + i];
+        }
+        for &(i, j, k) in &self.k_nz {
+            f[i] -= k * q[j];
+        }
+        for &(i, j, d) in &self.d_nz {
+            f[i] -= d * qd[j];
+        }
+        for &(i, j, b) in &self.b_nz {
+            f[i] += b * u[j];
         }
     }
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
@@ -864,8 +892,8 @@ pub fn clean_time(t: f64) -> f64 {
 ///
 /// * `Mode::Linear`: the linearisation about rest ([`linearize`]), propagated exactly when
 ///   the inputs are laws of time (as `flexdyn simulate` does); a feedback law is integrated
-///   with the linear model by the stiff integrator, to `tolerances` (default rtol 1e-8,
-///   atol 1e-10).
+///   with the linear model by the stiff integrator, to `tolerances` (default rtol 1e-6,
+///   atol 1e-8).
 /// * `Mode::Nonlinear`: the full equations with the model's dry friction, by the same
 ///   integrator as a model read from a file.
 #[allow(clippy::too_many_arguments)]

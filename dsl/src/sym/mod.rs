@@ -33,12 +33,14 @@ mod calculus;
 mod display;
 mod eval;
 mod expr;
+mod program;
 mod rational;
 mod tape;
 
 pub use display::{DefaultNames, Displayed, Names};
 pub use eval::Env;
 pub use expr::{Atom, Expr, Func, Var, View};
+pub use program::Program;
 pub use rational::{ParseDecimalError, Rational};
 pub use tape::{Op, Tape, compile};
 

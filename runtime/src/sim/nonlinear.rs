@@ -79,27 +79,43 @@ pub enum Contact {
 
 /// Which stiff integrator a nonlinear run uses.
 ///
-/// Radau5 stays the default: on the two-link swings of `benches/nonlinear.rs` at rtol 1e-8
-/// it is 4–5× faster than SDIRK4 as SDIRK4 stands (0.35 s against 1.6 s at 10 dof, 3.1 s
-/// against 12.5 s at 22 dof), although SDIRK4 is the more accurate at that setting (3e-9 rad
-/// against 2.5e-5 rad from a 100× tighter run): SDIRK4's tolerance acts per step and it
-/// evaluates M(q) at every Newton iteration. Until it wins at matched accuracy it is the
-/// option, not the default.
+/// SDIRK4 is the default. Measured on the two-link swings of `benches/nonlinear.rs`
+/// (release build, the model's terms bound to their parameters by `flexdyn_dsl::sym::Program`)
+/// against a run at 100× tighter tolerance, largest joint-angle error:
+///
+/// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6 |
+/// |---|---|---|
+/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad |
+/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad |
+/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad |
+///
+/// The crate's Radau5 barely responds to its tolerance here (the same step count at 1e-6 and
+/// 1e-8), so it cannot be asked for the accuracy that SDIRK4 delivers at a similar or lower
+/// cost. Radau5 stays available.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Integrator {
     /// The `differential-equations` crate's Radau5 on the generic 2n system (its tolerance
-    /// is RADAU5's global convention; the default).
-    #[default]
+    /// is RADAU5's global convention).
     Radau5,
     /// Our SDIRK4 on the second-order structure ([`super::sdirk`]): Newton at size n,
-    /// nalgebra LU reused while the step size holds.
+    /// nalgebra LU reused while the step size holds (the default).
+    #[default]
     Sdirk4,
 }
+
+/// The default tolerances of a nonlinear run: rtol 1e-6, atol 1e-8 (local, per step, in
+/// SDIRK4's weighted norm). Why: on the benchmarks above they give joint angles within
+/// 3e-7 rad of a 100× tighter run (the issue-17 target is 1e-6 rad), where rtol 1e-8 costs
+/// 3–4× the time for accuracy no one plots.
+pub const NONLINEAR_TOLERANCES: Tolerances = Tolerances {
+    rtol: 1e-6,
+    atol: 1e-8,
+};
 
 /// Settings of a nonlinear run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NonlinearOptions {
-    /// Integrator tolerances (default rtol 1e-8, atol 1e-10).
+    /// Integrator tolerances (default [`NONLINEAR_TOLERANCES`]).
     pub tol: Tolerances,
     /// Interior points of each step at which events are checked (default 4).
     pub checks: usize,
@@ -116,19 +132,19 @@ pub struct NonlinearOptions {
     pub max_steps: usize,
     /// Wall-time budget of the run (default 60 s; `None`: unbounded).
     pub max_wall: Option<std::time::Duration>,
-    /// The integrator (default [`Integrator::Radau5`]).
+    /// The integrator (default [`Integrator::Sdirk4`]).
     pub integrator: Integrator,
 }
 
 impl Default for NonlinearOptions {
     fn default() -> Self {
         NonlinearOptions {
-            tol: Tolerances::default(),
+            tol: NONLINEAR_TOLERANCES,
             checks: 4,
             max_events: 100_000,
             max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
-            integrator: Integrator::Radau5,
+            integrator: Integrator::Sdirk4,
         }
     }
 }
