@@ -4,7 +4,7 @@
 //!
 //! **Bodies and coordinates.** In chain order: an actuator with internal elasticity adds its
 //! rotor angle (relative to its stator, motor side); a rigid link adds its absolute angle;
-//! a lumped link the absolute angle of each rigid part; a continuous link (`ritz`,
+//! a lumped link the absolute angle of each rigid part; a continuous link (`modes`, `ritz`,
 //! `elements`) the absolute angle θ of its root tangent and its elastic coordinates η. A
 //! continuous link is a floating frame: its points sit at r + R(θ)[x; w(x)] with
 //! w = Σ φₖ ηₖ measured from the root tangent (w(0) = w'(0) = 0), small deflections; link
@@ -19,12 +19,32 @@
 //! I_xx = ∫ρx², Sₖ = ∫ρφₖ, S_xk = ∫ρxφₖ, M_ee = ∫ρφφᵀ of the link's own shapes:
 //!   𝕄_rr = m I,  𝕄_rθ = R S [S_x; Sᵀη],  𝕄_rη = R [0; Sᵀ],
 //!   𝕄_θθ = I_xx + ηᵀM_eeη,  𝕄_θη = S_xkᵀ,  𝕄_ηη = M_ee.
-//! (From |ṙ + θ̇ R S[x; w] + R[0; ẇ]|² integrated over the link.) The invariants come from
-//! the single-link assembly of `flexdyn_dsl::continuous` (the same exact integrals), so a
-//! one-link chain reproduces it. M(q) = Σ Gᵀ𝕄G + the rigid parts, point masses, payload and
+//! (From |ṙ + θ̇ R S[x; w] + R[0; ẇ]|² integrated over the link.) For `ritz` and `elements`
+//! the invariants come from the single-link assembly of `flexdyn_dsl::continuous` (the same
+//! exact integrals), so a one-link chain reproduces it. M(q) = Σ Gᵀ𝕄G + the rigid parts, point masses, payload and
 //! rotor inertias as in `flexdyn_dsl::derive`. K and D: each continuous link's K_ee and its
 //! modal damping (on the link's own modes, clamped at the root), the lumped joints' springs
 //! and dampers, the reducers' springs and the rotors' viscous friction.
+//!
+//! **`modes(N)` in a chain.** A single link's `modes(N)` uses the hub–beam–payload
+//! eigenfunctions, whose hub slope is not zero: they are not shapes of a floating frame
+//! (w(0) = w'(0) = 0), and a link inside a chain has no hub of its own. Here a `modes(N)` link
+//! uses the first N eigenfunctions of the link **clamped at its root** (in its floating
+//! frame) **and carrying at its tip, as one body, the mass and the rotary inertia about the
+//! tip of everything outboard** — actuator housings and rotors, links as uniform rods,
+//! payloads — with the chain straight at its nominal pose (joint angles 0, no deflection):
+//! `flexdyn_runtime::exact::ExactBeam::clamped_modes`. Why: the rigid motion of the link is
+//! its own coordinate θ, so the shapes only need to span the deflection from the root
+//! tangent, which is what clamped shapes do; and a tip body gives them the natural boundary
+//! conditions (shear and moment from what the link carries) that the bare clamped–free
+//! shapes, with their shear- and moment-free tip, miss. Any such basis is complete, so the
+//! chain converges with N whatever the pose; the tip body sets how fast. On the two-link arm
+//! of `tests/chain.rs` at a pose, the third frequency is within 8.9e-5 at N = 4 and 3e-7 at
+//! N = 8 (2.7e-3 at N = 4 with the bare clamped–free shapes). The tip body's first moment
+//! (outboard centre of mass off the tip) has no place in these eigenfunctions and is left
+//! out of the basis (not of the dynamics: the chain assembles the outboard bodies as they
+//! are). Its shapes are normalised to I_c = ρl³/3 + m_o l² + J_o, so K_ee = diag(I_c ωₖ²),
+//! and Sₖ, S_xk, M_ee = ∫ρφφᵀ are integrated by Gauss–Legendre.
 
 use crate::pipeline::{Failure, NumericModel, eval_matrix};
 use flexdyn_dsl::continuous;
@@ -69,12 +89,8 @@ struct Flexible {
 /// The invariants of link `li` driven by actuator `a`, from a one-link model around it.
 fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
     let link = &model.links[li];
-    if matches!(link.method, Discretization::Modes(_)) {
-        return Err(Failure::Usage(format!(
-            "link `{}`: modes(N) in a chain of several links is not supported (its shapes are \
-             the hub–beam–payload eigenfunctions of a single link); use ritz or elements",
-            link.name
-        )));
+    if let Discretization::Modes(n) = link.method {
+        return clamped_modes(model, li, n);
     }
     let mut aux = model.clone();
     let act = &mut aux.actuators[a];
@@ -131,6 +147,109 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
         tip_s: DVector::from_fn(e, |i, _| cq[(1, 1 + i)]),
         l,
         names: c.coords[1..].to_vec(),
+    })
+}
+
+/// What link `li` carries, as one body at its tip: the mass and the rotary inertia about the
+/// tip of everything outboard (actuator housings and rotors, links, payloads), the chain
+/// straight at its nominal pose (every joint angle 0, no deflection). Links count as uniform
+/// rods (a rigid link with its own `inertia` about its centre); rotors with their own
+/// inertia, since with the joints held they turn with the tip.
+fn outboard(model: &Model, li: usize) -> (f64, f64) {
+    let Some(at) = model.chain.iter().position(|c| *c == ChainItem::Link(li)) else {
+        return (0.0, 0.0);
+    };
+    let (mut mass, mut inertia, mut d) = (0.0, 0.0, 0.0);
+    for item in &model.chain[at + 1..] {
+        match *item {
+            ChainItem::Actuator(a) => {
+                let act = &model.actuators[a];
+                let m = act.mass.as_ref().map_or(0.0, |m| m.value);
+                mass += m;
+                inertia += m * d * d + act.inertia.value;
+            }
+            ChainItem::Payload(p) => {
+                let p = &model.payloads[p];
+                mass += p.mass.value;
+                inertia += p.mass.value * d * d + p.inertia.as_ref().map_or(0.0, |i| i.value);
+            }
+            ChainItem::Link(k) => {
+                let link = &model.links[k];
+                let (m, l) = (link.total_mass(), link.length.value);
+                let own = match (&link.method, &link.inertia) {
+                    (Discretization::Rigid, Some(i)) => i.value,
+                    _ => m * l * l / 12.0,
+                };
+                mass += m;
+                inertia += own + m * (d + 0.5 * l).powi(2);
+                d += l;
+            }
+        }
+    }
+    (mass, inertia)
+}
+
+/// The invariants of a `modes(N)` link in a chain: its shapes are the first N eigenfunctions
+/// of the link clamped at its root (in its floating frame, w(0) = w'(0) = 0) and free at its
+/// tip, where [`outboard`] lumps what it carries (module docs: why). Normalised as in
+/// `flexdyn_runtime::exact::ExactBeam::clamped_modes` to I_c = ρl³/3 + m_o l² + J_o, so
+/// K_ee = diag(I_c ωₖ²) exactly; the ρ-integrals Sₖ, S_xk, M_ee by Gauss–Legendre (24 points
+/// on 2N + 4 panels: exact to rounding for shapes of N half-waves).
+fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure> {
+    use flexdyn_runtime::exact::{ExactBeam, GaussLegendre};
+    let link = &model.links[li];
+    let exact = |e: flexdyn_runtime::exact::ExactError| {
+        Failure::Numeric(format!("link `{}`: modes({n}): {e}", link.name))
+    };
+    let (l, mass) = (link.length.value, link.total_mass());
+    let rho = mass / l;
+    let ei = link.ei.as_ref().map_or(0.0, |e| e.value);
+    let (mo, jo) = outboard(model, li);
+    let beam = ExactBeam::new(0.0, rho, l, ei, mo)
+        .and_then(|b| b.with_payload_inertia(jo))
+        .map_err(exact)?;
+    let modes = beam.clamped_modes(n).map_err(exact)?;
+    let ic = rho * l.powi(3) / 3.0 + mo * l * l + jo;
+    // The composite rule's nodes xᵢ and weights ρ wᵢ, and the shapes φₖ(xᵢ), once.
+    let gl = GaussLegendre::new(24).map_err(exact)?;
+    let panels = 2 * n + 4;
+    let h = l / panels as f64;
+    let (mut xs, mut ws) = (Vec::new(), Vec::new());
+    for p in 0..panels {
+        for (x, w) in gl.nodes.iter().zip(&gl.weights) {
+            xs.push(h * (p as f64 + 0.5 + 0.5 * x));
+            ws.push(0.5 * h * w * rho);
+        }
+    }
+    let phi = modes
+        .iter()
+        .map(|m| xs.iter().map(|&x| m.displacement(x)).collect())
+        .collect::<Result<Vec<Vec<f64>>, _>>()
+        .map_err(exact)?;
+    let integral = |f: &dyn Fn(usize) -> f64| (0..xs.len()).map(|i| ws[i] * f(i)).sum::<f64>();
+    let s = DVector::from_fn(n, |k, _| integral(&|i| phi[k][i]));
+    let sxk = DVector::from_fn(n, |k, _| integral(&|i| xs[i] * phi[k][i]));
+    let mee = DMatrix::from_fn(n, n, |j, k| integral(&|i| phi[j][i] * phi[k][i]));
+    let kee = DMatrix::from_diagonal(&DVector::from_iterator(
+        n,
+        modes.iter().map(|m| ic * m.omega * m.omega),
+    ));
+    let ratios: Vec<f64> = link.modal_damping.iter().map(|q| q.value).collect();
+    let dee = flexdyn_runtime::modal::modal_damping(&mee, &kee, &DMatrix::zeros(n, n), &ratios)
+        .map_err(|err| Failure::Numeric(err.to_string()))?;
+    Ok(Flexible {
+        m: mass,
+        sx: 0.5 * mass * l,
+        ixx: mass * l * l / 3.0,
+        s,
+        sxk,
+        mee,
+        kee,
+        dee,
+        tip_w: DVector::from_iterator(n, modes.iter().map(|m| m.tip_displacement)),
+        tip_s: DVector::from_iterator(n, modes.iter().map(|m| m.tip_slope)),
+        l,
+        names: (1..=n).map(|k| format!("{}.mode{k}", link.name)).collect(),
     })
 }
 

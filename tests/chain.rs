@@ -580,3 +580,165 @@ fn under_gravity_quiet(forearm: &str) -> flexdyn::dsl::Model {
     .replace("duration = 1.5 [s]", "duration = 0.4 [s]");
     load(&src)
 }
+
+/// examples/two_link.flex with each link's discretisation replaced (no joint damping, no
+/// lumped-only output).
+fn both_links(upper: &str, fore: &str) -> String {
+    let mut src = include_str!("../examples/two_link.flex").replace("output bend", "# output bend");
+    for (name, length, ei, method) in [("upper", "l1", "EI1", upper), ("fore", "l2", "EI2", fore)] {
+        let i = src.find(&format!("link {name} {{")).expect("link");
+        let j = i + src[i..].find('}').expect("end");
+        src = format!(
+            "{}link {name} {{\n    length = {length}\n    density = rho\n    EI = {ei}\n    discretize = {method}\n}}{}",
+            &src[..i],
+            &src[j + 1..]
+        );
+    }
+    src
+}
+
+/// `modes(N)` on both links of the two-link arm (each link's clamped–free eigenfunctions with
+/// what it carries lumped at its tip): at a pose, the first three flexible frequencies
+/// converge to those of ritz:12 and elements:16 (which agree to 3e-6, the test above). They
+/// are Rayleigh–Ritz bounds: never below the reference (beyond its own 3e-6), the error
+/// never grows with N, and modes:8 is within 1e-6 (the third frequency: 0.29 at N = 2,
+/// 1.6e-3 at 3, 8.9e-5 at 4, 2.9e-6 at 6, 2.9e-7 at 8). Mixed methods (upper arm modes:6,
+/// forearm ritz:12) agree too, within 5e-6 of ritz:12 on both.
+#[test]
+fn modes_links_converge_with_the_other_methods() {
+    let at = "shoulder = 0.2, elbow = 60 [deg]";
+    let freq = |u: &str, f: &str| frequencies(&load(&both_links(u, f)), at);
+    let r12 = freq("ritz(degree = 12)", "ritz(degree = 12)");
+    let e16 = freq("elements(16)", "elements(16)");
+    assert_eq!(r12.len(), 3);
+    let rel = |x: &[f64], k: usize| (x[k] - r12[k]) / r12[k];
+    for k in 0..3 {
+        assert!(rel(&e16, k).abs() < 3e-6, "mode {k}: {e16:?} vs {r12:?}");
+    }
+    let mut previous = [f64::INFINITY; 3];
+    for n in [2, 3, 4, 6, 8] {
+        let m = format!("modes({n})");
+        let w = freq(&m, &m);
+        for k in 0..3 {
+            let e = rel(&w, k);
+            assert!(e > -3e-6, "{m}, mode {k}: {} below {}", w[k], r12[k]);
+            assert!(e <= previous[k] + 1e-9, "{m}, mode {k}: error {e:.2e} grew");
+            previous[k] = e;
+        }
+    }
+    assert!(previous.iter().all(|e| *e < 1e-6), "modes(8): {previous:?}");
+    let mixed = freq("modes(6)", "ritz(degree = 12)");
+    for k in 0..3 {
+        assert!(rel(&mixed, k).abs() < 5e-6, "mixed, mode {k}: {mixed:?}");
+    }
+}
+
+/// One `modes(N)` link in the floating-frame assembly (the chain code's basis: clamped at
+/// the root, the payload at the tip; the rotor on the rigid angle): its flexible frequencies
+/// converge to the exact poles of the hub–beam–payload system (`ExactBeam`, an independent
+/// transcendental solution) — 6 modes to 1e-6 on the first three, 12 to 1e-8.
+#[test]
+fn a_modes_link_in_the_floating_frame_converges_to_the_exact_poles() {
+    let (ir, rho, l, ei, mc, jc) = (0.05, 1.1, 0.9, 30.0, 0.4, 0.01);
+    let exact = flexdyn_runtime::exact::ExactBeam::new(ir, rho, l, ei, mc)
+        .and_then(|b| b.with_payload_inertia(jc))
+        .and_then(|b| b.pole_frequencies(3))
+        .expect("exact poles");
+    for (n, tol) in [(6, 1e-6), (12, 1e-8)] {
+        let m = load(&format!(
+            "model r\nlink arm {{ length = {l} [m]; density = {rho} [kg/m]; EI = {ei} [N*m^2]; discretize = modes({n}) }}\n\
+             actuator hub {{ inertia = {ir} [kg*m^2] }}\n\
+             payload p {{ mass = {mc} [kg]; inertia = {jc} [kg*m^2] }}\n\
+             chain = ground, hub, arm, p\ninput u = hub.torque\noutput y = hub.angle\n"
+        ));
+        let nm = chain::linear_model(&m, None).expect("chain assembly");
+        let w = flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k).expect("frequencies");
+        let w: Vec<f64> = w.into_iter().filter(|w| *w > 1e-6).collect();
+        for k in 0..3 {
+            let e = (w[k] - exact[k]).abs() / exact[k];
+            assert!(
+                e < tol,
+                "modes({n}), mode {k}: {} vs exact {}",
+                w[k],
+                exact[k]
+            );
+        }
+    }
+}
+
+/// modes(N) links: M(q) symmetric positive definite at random poses with random
+/// deflections (coordinates of the floating frames directly, not only equilibria).
+#[test]
+fn modes_links_have_a_positive_definite_mass_matrix() {
+    let m = load(&both_links("modes(3)", "modes(4)"));
+    let c = chain::Chain::new(&m).expect("chain");
+    let n = c.dof();
+    let mut seed = 0x51f1_5e11_a5a5_0f0fu64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                if c.coords[i].contains(".mode") {
+                    0.05 * rnd()
+                } else {
+                    3.0 * rnd()
+                }
+            })
+            .collect();
+        let mm = c.at(&m, &q, &vec![0.0; n]).expect("at").linear.m;
+        close("Mᵀ", &mm.transpose(), &mm, 1e-15);
+        let lowest = mm.symmetric_eigen().eigenvalues.min();
+        assert!(lowest > 0.0, "M not positive definite at {q:?}: {lowest}");
+    }
+}
+
+/// The undamped, unforced two-link arm with modes(3) on both links, set spinning: its energy
+/// ½q̇ᵀM(q)q̇ + ½qᵀKq is conserved by the nonlinear run to 1e-6 relative over 1 s
+/// (integrator rtol 1e-8) while the elbow turns by more than 2 rad.
+#[test]
+fn modes_links_conserve_energy_in_a_large_motion() {
+    let src = both_links("modes(3)", "modes(3)")
+        .replace("viscous = 1.0 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+        .replace("viscous = 0.2 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+        .replace(
+            "    tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0\n    tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+            "    tau1 = 0\n    tau2 = 0\n    initial shoulder.angle.rate = 3 [rad/s]\n    initial elbow.angle.rate = -8 [rad/s]",
+        )
+        .replace("duration = 1.5 [s]", "duration = 1 [s]");
+    let m = load(&src);
+    let c = chain::Chain::new(&m).expect("chain");
+    let mut energies = Vec::new();
+    let mut strain = 0.0f64;
+    let mut observe = |_t: f64, q: &[f64], qd: &[f64]| {
+        let s = c.at(&m, q, &vec![0.0; q.len()]).expect("at");
+        let (qv, qdv) = (
+            nalgebra::DVector::from_column_slice(q),
+            nalgebra::DVector::from_column_slice(qd),
+        );
+        let v = 0.5 * (qv.transpose() * &s.linear.k * &qv)[0];
+        strain = strain.max(v);
+        energies.push(0.5 * (qdv.transpose() * &s.linear.m * &qdv)[0] + v);
+    };
+    let settings = flexdyn::simulate::Settings {
+        mode: Some(flexdyn::simulate::Mode::Nonlinear),
+        ..Default::default()
+    };
+    let run = flexdyn::simulate::run(&m, &settings, &mut |_| {}, Some(&mut observe))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e0 = energies[0];
+    assert!(e0 > 0.1, "the arm moves: E = {e0}");
+    let drift = energies.iter().fold(0.0f64, |a, e| a.max((e - e0).abs())) / e0;
+    assert!(drift < 1e-6, "energy drifts by {drift:.2e} of {e0}");
+    let turned = run.record.y[1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(turned > 2.0, "the elbow turns by {turned} rad");
+    // The links bend: the strain energy exchanged (5.7e-4 of E) is 100 times the tolerance.
+    assert!(
+        strain > 1e-4 * e0,
+        "strain energy at most {strain:e} of {e0:e}"
+    );
+}

@@ -530,6 +530,7 @@ impl ExactBeam {
     pub fn modes(&self, k: usize) -> Result<Vec<Mode>, ExactError> {
         let ctx = modes::ModeContext {
             nd: self.nondimensional()?,
+            clamped: false,
             ir: self.ir,
             rho: self.rho,
             l: self.l,
@@ -544,6 +545,31 @@ impl ExactBeam {
             out.push(modes::flexible_mode(&ctx, i + 1, lam)?);
         }
         Ok(out)
+    }
+
+    /// The first k modes of the beam clamped at the root (θ ≡ 0, Ir irrelevant): the
+    /// clamped–free beam with the tip payload (mc, J_c), at the colocated zeros λ
+    /// ([`Self::colocated_zero_lambdas`]). Indices 1…k, no rigid mode; normalised so that
+    ///   ∫ρ yₖyⱼ + mc yₖ(l)yⱼ(l) + J_c yₖ'(l)yⱼ'(l) = I_c δₖⱼ,  ∫EI yₖ''yⱼ'' = ωₖ² I_c δₖⱼ,
+    /// I_c = ρl³/3 + mc l² + J_c (the same orthogonality argument as the free modes', whose
+    /// hub term vanishes with θ), tip displacement > 0, `hub_slope` exactly 0.
+    pub fn clamped_modes(&self, k: usize) -> Result<Vec<Mode>, ExactError> {
+        let ctx = modes::ModeContext {
+            nd: self.nondimensional()?,
+            clamped: true,
+            ir: 0.0,
+            rho: self.rho,
+            l: self.l,
+            mc: self.mc,
+            jc: self.jc,
+            omega_scale: self.frequency_scale()?,
+            total_inertia: self.rho * self.l.powi(3) / 3.0 + self.mc * self.l * self.l + self.jc,
+        };
+        self.colocated_zero_lambdas(k)?
+            .into_iter()
+            .enumerate()
+            .map(|(i, lam)| modes::flexible_mode(&ctx, i + 1, lam))
+            .collect()
     }
 }
 

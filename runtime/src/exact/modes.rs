@@ -183,6 +183,8 @@ fn null_vector(a: &Matrix3<f64>) -> (Vector3<f64>, f64) {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct ModeContext {
     pub nd: Nondimensional,
+    /// The root held (θ ≡ 0, the colocated-zero problem) instead of the hub equation.
+    pub clamped: bool,
     pub ir: f64,
     pub rho: f64,
     pub l: f64,
@@ -208,10 +210,13 @@ pub(super) fn rigid_mode(ctx: &ModeContext) -> Mode {
     }
 }
 
-/// Flexible mode at a pole λ.
+/// Flexible mode at a pole λ (or, with `ctx.clamped`, at a colocated zero λ: the beam
+/// clamped at the root, Y'(0) = 0 in place of the hub row; its normalisation has no Ir term
+/// and `ctx.total_inertia` then excludes Ir).
 ///
 /// Formula: BVP null vector (rows hub, moment, shear after eliminating Y(0) = 0),
-/// scaled so that Ir θ² + ρl∫₀¹Y²dξ + mc Y(1)² + J_c y'(l)² = I_T, sign θ < 0.
+/// scaled so that Ir θ² + ρl∫₀¹Y²dξ + mc Y(1)² + J_c y'(l)² = I_T, sign θ < 0 (clamped: the
+/// tip displacement > 0).
 /// ∫₀¹Y² uses the identity 4λ⁴∫Y² = [ξ(λ⁴Y² + Y''² − 2Y'Y''') + 3YY''' − Y'Y'']₀¹
 /// for λ ≥ 1 and 40-point Gauss–Legendre (exact to rounding: the integrand is
 /// entire with |λ| < 1) below. Tolerance: residual of the null vector ≤ 1e-8
@@ -228,7 +233,12 @@ pub(super) fn flexible_mode(ctx: &ModeContext, index: usize, lam: f64) -> Result
         let eps3 = nd.epsilon * l3;
         let kap3 = nd.kappa * l3;
         let h = nd.eta * lam;
-        let hub = [eps3, -1.0, 1.0 - eps3, (eps3 + 1.0) * em];
+        // Clamped: the hub row divided by ελ³, ε → ∞ (Ŷ'(0) = 0).
+        let hub = if ctx.clamped {
+            [1.0, 0.0, -1.0, em]
+        } else {
+            [eps3, -1.0, 1.0 - eps3, (eps3 + 1.0) * em]
+        };
         let mom = [-s - kap3 * c, -c + kap3 * s, (1.0 + kap3) * em, 1.0 - kap3];
         let she = [-c + h * s, s + h * c, (-1.0 + h) * em, 1.0 + h];
         // Y(0) = 0 ⇒ c₁ = −c₂ − e^{−λ}c₃: unknowns (c₀, c₂, c₃).
@@ -246,10 +256,15 @@ pub(super) fn flexible_mode(ctx: &ModeContext, index: usize, lam: f64) -> Result
         let y1 = [u0, u1, u2];
         let y2 = [q * u3, u0, u1];
         let y3 = [q * u2, q * u3, u0];
+        let hub = if ctx.clamped {
+            [1.0, 0.0, 0.0]
+        } else {
+            [-nd.epsilon * l4, -1.0, 0.0]
+        };
         let m = Matrix3::new(
-            -nd.epsilon * l4,
-            -1.0,
-            0.0,
+            hub[0],
+            hub[1],
+            hub[2],
             y2[0] - nd.kappa * l4 * y1[0],
             y2[1] - nd.kappa * l4 * y1[1],
             y2[2] - nd.kappa * l4 * y1[2],
@@ -290,7 +305,8 @@ pub(super) fn flexible_mode(ctx: &ModeContext, index: usize, lam: f64) -> Result
             1,
         )
     };
-    let theta = d0[1] / l;
+    // Clamped, θ is 0 up to the rounding of the null vector: exactly 0.
+    let theta = if ctx.clamped { 0.0 } else { d0[1] / l };
     let tip_slope = d1[1] / l;
     let modal_mass = ctx.ir * theta * theta
         + ctx.rho * l * integral

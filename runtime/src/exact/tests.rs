@@ -722,6 +722,90 @@ fn massless_hub_modes_are_orthonormal_by_quadrature() {
     check_orthonormal(&unit(0.0, 0.0), 6);
 }
 
+/// Clamped modes: orthonormal by quadrature to I_c = ρl³/3 + mc l² + J_c, with the
+/// boundary conditions Y(0) = Y'(0) = 0, EI y''(l) = J_c ω² y'(l), EI y'''(l) = −mc ω² y(l)
+/// (from the shape's own derivatives), on both bases (λ < 1 with the heavy payload).
+fn check_clamped(b: &ExactBeam, k: usize) {
+    let ic = b.rho * b.l.powi(3) / 3.0 + b.mc * b.l * b.l + b.jc;
+    let modes = b.clamped_modes(k).unwrap();
+    assert_eq!(modes.len(), k);
+    let (mass, stiff) = quadrature_matrices(b, &modes);
+    for i in 0..k {
+        let m = &modes[i];
+        assert_eq!(m.hub_slope, 0.0);
+        assert!(m.tip_displacement > 0.0);
+        let (d0, d1) = (m.derivatives(0.0).unwrap(), m.derivatives(b.l).unwrap());
+        let w2 = m.omega * m.omega;
+        // Each condition against the size of its own terms.
+        let amp = m.tip_displacement.abs().max(m.tip_slope.abs() * b.l);
+        assert!(d0[0].abs() < 1e-12 * amp, "Y(0) = {}", d0[0]);
+        assert!(d0[1].abs() * b.l < 1e-10 * amp, "Y'(0) = {}", d0[1]);
+        let moment = (b.ei * d1[2])
+            .abs()
+            .max(b.jc * w2 * d1[1].abs())
+            .max(b.ei * amp / (b.l * b.l));
+        assert!(
+            (b.ei * d1[2] - b.jc * w2 * d1[1]).abs() < 1e-10 * moment,
+            "mode {i}: EI y'' = {}, Jc w2 y' = {}",
+            b.ei * d1[2],
+            b.jc * w2 * d1[1]
+        );
+        let shear = (b.ei * d1[3])
+            .abs()
+            .max(b.mc * w2 * d1[0].abs())
+            .max(b.ei * amp / b.l.powi(3));
+        assert!((b.ei * d1[3] + b.mc * w2 * d1[0]).abs() < 1e-10 * shear);
+        for j in 0..k {
+            let (em, ek) = if i == j { (ic, w2 * ic) } else { (0.0, 0.0) };
+            assert!(
+                (mass[i][j] - em).abs() < 1e-10 * ic,
+                "M[{i}][{j}] = {}",
+                mass[i][j]
+            );
+            let kscale = ic * m.omega.max(modes[j].omega).powi(2);
+            assert!((stiff[i][j] - ek).abs() < 1e-9 * kscale, "K[{i}][{j}]");
+        }
+    }
+    // The frequencies are the colocated zeros (which do not depend on the hub).
+    let z = b.colocated_zero_frequencies(k).unwrap();
+    for (m, w) in modes.iter().zip(&z) {
+        assert_eq!(m.omega, *w);
+    }
+}
+
+#[test]
+fn clamped_modes_are_orthonormal_and_satisfy_their_boundary_conditions() {
+    check_clamped(&seed().with_payload_inertia(0.05).unwrap(), 8);
+    check_clamped(&unit(5.0, 50.0), 4);
+    assert!(unit(5.0, 50.0).clamped_modes(1).unwrap()[0].lambda < 1.0);
+}
+
+/// Without a payload the clamped modes are the textbook clamped–free shapes
+/// cosh βx − cos βx − σ(sinh βx − sin βx), σ = (cosh λ + cos λ)/(sinh λ + sin λ), at
+/// 1 + cos λ cosh λ = 0, up to their normalisation.
+#[test]
+fn clamped_modes_without_payload_are_the_textbook_shapes() {
+    let b = unit(0.3, 0.0);
+    let exact = [
+        1.875_104_068_711_961,
+        4.694_091_132_974_175,
+        7.854_757_438_237_613,
+    ];
+    for (m, lam) in b.clamped_modes(3).unwrap().iter().zip(exact) {
+        assert!(rel(m.lambda, lam) < 1e-13);
+        let sigma = (lam.cosh() + lam.cos()) / (lam.sinh() + lam.sin());
+        let phi = |x: f64| {
+            let t: f64 = lam * x;
+            t.cosh() - t.cos() - sigma * (t.sinh() - t.sin())
+        };
+        let ratio = m.tip_displacement / phi(1.0);
+        for x in [0.1, 0.37, 0.5, 0.81] {
+            let y = m.displacement(x).unwrap();
+            assert!((y - ratio * phi(x)).abs() < 1e-12 * ratio.abs(), "x = {x}");
+        }
+    }
+}
+
 // ------------------------------------------------------------------- errors
 
 #[test]
