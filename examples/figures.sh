@@ -18,6 +18,8 @@ cp "$tmp/lin/harmonic_drive_pulses_Ts.svg" "$out/harmonic_drive_Ts_linear.svg"
 cp "$tmp/dry/harmonic_drive_pulses_Ts.svg" "$out/harmonic_drive_Ts_dry_friction.svg"
 "$flexdyn" simulate examples/seed_arm.flex --plot "$tmp/s" --csv "$tmp/record.csv" >/dev/null
 cp "$tmp/s/seed_arm_bang_bang_load_angle.svg" "$out/"
+"$flexdyn" simulate examples/two_link_arm.flex --at "shoulder=0" --plot "$tmp/arm" >/dev/null
+cp "$tmp/arm/two_link_arm_swing_q2.svg" "$tmp/arm/two_link_arm_swing_Ts.svg" "$out/"
 "$flexdyn" compare examples/seed_arm.flex --plot "$tmp/c" >/dev/null
 cp "$tmp/c/convergence.svg" "$tmp/c/bode_overlay_colocated.svg" "$out/"
 "$flexdyn" fit examples/seed_arm.flex --data "$tmp/record.csv" --pair torque:load_angle \

@@ -742,3 +742,90 @@ fn modes_links_conserve_energy_in_a_large_motion() {
         "strain energy at most {strain:e} of {e0:e}"
     );
 }
+
+/// examples/two_link_arm.flex (lumped upper arm, elements forearm, geared elastic elbow, under
+/// gravity), against hand calculations that share nothing with the chain code:
+/// * held horizontal, the static sag: the upper arm's 4 joints (k = EI₁/0.14 m, at 0.14 …
+///   0.56 m) under the moments of its own weight, the tip load (elbow, forearm, gripper) and
+///   the forearm's weight moment M₀; the reducer's twist M₀/Ke; the forearm a cantilever
+///   under its weight and the gripper's. Tip deflections to 1e-3 (measured 1e-4: the hand
+///   values ignore the deflected geometry);
+/// * hanging, no holding torque and no deflection (1e-9), and the two pendulum frequencies
+///   of the rigid double pendulum with the same masses, the reflected rotor n²Ir and the
+///   lumped upper arm's inertia, det(K_g − ω²M) = 0: to 2e-3 (measured 5e-5 and 1.0e-3, the
+///   elastic reducer and links lowering the second).
+#[test]
+fn the_two_link_arm_example_sags_and_hangs_as_by_hand() {
+    let m = load(include_str!("../examples/two_link_arm.flex"));
+    let (g, l1, l2, ei1, ei2, ke) = (9.81, 0.7, 0.5, 600.0, 90.0, 1500.0);
+    let (mu, me, mf, mg, jg, ir, n, is): (f64, f64, f64, f64, f64, f64, f64, f64) =
+        (1.6 * l1, 0.9, 1.0 * l2, 0.4, 0.002, 3e-5, 60.0, 0.3);
+    // Held horizontal.
+    let (_, held) = flexdyn::pose::linear_model_at(&m, &Pose::parse("shoulder = 0", &m).unwrap())
+        .expect("held horizontal");
+    let (wu, tip_load, m0) = (
+        mu / l1 * g,
+        (me + mf + mg) * g,
+        g * (mf * l2 / 2.0 + mg * l2),
+    );
+    let moment = |x: f64| wu * (l1 - x).powi(2) / 2.0 + tip_load * (l1 - x) + m0;
+    let k = ei1 / 0.14;
+    let joints = [0.14, 0.28, 0.42, 0.56];
+    let upper: f64 = joints.iter().map(|&x| moment(x) / k * (l1 - x)).sum();
+    let slope: f64 = joints.iter().map(|&x| moment(x) / k).sum::<f64>() + m0 / ke;
+    let fore = upper
+        + slope * l2
+        + mf / l2 * g * l2.powi(4) / (8.0 * ei2)
+        + mg * g * l2.powi(3) / (3.0 * ei2);
+    let dy = |name: &str| {
+        held.tip_displacement
+            .iter()
+            .find(|t| t.0 == name)
+            .map(|t| -t.2)
+            .expect("tip")
+    };
+    for (name, want) in [("upper", upper), ("fore", fore)] {
+        let got = dy(name);
+        assert!(
+            (got - want).abs() < 1e-3 * want,
+            "{name}: sags {got} m, by hand {want} m"
+        );
+    }
+    // Hanging.
+    let (nm, hanging) =
+        flexdyn::pose::linear_model_at(&m, &Pose::parse("shoulder = -90 [deg]", &m).unwrap())
+            .expect("hanging");
+    for (name, t) in &hanging.holding {
+        assert!(t.abs() < 1e-9, "holding {name} = {t}");
+    }
+    for (name, dx, dy) in &hanging.tip_displacement {
+        assert!(
+            dx.abs() < 1e-9 && dy.abs() < 1e-9,
+            "{name} moves by ({dx}, {dy})"
+        );
+    }
+    let iu: f64 = [0.07, 0.21, 0.35, 0.49, 0.63]
+        .iter()
+        .map(|x| mu / 5.0 * x * x)
+        .sum();
+    let m11 = is + iu + (me + mf + mg) * l1 * l1 + ir * (1.0 - n).powi(2);
+    let m22 = mf * l2 * l2 / 3.0 + mg * l2 * l2 + jg + ir * n * n;
+    let m12 = (mf * l2 / 2.0 + mg * l2) * l1 + ir * n * (1.0 - n);
+    let (k11, k22) = (g * (mu * l1 / 2.0 + (me + mf + mg) * l1), m0);
+    // det([k11 − ω²m11, −ω²m12; −ω²m12, k22 − ω²m22]) = 0, a quadratic in ω².
+    let (a, b, c) = (m11 * m22 - m12 * m12, -(k11 * m22 + k22 * m11), k11 * k22);
+    let disc = (b * b - 4.0 * a * c).sqrt();
+    let pendulum = [
+        ((-b - disc) / (2.0 * a)).sqrt(),
+        ((-b + disc) / (2.0 * a)).sqrt(),
+    ];
+    let w = flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k).expect("frequencies");
+    for (k, want) in pendulum.iter().enumerate() {
+        assert!(
+            (w[k] - want).abs() < 2e-3 * want,
+            "pendulum mode {k}: {} vs {want}",
+            w[k]
+        );
+    }
+    assert!(w[2] > 20.0 * w[1], "the elastic modes lie far above: {w:?}");
+}
