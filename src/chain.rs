@@ -362,6 +362,35 @@ impl Chain {
                 ChainItem::Payload(_) => {}
             }
         }
+        // A joint deflection exists only where a lumped link has that joint (`--method` may
+        // have made the link continuous): every such output, located, at once.
+        let mut missing = flexdyn_dsl::diag::Diagnostics::default();
+        for o in &model.outputs {
+            if let Signal::JointDeflection(l, i) = o.signal
+                && i + 1 >= parts_of[l].len()
+            {
+                missing.push(
+                    flexdyn_dsl::diag::Diagnostic::error(
+                        o.span,
+                        format!(
+                            "output `{}` (`{}`) is not available: link `{}` is discretised by {}",
+                            o.name,
+                            o.path,
+                            model.links[l].name,
+                            model.links[l].method.label()
+                        ),
+                        "a joint deflection of a lumped link only",
+                    )
+                    .with_help(
+                        "a continuous link gives LINK.tip.position and LINK.tip.slope (and their \
+                         .rate)",
+                    ),
+                );
+            }
+        }
+        if !missing.0.is_empty() {
+            return Err(missing.into());
+        }
         Ok(Chain {
             coords,
             flex,

@@ -607,7 +607,18 @@ fn both_links(upper: &str, fore: &str) -> String {
 #[test]
 fn modes_links_converge_with_the_other_methods() {
     let at = "shoulder = 0.2, elbow = 60 [deg]";
-    let freq = |u: &str, f: &str| frequencies(&load(&both_links(u, f)), at);
+    // The natural frequencies of (K, M) at the pose only (no transfer functions: fast).
+    let freq = |u: &str, f: &str| {
+        let m = load(&both_links(u, f));
+        let pose = Pose::parse(at, &m).expect("pose");
+        let (nm, _) = flexdyn::pose::linear_model_at(&m, &pose).expect("linear model");
+        flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k)
+            .expect("frequencies")
+            .into_iter()
+            .filter(|w| *w > 1e-6)
+            .take(3)
+            .collect::<Vec<f64>>()
+    };
     let r12 = freq("ritz(degree = 12)", "ritz(degree = 12)");
     let e16 = freq("elements(16)", "elements(16)");
     assert_eq!(r12.len(), 3);
@@ -828,4 +839,35 @@ fn the_two_link_arm_example_sags_and_hangs_as_by_hand() {
         );
     }
     assert!(w[2] > 20.0 * w[1], "the elastic modes lie far above: {w:?}");
+}
+
+/// `--method modes:3` on examples/two_link.flex: every link becomes a `modes` link, and the
+/// file's `bend = upper.joint(1).deflection`, which only a lumped upper arm has, is a located
+/// error (exit 2, at the output's path) rather than a failure at evaluation; without it the
+/// chain assembles.
+#[test]
+fn a_joint_deflection_of_a_continuous_link_is_a_located_error() {
+    let src = include_str!("../examples/two_link.flex");
+    let m = load(src);
+    let modes: flexdyn::Method = "modes:3".parse().expect("method");
+    let applied = modes.apply(&m).expect("apply").model;
+    let err = chain::Chain::new(&applied).expect_err("bend is a lumped output");
+    assert_eq!(err.exit_code(), 2);
+    let flexdyn::Error::Model(d) = err else {
+        panic!("not located: {err}")
+    };
+    assert_eq!(d.0.len(), 1);
+    let at = d.0[0].span;
+    assert_eq!(&src[at.start..at.end], "upper.joint(1).deflection");
+    assert!(d.0[0].message.contains("`bend`") && d.0[0].message.contains("modes:3"));
+    let without = modes
+        .apply(&load(&src.replace("output bend", "# output bend")))
+        .expect("apply")
+        .model;
+    let c = chain::Chain::new(&without).expect("chain");
+    assert!(
+        c.coords.iter().any(|n| n == "upper.mode3"),
+        "{:?}",
+        c.coords
+    );
 }
