@@ -871,3 +871,60 @@ fn a_joint_deflection_of_a_continuous_link_is_a_located_error() {
         c.coords
     );
 }
+
+/// A small motion about a held pose under gravity, with continuous links (upper arm modes(3),
+/// forearm elements(3)): the nonlinear run from the equilibrium at (−60°, 25°) and the linear
+/// run about it differ, in both joint angles, by a gap that shrinks as ε² with the
+/// disturbance ε (halving ε divides it by 3 … 5; measured 3.9) and stays below 1e-3 of the
+/// motion (measured 5.7e-4 of 9.2e-4 rad).
+#[test]
+fn a_small_motion_of_continuous_links_follows_the_linearisation() {
+    use flexdyn::simulate::Mode;
+    let model = |eps: f64| {
+        load(
+            &both_links("modes(3)", "elements(3)")
+                .replace(
+                    "chain = ground, shoulder, upper, elbow, fore, gripper",
+                    "chain = ground, shoulder, upper, elbow, fore, gripper\ngravity = 9.81 [m/s^2]",
+                )
+                .replace(
+                    "tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0",
+                    &format!("tau1 = if t < 0.1 then {eps} else 0"),
+                )
+                .replace(
+                    "tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+                    &format!("tau2 = {eps} * sin(2 * pi * t / 0.3 [s])"),
+                )
+                .replace("duration = 1.5 [s]", "duration = 0.4 [s]"),
+        )
+    };
+    let run = |m: &flexdyn::dsl::Model, mode: Mode| {
+        let settings = flexdyn::simulate::Settings {
+            mode: Some(mode),
+            at: Some(Pose::parse("shoulder=-60 [deg], elbow=25 [deg]", m).expect("pose")),
+            ..Default::default()
+        };
+        flexdyn::simulate::run(m, &settings, &mut |_| {}, None).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let gap = |eps: f64| {
+        let m = model(eps);
+        let (nl, li) = (run(&m, Mode::Nonlinear), run(&m, Mode::Linear));
+        let (mut motion, mut diff) = (0.0f64, 0.0f64);
+        for i in 0..2 {
+            for k in 0..nl.record.t.len() {
+                motion = motion.max((li.record.y[i][k] - li.record.y[i][0]).abs());
+                diff = diff.max((nl.record.y[i][k] - li.record.y[i][k]).abs());
+            }
+        }
+        (motion, diff)
+    };
+    let (m1, d1) = gap(0.02);
+    let (_, d2) = gap(0.01);
+    assert!(m1 > 1e-4, "the disturbance moves the arm: {m1}");
+    assert!(d1 < 1e-3 * m1, "gap {d1} against motion {m1}");
+    let ratio = d1 / d2;
+    assert!(
+        (3.0..5.0).contains(&ratio),
+        "gap ratio {ratio} ({d1} / {d2})"
+    );
+}
