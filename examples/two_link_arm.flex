@@ -58,12 +58,13 @@ param G2 = g0 * (rho2 * l2 * l2 / 2 + mg * l2)
 
 # Run from the arm held stretched out horizontally, at its static equilibrium:
 #   flexdyn simulate examples/two_link_arm.flex --at "shoulder=0"
-# (the holding torques of that pose are added to these inputs). It raises the shoulder by
-# 70 deg and folds the elbow by -110 deg along a smooth step of 0.5 s, by PD control on each
-# joint, feeding forward how far the rigid arm's gravity moments have moved from those at the
-# start (the elbow's torque divided by the gear, at the motor). The loops (about 12 and
-# 15 rad/s) are far below the first elastic mode (79 rad/s): the reducer torque `Ts` carries
-# the dynamic load, the static deflection follows the pose.
+# (the holding torques of that pose are added to these inputs; without `--at`, as `report`
+# runs it, the arm starts unsupported and drops a little before the PD catches it). It raises
+# the shoulder by 70 deg and folds the elbow by -110 deg along a smooth step of 0.5 s, by PD
+# control on each joint, feeding forward how far the rigid arm's gravity moments have moved
+# from those at the start (the elbow's torque divided by the gear, at the motor). The loops
+# (about 12 and 15 rad/s) are far below the first elastic mode (79 rad/s): the reducer torque
+# `Ts` carries the dynamic load, the static deflection follows the pose.
 param T  = 0.5 [s]
 param kp1 = 300 [N*m/rad]
 param kd1 = 35 [N*m*s/rad]
