@@ -580,3 +580,351 @@ fn under_gravity_quiet(forearm: &str) -> flexdyn::dsl::Model {
     .replace("duration = 1.5 [s]", "duration = 0.4 [s]");
     load(&src)
 }
+
+/// examples/two_link.flex with each link's discretisation replaced (no joint damping, no
+/// lumped-only output).
+fn both_links(upper: &str, fore: &str) -> String {
+    let mut src = include_str!("../examples/two_link.flex").replace("output bend", "# output bend");
+    for (name, length, ei, method) in [("upper", "l1", "EI1", upper), ("fore", "l2", "EI2", fore)] {
+        let i = src.find(&format!("link {name} {{")).expect("link");
+        let j = i + src[i..].find('}').expect("end");
+        src = format!(
+            "{}link {name} {{\n    length = {length}\n    density = rho\n    EI = {ei}\n    discretize = {method}\n}}{}",
+            &src[..i],
+            &src[j + 1..]
+        );
+    }
+    src
+}
+
+/// `modes(N)` on both links of the two-link arm (each link's clamped–free eigenfunctions with
+/// what it carries lumped at its tip): at a pose, the first three flexible frequencies
+/// converge to those of ritz:12 and elements:16 (which agree to 3e-6, the test above). They
+/// are Rayleigh–Ritz bounds: never below the reference (beyond its own 3e-6), the error
+/// never grows with N, and modes:8 is within 1e-6 (the third frequency: 0.29 at N = 2,
+/// 1.6e-3 at 3, 8.9e-5 at 4, 2.9e-6 at 6, 2.9e-7 at 8). Mixed methods (upper arm modes:6,
+/// forearm ritz:12) agree too, within 5e-6 of ritz:12 on both.
+#[test]
+fn modes_links_converge_with_the_other_methods() {
+    let at = "shoulder = 0.2, elbow = 60 [deg]";
+    // The natural frequencies of (K, M) at the pose only (no transfer functions: fast).
+    let freq = |u: &str, f: &str| {
+        let m = load(&both_links(u, f));
+        let pose = Pose::parse(at, &m).expect("pose");
+        let (nm, _) = flexdyn::pose::linear_model_at(&m, &pose).expect("linear model");
+        flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k)
+            .expect("frequencies")
+            .into_iter()
+            .filter(|w| *w > 1e-6)
+            .take(3)
+            .collect::<Vec<f64>>()
+    };
+    let r12 = freq("ritz(degree = 12)", "ritz(degree = 12)");
+    let e16 = freq("elements(16)", "elements(16)");
+    assert_eq!(r12.len(), 3);
+    let rel = |x: &[f64], k: usize| (x[k] - r12[k]) / r12[k];
+    for k in 0..3 {
+        assert!(rel(&e16, k).abs() < 3e-6, "mode {k}: {e16:?} vs {r12:?}");
+    }
+    let mut previous = [f64::INFINITY; 3];
+    for n in [2, 3, 4, 6, 8] {
+        let m = format!("modes({n})");
+        let w = freq(&m, &m);
+        for k in 0..3 {
+            let e = rel(&w, k);
+            assert!(e > -3e-6, "{m}, mode {k}: {} below {}", w[k], r12[k]);
+            assert!(e <= previous[k] + 1e-9, "{m}, mode {k}: error {e:.2e} grew");
+            previous[k] = e;
+        }
+    }
+    assert!(previous.iter().all(|e| *e < 1e-6), "modes(8): {previous:?}");
+    let mixed = freq("modes(6)", "ritz(degree = 12)");
+    for k in 0..3 {
+        assert!(rel(&mixed, k).abs() < 5e-6, "mixed, mode {k}: {mixed:?}");
+    }
+}
+
+/// One `modes(N)` link in the floating-frame assembly (the chain code's basis: clamped at
+/// the root, the payload at the tip; the rotor on the rigid angle): its flexible frequencies
+/// converge to the exact poles of the hub–beam–payload system (`ExactBeam`, an independent
+/// transcendental solution) — 6 modes to 1e-6 on the first three, 12 to 1e-8.
+#[test]
+fn a_modes_link_in_the_floating_frame_converges_to_the_exact_poles() {
+    let (ir, rho, l, ei, mc, jc) = (0.05, 1.1, 0.9, 30.0, 0.4, 0.01);
+    let exact = flexdyn_runtime::exact::ExactBeam::new(ir, rho, l, ei, mc)
+        .and_then(|b| b.with_payload_inertia(jc))
+        .and_then(|b| b.pole_frequencies(3))
+        .expect("exact poles");
+    for (n, tol) in [(6, 1e-6), (12, 1e-8)] {
+        let m = load(&format!(
+            "model r\nlink arm {{ length = {l} [m]; density = {rho} [kg/m]; EI = {ei} [N*m^2]; discretize = modes({n}) }}\n\
+             actuator hub {{ inertia = {ir} [kg*m^2] }}\n\
+             payload p {{ mass = {mc} [kg]; inertia = {jc} [kg*m^2] }}\n\
+             chain = ground, hub, arm, p\ninput u = hub.torque\noutput y = hub.angle\n"
+        ));
+        let nm = chain::linear_model(&m, None).expect("chain assembly");
+        let w = flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k).expect("frequencies");
+        let w: Vec<f64> = w.into_iter().filter(|w| *w > 1e-6).collect();
+        for k in 0..3 {
+            let e = (w[k] - exact[k]).abs() / exact[k];
+            assert!(
+                e < tol,
+                "modes({n}), mode {k}: {} vs exact {}",
+                w[k],
+                exact[k]
+            );
+        }
+    }
+}
+
+/// modes(N) links: M(q) symmetric positive definite at random poses with random
+/// deflections (coordinates of the floating frames directly, not only equilibria).
+#[test]
+fn modes_links_have_a_positive_definite_mass_matrix() {
+    let m = load(&both_links("modes(3)", "modes(4)"));
+    let c = chain::Chain::new(&m).expect("chain");
+    let n = c.dof();
+    let mut seed = 0x51f1_5e11_a5a5_0f0fu64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                if c.coords[i].contains(".mode") {
+                    0.05 * rnd()
+                } else {
+                    3.0 * rnd()
+                }
+            })
+            .collect();
+        let mm = c.at(&m, &q, &vec![0.0; n]).expect("at").linear.m;
+        close("Mᵀ", &mm.transpose(), &mm, 1e-15);
+        let lowest = mm.symmetric_eigen().eigenvalues.min();
+        assert!(lowest > 0.0, "M not positive definite at {q:?}: {lowest}");
+    }
+}
+
+/// The undamped, unforced two-link arm with modes(3) on both links, set spinning: its energy
+/// ½q̇ᵀM(q)q̇ + ½qᵀKq is conserved by the nonlinear run to 1e-6 relative over 1 s
+/// (integrator rtol 1e-8) while the elbow turns by more than 2 rad.
+#[test]
+fn modes_links_conserve_energy_in_a_large_motion() {
+    let src = both_links("modes(3)", "modes(3)")
+        .replace("viscous = 1.0 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+        .replace("viscous = 0.2 [N*m*s/rad]", "viscous = 0 [N*m*s/rad]")
+        .replace(
+            "    tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0\n    tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+            "    tau1 = 0\n    tau2 = 0\n    initial shoulder.angle.rate = 3 [rad/s]\n    initial elbow.angle.rate = -8 [rad/s]",
+        )
+        .replace("duration = 1.5 [s]", "duration = 1 [s]");
+    let m = load(&src);
+    let c = chain::Chain::new(&m).expect("chain");
+    let mut energies = Vec::new();
+    let mut strain = 0.0f64;
+    let mut observe = |_t: f64, q: &[f64], qd: &[f64]| {
+        let s = c.at(&m, q, &vec![0.0; q.len()]).expect("at");
+        let (qv, qdv) = (
+            nalgebra::DVector::from_column_slice(q),
+            nalgebra::DVector::from_column_slice(qd),
+        );
+        let v = 0.5 * (qv.transpose() * &s.linear.k * &qv)[0];
+        strain = strain.max(v);
+        energies.push(0.5 * (qdv.transpose() * &s.linear.m * &qdv)[0] + v);
+    };
+    let settings = flexdyn::simulate::Settings {
+        mode: Some(flexdyn::simulate::Mode::Nonlinear),
+        ..Default::default()
+    };
+    let run = flexdyn::simulate::run(&m, &settings, &mut |_| {}, Some(&mut observe))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e0 = energies[0];
+    assert!(e0 > 0.1, "the arm moves: E = {e0}");
+    let drift = energies.iter().fold(0.0f64, |a, e| a.max((e - e0).abs())) / e0;
+    assert!(drift < 1e-6, "energy drifts by {drift:.2e} of {e0}");
+    let turned = run.record.y[1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(turned > 2.0, "the elbow turns by {turned} rad");
+    // The links bend: the strain energy exchanged (5.7e-4 of E) is 100 times the tolerance.
+    assert!(
+        strain > 1e-4 * e0,
+        "strain energy at most {strain:e} of {e0:e}"
+    );
+}
+
+/// examples/two_link_arm.flex (lumped upper arm, elements forearm, geared elastic elbow, under
+/// gravity), against hand calculations that share nothing with the chain code:
+/// * held horizontal, the static sag: the upper arm's 4 joints (k = EI₁/0.14 m, at 0.14 …
+///   0.56 m) under the moments of its own weight, the tip load (elbow, forearm, gripper) and
+///   the forearm's weight moment M₀; the reducer's twist M₀/Ke; the forearm a cantilever
+///   under its weight and the gripper's. Tip deflections to 1e-3 (measured 1e-4: the hand
+///   values ignore the deflected geometry);
+/// * hanging, no holding torque and no deflection (1e-9), and the two pendulum frequencies
+///   of the rigid double pendulum with the same masses, the reflected rotor n²Ir and the
+///   lumped upper arm's inertia, det(K_g − ω²M) = 0: to 2e-3 (measured 5e-5 and 1.0e-3, the
+///   elastic reducer and links lowering the second).
+#[test]
+fn the_two_link_arm_example_sags_and_hangs_as_by_hand() {
+    let m = load(include_str!("../examples/two_link_arm.flex"));
+    let (g, l1, l2, ei1, ei2, ke) = (9.81, 0.7, 0.5, 600.0, 90.0, 1500.0);
+    let (mu, me, mf, mg, jg, ir, n, is): (f64, f64, f64, f64, f64, f64, f64, f64) =
+        (1.6 * l1, 0.9, 1.0 * l2, 0.4, 0.002, 3e-5, 60.0, 0.3);
+    // Held horizontal.
+    let (_, held) = flexdyn::pose::linear_model_at(&m, &Pose::parse("shoulder = 0", &m).unwrap())
+        .expect("held horizontal");
+    let (wu, tip_load, m0) = (
+        mu / l1 * g,
+        (me + mf + mg) * g,
+        g * (mf * l2 / 2.0 + mg * l2),
+    );
+    let moment = |x: f64| wu * (l1 - x).powi(2) / 2.0 + tip_load * (l1 - x) + m0;
+    let k = ei1 / 0.14;
+    let joints = [0.14, 0.28, 0.42, 0.56];
+    let upper: f64 = joints.iter().map(|&x| moment(x) / k * (l1 - x)).sum();
+    let slope: f64 = joints.iter().map(|&x| moment(x) / k).sum::<f64>() + m0 / ke;
+    let fore = upper
+        + slope * l2
+        + mf / l2 * g * l2.powi(4) / (8.0 * ei2)
+        + mg * g * l2.powi(3) / (3.0 * ei2);
+    let dy = |name: &str| {
+        held.tip_displacement
+            .iter()
+            .find(|t| t.0 == name)
+            .map(|t| -t.2)
+            .expect("tip")
+    };
+    for (name, want) in [("upper", upper), ("fore", fore)] {
+        let got = dy(name);
+        assert!(
+            (got - want).abs() < 1e-3 * want,
+            "{name}: sags {got} m, by hand {want} m"
+        );
+    }
+    // Hanging.
+    let (nm, hanging) =
+        flexdyn::pose::linear_model_at(&m, &Pose::parse("shoulder = -90 [deg]", &m).unwrap())
+            .expect("hanging");
+    for (name, t) in &hanging.holding {
+        assert!(t.abs() < 1e-9, "holding {name} = {t}");
+    }
+    for (name, dx, dy) in &hanging.tip_displacement {
+        assert!(
+            dx.abs() < 1e-9 && dy.abs() < 1e-9,
+            "{name} moves by ({dx}, {dy})"
+        );
+    }
+    let iu: f64 = [0.07, 0.21, 0.35, 0.49, 0.63]
+        .iter()
+        .map(|x| mu / 5.0 * x * x)
+        .sum();
+    let m11 = is + iu + (me + mf + mg) * l1 * l1 + ir * (1.0 - n).powi(2);
+    let m22 = mf * l2 * l2 / 3.0 + mg * l2 * l2 + jg + ir * n * n;
+    let m12 = (mf * l2 / 2.0 + mg * l2) * l1 + ir * n * (1.0 - n);
+    let (k11, k22) = (g * (mu * l1 / 2.0 + (me + mf + mg) * l1), m0);
+    // det([k11 − ω²m11, −ω²m12; −ω²m12, k22 − ω²m22]) = 0, a quadratic in ω².
+    let (a, b, c) = (m11 * m22 - m12 * m12, -(k11 * m22 + k22 * m11), k11 * k22);
+    let disc = (b * b - 4.0 * a * c).sqrt();
+    let pendulum = [
+        ((-b - disc) / (2.0 * a)).sqrt(),
+        ((-b + disc) / (2.0 * a)).sqrt(),
+    ];
+    let w = flexdyn_runtime::modal::natural_frequencies(&nm.m, &nm.k).expect("frequencies");
+    for (k, want) in pendulum.iter().enumerate() {
+        assert!(
+            (w[k] - want).abs() < 2e-3 * want,
+            "pendulum mode {k}: {} vs {want}",
+            w[k]
+        );
+    }
+    assert!(w[2] > 20.0 * w[1], "the elastic modes lie far above: {w:?}");
+}
+
+/// `--method modes:3` on examples/two_link.flex: every link becomes a `modes` link, and the
+/// file's `bend = upper.joint(1).deflection`, which only a lumped upper arm has, is a located
+/// error (exit 2, at the output's path) rather than a failure at evaluation; without it the
+/// chain assembles.
+#[test]
+fn a_joint_deflection_of_a_continuous_link_is_a_located_error() {
+    let src = include_str!("../examples/two_link.flex");
+    let m = load(src);
+    let modes: flexdyn::Method = "modes:3".parse().expect("method");
+    let applied = modes.apply(&m).expect("apply").model;
+    let err = chain::Chain::new(&applied).expect_err("bend is a lumped output");
+    assert_eq!(err.exit_code(), 2);
+    let flexdyn::Error::Model(d) = err else {
+        panic!("not located: {err}")
+    };
+    assert_eq!(d.0.len(), 1);
+    let at = d.0[0].span;
+    assert_eq!(&src[at.start..at.end], "upper.joint(1).deflection");
+    assert!(d.0[0].message.contains("`bend`") && d.0[0].message.contains("modes:3"));
+    let without = modes
+        .apply(&load(&src.replace("output bend", "# output bend")))
+        .expect("apply")
+        .model;
+    let c = chain::Chain::new(&without).expect("chain");
+    assert!(
+        c.coords.iter().any(|n| n == "upper.mode3"),
+        "{:?}",
+        c.coords
+    );
+}
+
+/// A small motion about a held pose under gravity, with continuous links (upper arm modes(3),
+/// forearm elements(3)): the nonlinear run from the equilibrium at (−60°, 25°) and the linear
+/// run about it differ, in both joint angles, by a gap that shrinks as ε² with the
+/// disturbance ε (halving ε divides it by 3 … 5; measured 3.9) and stays below 1e-3 of the
+/// motion (measured 5.7e-4 of 9.2e-4 rad).
+#[test]
+fn a_small_motion_of_continuous_links_follows_the_linearisation() {
+    use flexdyn::simulate::Mode;
+    let model = |eps: f64| {
+        load(
+            &both_links("modes(3)", "elements(3)")
+                .replace(
+                    "chain = ground, shoulder, upper, elbow, fore, gripper",
+                    "chain = ground, shoulder, upper, elbow, fore, gripper\ngravity = 9.81 [m/s^2]",
+                )
+                .replace(
+                    "tau1 = if t < 0.1 then 4 else if t < 0.2 then -4 else 0",
+                    &format!("tau1 = if t < 0.1 then {eps} else 0"),
+                )
+                .replace(
+                    "tau2 = if t < 0.3 [s] then 0.5 * sin(2 * pi * t / 0.3 [s]) else 0",
+                    &format!("tau2 = {eps} * sin(2 * pi * t / 0.3 [s])"),
+                )
+                .replace("duration = 1.5 [s]", "duration = 0.4 [s]"),
+        )
+    };
+    let run = |m: &flexdyn::dsl::Model, mode: Mode| {
+        let settings = flexdyn::simulate::Settings {
+            mode: Some(mode),
+            at: Some(Pose::parse("shoulder=-60 [deg], elbow=25 [deg]", m).expect("pose")),
+            ..Default::default()
+        };
+        flexdyn::simulate::run(m, &settings, &mut |_| {}, None).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let gap = |eps: f64| {
+        let m = model(eps);
+        let (nl, li) = (run(&m, Mode::Nonlinear), run(&m, Mode::Linear));
+        let (mut motion, mut diff) = (0.0f64, 0.0f64);
+        for i in 0..2 {
+            for k in 0..nl.record.t.len() {
+                motion = motion.max((li.record.y[i][k] - li.record.y[i][0]).abs());
+                diff = diff.max((nl.record.y[i][k] - li.record.y[i][k]).abs());
+            }
+        }
+        (motion, diff)
+    };
+    let (m1, d1) = gap(0.02);
+    let (_, d2) = gap(0.01);
+    assert!(m1 > 1e-4, "the disturbance moves the arm: {m1}");
+    assert!(d1 < 1e-3 * m1, "gap {d1} against motion {m1}");
+    let ratio = d1 / d2;
+    assert!(
+        (3.0..5.0).contains(&ratio),
+        "gap ratio {ratio} ({d1} / {d2})"
+    );
+}
