@@ -533,7 +533,6 @@ pub struct TapeMechanics {
     p: usize,
     k: DMatrix<f64>,
     d: DMatrix<f64>,
-    b: DMatrix<f64>,
     /// The nonzero entries (i, j, value) of K, D and B: fictitious-joint stiffness is
     /// banded and D mostly diagonal, so `forces` need not sweep the dense n × n arrays.
     k_nz: Vec<(usize, usize, f64)>,
@@ -588,7 +587,6 @@ impl TapeMechanics {
             b_nz: nonzeros(&b),
             k,
             d: damping,
-            b,
             m0: eval_params(&lin.mass, &params, n, n)?,
             params,
             dry,
