@@ -413,7 +413,7 @@ pub fn run(
             }
         }
         Mode::Nonlinear => {
-            let start = Start {
+            let mut start = Start {
                 model,
                 exp,
                 held,
@@ -421,7 +421,15 @@ pub fn run(
             };
             if crate::chain::applies(model) {
                 // Several links with continuous ones: the floating-frame chain's full
-                // equations.
+                // equations. These keep Radau5 (at its rtol 1e-8): `ChainMechanics` assembles
+                // the whole chain for every M and every f, and SDIRK4 needs both at each of
+                // its ~10 Newton iterations per step where Radau5 needs one f per iteration
+                // with a frozen Jacobian — measured on issue 17's swing with elements(8) per
+                // link, 13 s against more than 60 s.
+                start.options.integrator = sim::nonlinear::Integrator::Radau5;
+                if settings.tolerances.is_none() {
+                    start.options.tol = sim::ode::Tolerances::default();
+                }
                 let nm = crate::chain::linear_model(model, None)?;
                 let mech = crate::chain::ChainMechanics::new(model)?;
                 let dry = continuous_dry(model)?;
