@@ -801,6 +801,18 @@ impl<'a> ChainMechanics<'a> {
         })
     }
 
+    /// `f = B u − h − ∂V_g/∂q − D q̇ − K q` from a snapshot at `(q, q̇)`.
+    fn forces_of(&self, s: &Snapshot, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
+        let n = self.chain.dof();
+        let (qv, qdv) = (
+            DVector::from_column_slice(q),
+            DVector::from_column_slice(qd),
+        );
+        let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
+        let r = &self.b * uv - &s.h - &s.gravity - &self.d * qdv - &self.k * qv;
+        f[..n].copy_from_slice(r.as_slice());
+    }
+
     fn snapshot(&self, q: &[f64], qd: &[f64]) -> Option<Snapshot> {
         // Slices of the wrong length read as NaN (the trait's contract), never a panic.
         let n = self.chain.dof();
@@ -830,14 +842,17 @@ impl flexdyn_runtime::sim::nonlinear::Mechanics for ChainMechanics<'_> {
             f.fill(f64::NAN);
             return;
         };
-        let n = self.chain.dof();
-        let (qv, qdv) = (
-            DVector::from_column_slice(q),
-            DVector::from_column_slice(qd),
-        );
-        let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
-        let r = &self.b * uv - s.h - s.gravity - &self.d * qdv - &self.k * qv;
-        f[..n].copy_from_slice(r.as_slice());
+        self.forces_of(&s, q, qd, u, f);
+    }
+    fn mass_forces(&self, q: &[f64], qd: &[f64], u: &[f64], m: &mut DMatrix<f64>, f: &mut [f64]) {
+        // One assembly for both (the default would assemble the chain twice).
+        let Some(s) = self.snapshot(q, qd) else {
+            m.fill(f64::NAN);
+            f.fill(f64::NAN);
+            return;
+        };
+        m.copy_from(&s.linear.m);
+        self.forces_of(&s, q, qd, u, f);
     }
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
         match self.snapshot(q, qd) {

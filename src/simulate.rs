@@ -424,8 +424,9 @@ pub fn run(
                 // equations. These keep Radau5 (at its rtol 1e-8): `ChainMechanics` assembles
                 // the whole chain for every M and every f, and SDIRK4 needs both at each of
                 // its ~10 Newton iterations per step where Radau5 needs one f per iteration
-                // with a frozen Jacobian — measured on issue 17's swing with elements(8) per
-                // link, 13 s against more than 60 s.
+                // with a frozen Jacobian, and its per-step error control resolves the undamped
+                // element modes — measured on issue 17's swing with elements(8) per link
+                // (tests/models/two_link_swing_elements.flex), 10 s against more than 60 s.
                 start.options.integrator = sim::nonlinear::Integrator::Radau5;
                 if settings.tolerances.is_none() {
                     start.options.tol = sim::ode::Tolerances::default();

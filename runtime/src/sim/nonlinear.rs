@@ -48,6 +48,13 @@ pub trait Mechanics {
     fn mass(&self, q: &[f64], m: &mut DMatrix<f64>);
     /// `f = B u − h(q, q̇) − D q̇ − K q − ∂V_g/∂q` into `f` (length n).
     fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]);
+    /// `M(q)` and `f(q, q̇, u)` at once, for a model that computes them together more
+    /// cheaply than apart (a numeric chain assembly); by default [`Mechanics::mass`] then
+    /// [`Mechanics::forces`].
+    fn mass_forces(&self, q: &[f64], qd: &[f64], u: &[f64], m: &mut DMatrix<f64>, f: &mut [f64]) {
+        self.mass(q, m);
+        self.forces(q, qd, u, f);
+    }
     /// The outputs at `(q, q̇)` into `y`.
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]);
     /// The constant stiffness and damping matrices (K, D), if known: they give the
@@ -340,8 +347,9 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     }
 
     /// The inputs (closed through the outputs if the law reads them) and the full forces
-    /// with the slipping elements' friction at `(t, s.q, s.q̇)`, into `s.u` and `s.f`.
-    fn forces_at(&self, t: f64, s: &mut Scratch) {
+    /// with the slipping elements' friction at `(t, s.q, s.q̇)`, into `s.u` and `s.f`, and
+    /// the full mass matrix into `s.m` if asked (in one call of the model).
+    fn forces_at(&self, t: f64, s: &mut Scratch, with_mass: bool) {
         let n = s.q.len();
         let tc = t.clamp(self.window.0, self.window.1);
         if self.inputs.reads_outputs() {
@@ -350,7 +358,11 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         } else {
             self.inputs.eval(tc, &mut s.u);
         }
-        self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
+        if with_mass {
+            self.mech.mass_forces(&s.q, &s.qd, &s.u, &mut s.m, &mut s.f);
+        } else {
+            self.mech.forces(&s.q, &s.qd, &s.u, &mut s.f);
+        }
         for c in 0..n {
             s.f[c] += self.slip[c];
         }
@@ -359,10 +371,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// The full forces (with the slipping elements' friction) at `(t, s.q, s.q̇)` into `s.f`,
     /// and the full mass matrix into `s.m` if asked.
     fn load(&self, t: f64, s: &mut Scratch, with_mass: bool) {
-        self.forces_at(t, s);
-        if with_mass {
-            self.mech.mass(&s.q, &mut s.m);
-        }
+        self.forces_at(t, s, with_mass);
     }
 
     /// Nᵀ f of the full forces in `s.f`.
@@ -406,8 +415,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// mass matrix is not positive definite (a non-finite state).
     fn dynamics(&self, t: f64, s: &mut Scratch) -> bool {
         let n = s.q.len();
-        self.forces_at(t, s);
-        self.mech.mass(&s.q, &mut s.m);
+        self.forces_at(t, s, true);
         let nf = self.nf();
         if self.stuck.is_empty() {
             let Some(ch) = s.m.clone().cholesky() else {
