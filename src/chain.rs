@@ -8,18 +8,40 @@
 //! `elements`) the absolute angle θ of its root tangent and its elastic coordinates η. A
 //! continuous link is a floating frame: its points sit at r + R(θ)[x; w(x)] with
 //! w = Σ φₖ ηₖ measured from the root tangent (w(0) = w'(0) = 0), small deflections; link
-//! i+1's root is at link i's tip, r + R(θ)[l; w(l)], and its root tangent is the tip slope
-//! θ + w'(l) plus the joint angle (the chain conventions of the language). Foreshortening
-//! (the axial shortening of a bent link, which stiffens it under centrifugal load) is
-//! omitted: it is of second order in η and vanishes from a linearisation about a pose at
-//! rest, which is all this stage provides.
+//! i+1's root is at link i's tip, r + R(θ)[l + u(l); w(l)] (u: foreshortening, below), and its root tangent is the tip slope
+//! θ + w'(l) plus the joint angle (the chain conventions of the language).
+//!
+//! **Foreshortening.** A bent inextensible link's points are drawn back along its axis:
+//! u(x) = −½∫₀ˣ w'² dξ = −½ ηᵀH(x)η with H(x) = ∫₀ˣ φ'φ'ᵀ dξ, so they sit at
+//! r + R(θ)[x + u(x); w(x)] and the tip at r + R(θ)[l − ½ηᵀH(l)η; w(l)]. It is second order
+//! in η in the positions but first order in the equations of motion, like the frame's
+//! centrifugal softening: the axial loads (centrifugal, the root's acceleration, gravity, what
+//! the link carries) times it give the geometric stiffness — the centrifugal stiffening of a
+//! spinning link, the softening of a compressed one. Kept as the consistent first-order
+//! floating-frame model keeps it: the link's own kinetic energy to second order in η (below),
+//! the outboard bodies at the foreshortened tip exactly (their positions, Jacobians and bias
+//! accelerations carry u(l)), gravity's potential with it. M(q) and h(q, q̇) stay those of a
+//! Lagrangian (energy is conserved, h is the Christoffel form of M), and at rest (η = 0,
+//! q̇ = 0) the terms vanish, so the linear model about a pose without gravity is unchanged;
+//! under gravity the equilibrium's stiffness ∂g/∂q (by differences of the exact gradient)
+//! includes the weights' geometric stiffness. Needs the shapes' slopes: `elements` (Hermite
+//! slopes, exact by 4 Gauss points an element), `ritz(degree = D)` (exact in the rationals),
+//! `modes(N)` (the eigenfunctions' slopes by Gauss–Legendre); for `ritz(shapes = [...])` the
+//! term is omitted (its shapes are expressions without slopes here). Against Exudyn's
+//! geometrically exact cables on issue 15's two-link swing (`tests/chain.rs`) this takes
+//! elements(8) from 2.2e-3 / 5.0e-3 rad to 5.1e-5 / 2.7e-4 rad.
 //!
 //! **Kinetic energy.** With the body's generalised velocity ν = (ṙ, θ̇, η̇) = G(q) q̇,
 //! T = ½ νᵀ 𝕄 ν, where, with S the rotation by +90° and the invariants m = ∫ρ, S_x = ∫ρx,
-//! I_xx = ∫ρx², Sₖ = ∫ρφₖ, S_xk = ∫ρxφₖ, M_ee = ∫ρφφᵀ of the link's own shapes:
-//!   𝕄_rr = m I,  𝕄_rθ = R S [S_x; Sᵀη],  𝕄_rη = R [0; Sᵀ],
-//!   𝕄_θθ = I_xx + ηᵀM_eeη,  𝕄_θη = S_xkᵀ,  𝕄_ηη = M_ee.
-//! (From |ṙ + θ̇ R S[x; w] + R[0; ẇ]|² integrated over the link.) For `ritz` and `elements`
+//! I_xx = ∫ρx², Sₖ = ∫ρφₖ, S_xk = ∫ρxφₖ, M_ee = ∫ρφφᵀ of the link's own shapes and the
+//! foreshortening's C = ∫ρH(x) dx, D = ∫ρxH(x) dx, with a = ∫ρ p = (S_x − ½ηᵀCη, Sᵀη) and
+//! a_η = ∂a/∂η = [−(Cη)ᵀ; Sᵀ]:
+//!   𝕄_rr = m I,  𝕄_rθ = R S a,  𝕄_rη = R a_η,
+//!   𝕄_θθ = I_xx + ηᵀ(M_ee − D)η,  𝕄_θη = S_xkᵀ,  𝕄_ηη = M_ee,
+//! the body's quadratic velocity terms −θ̇² R a + 2θ̇ R S a_η η̇ − R (η̇ᵀCη̇, 0) on r,
+//! 2θ̇ ηᵀ(M_ee − D)η̇ on θ and −θ̇²(M_ee − D)η on η (Lagrange's equations of this T).
+//! (From |ṙ + θ̇ R S p + R ṗ|², p = [x + u; w], integrated over the link and kept to second
+//! order in η: the dropped terms, ∫ρu², ∫ρ|u̇|², ∫ρ(u ẇ − w u̇), are of third and fourth.) For `ritz` and `elements`
 //! the invariants come from the single-link assembly of `flexdyn_dsl::continuous` (the same
 //! exact integrals), so a one-link chain reproduces it. M(q) = Σ Gᵀ𝕄G + the rigid parts, point masses, payload and
 //! rotor inertias as in `flexdyn_dsl::derive`. K and D: each continuous link's K_ee and its
@@ -82,8 +104,129 @@ struct Flexible {
     /// φₖ(l) and φₖ'(l).
     tip_w: DVector<f64>,
     tip_s: DVector<f64>,
+    /// The foreshortening integrals (module docs): C = ∫ρH, D = ∫ρxH and H(l), with
+    /// H(x) = ∫₀ˣ φ'φ'ᵀ dξ.
+    axial: Axial,
     l: f64,
     names: Vec<String>,
+}
+
+/// Writes the shapes' slopes φₖ'(x) at x into its slice.
+type Slopes<'a> = dyn FnMut(f64, &mut [f64]) -> Result<(), Failure> + 'a;
+
+/// A link's foreshortening u(x) = −½ ηᵀH(x)η, H(x) = ∫₀ˣ φ'φ'ᵀ dξ, through the integrals the
+/// equations need: C = ∫₀ˡ ρ H(x) dx = ∫₀ˡ ρ(l − ξ) φ'φ'ᵀ dξ, D = ∫₀ˡ ρ x H(x) dx =
+/// ∫₀ˡ ρ(l² − ξ²)/2 φ'φ'ᵀ dξ and H(l) = ∫₀ˡ φ'φ'ᵀ dξ.
+#[derive(Clone, Debug)]
+struct Axial {
+    c: DMatrix<f64>,
+    d: DMatrix<f64>,
+    hl: DMatrix<f64>,
+}
+
+impl Axial {
+    fn zeros(e: usize) -> Axial {
+        Axial {
+            c: DMatrix::zeros(e, e),
+            d: DMatrix::zeros(e, e),
+            hl: DMatrix::zeros(e, e),
+        }
+    }
+
+    /// By a composite Gauss–Legendre rule: `points` points on each of `panels` equal panels
+    /// of [0, l], `slopes(x, out)` writing φₖ'(x).
+    fn quadrature(
+        l: f64,
+        rho: f64,
+        e: usize,
+        panels: usize,
+        points: usize,
+        slopes: &mut Slopes<'_>,
+    ) -> Result<Axial, Failure> {
+        let gl = flexdyn_runtime::exact::GaussLegendre::new(points)
+            .map_err(|err| Failure::Numeric(err.to_string()))?;
+        let mut a = Axial::zeros(e);
+        let h = l / panels as f64;
+        let mut d1 = vec![0.0; e];
+        for p in 0..panels {
+            for (x, w) in gl.nodes.iter().zip(&gl.weights) {
+                let xi = h * (p as f64 + 0.5 + 0.5 * x);
+                let w = 0.5 * h * w;
+                slopes(xi, &mut d1)?;
+                let (wc, wd) = (w * rho * (l - xi), w * rho * 0.5 * (l * l - xi * xi));
+                for j in 0..e {
+                    for k in 0..e {
+                        let pp = d1[j] * d1[k];
+                        a.hl[(j, k)] += w * pp;
+                        a.c[(j, k)] += wc * pp;
+                        a.d[(j, k)] += wd * pp;
+                    }
+                }
+            }
+        }
+        Ok(a)
+    }
+
+    /// `ritz(degree = D[, moment_free_tip])`: exact in the rationals, φ(x) = P(x/l):
+    /// H(l) = (1/l)∫₀¹P'P'ᵀ, C = ρ∫₀¹(1 − ξ)P'P'ᵀ, D = ρl∫₀¹(1 − ξ²)/2 P'P'ᵀ.
+    fn ritz(l: f64, rho: f64, degree: usize, moment_free_tip: bool) -> Axial {
+        use flexdyn_dsl::continuous::poly::{Poly, ritz_basis};
+        let d1: Vec<Poly> = ritz_basis(degree, moment_free_tip)
+            .iter()
+            .map(Poly::derivative)
+            .collect();
+        let e = d1.len();
+        let number = |p: &Poly| {
+            flexdyn_dsl::sym::Expr::from(p.integral()).eval(&flexdyn_dsl::sym::Env {
+                params: &[],
+                q: &[],
+                qd: &[],
+                t: 0.0,
+            })
+        };
+        let (down, parabola) = (Poly::from_ints(&[1, -1]), Poly::from_ints(&[1, 0, -1]));
+        let mut a = Axial::zeros(e);
+        for j in 0..e {
+            for k in j..e {
+                let pp = d1[j].mul(&d1[k]);
+                let (hl, c, d) = (
+                    number(&pp) / l,
+                    rho * number(&down.mul(&pp)),
+                    0.5 * rho * l * number(&parabola.mul(&pp)),
+                );
+                for (m, v) in [(&mut a.hl, hl), (&mut a.c, c), (&mut a.d, d)] {
+                    m[(j, k)] = v;
+                    m[(k, j)] = v;
+                }
+            }
+        }
+        a
+    }
+
+    /// `elements(N)`: the Hermite slopes on each element (nodes i−1, i; local ξ, h = l/N):
+    /// w-dofs H₁'/h, H₃'/h, s-dofs H₂', H₄'; 4 Gauss points per element integrate the
+    /// degree-6 products exactly.
+    fn elements(l: f64, rho: f64, n: usize) -> Result<Axial, Failure> {
+        let h = l / n as f64;
+        Axial::quadrature(l, rho, 2 * n, n, 4, &mut |x, out| {
+            out.fill(0.0);
+            let el = ((x / h).floor() as usize).min(n - 1);
+            let xi = x / h - el as f64;
+            let d = [
+                (-6.0 * xi + 6.0 * xi * xi) / h,
+                1.0 - 4.0 * xi + 3.0 * xi * xi,
+                (6.0 * xi - 6.0 * xi * xi) / h,
+                -2.0 * xi + 3.0 * xi * xi,
+            ];
+            for (a, v) in d.iter().enumerate() {
+                let node = if a < 2 { el } else { el + 1 };
+                if node > 0 {
+                    out[2 * (node - 1) + a % 2] = *v;
+                }
+            }
+            Ok(())
+        })
+    }
 }
 
 /// The invariants of link `li` driven by actuator `a`, from a one-link model around it.
@@ -134,6 +277,16 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
             .map_err(|err| Failure::Numeric(err.to_string()))?;
     let l = link.length.value;
     let mass = link.total_mass();
+    let axial = match link.method {
+        Discretization::Elements(ne) => Axial::elements(l, mass / l, ne)?,
+        Discretization::RitzDegree {
+            degree,
+            moment_free_tip,
+        } => Axial::ritz(l, mass / l, degree, moment_free_tip),
+        // User shapes are expressions without their slopes here: no foreshortening (module
+        // docs).
+        _ => Axial::zeros(e),
+    };
     Ok(Flexible {
         m: mass,
         sx: grav[0] / gv,
@@ -145,6 +298,7 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
         dee,
         tip_w: DVector::from_fn(e, |i, _| cq[(0, 1 + i)]),
         tip_s: DVector::from_fn(e, |i, _| cq[(1, 1 + i)]),
+        axial,
         l,
         names: c.coords[1..].to_vec(),
     })
@@ -234,6 +388,12 @@ fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure
         n,
         modes.iter().map(|m| ic * m.omega * m.omega),
     ));
+    let axial = Axial::quadrature(l, rho, n, panels, 24, &mut |x, out| {
+        for (o, m) in out.iter_mut().zip(&modes) {
+            *o = m.derivatives(x).map_err(exact)?[1];
+        }
+        Ok(())
+    })?;
     let ratios: Vec<f64> = link.modal_damping.iter().map(|q| q.value).collect();
     let dee = flexdyn_runtime::modal::modal_damping(&mee, &kee, &DMatrix::zeros(n, n), &ratios)
         .map_err(|err| Failure::Numeric(err.to_string()))?;
@@ -248,6 +408,7 @@ fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure
         dee,
         tip_w: DVector::from_iterator(n, modes.iter().map(|m| m.tip_displacement)),
         tip_s: DVector::from_iterator(n, modes.iter().map(|m| m.tip_slope)),
+        axial,
         l,
         names: (1..=n).map(|k| format!("{}.mode{k}", link.name)).collect(),
     })
@@ -292,7 +453,7 @@ pub struct Snapshot {
     /// The gravitational potential V_g(q) (gravity along −y).
     pub potential: f64,
     /// ∂V_g/∂q: Σ m g ∂y/∂q over the masses, and each continuous link's
-    /// g ∂/∂p (m r_y + [R (S_x, Sᵀη)]_y) through its G.
+    /// g ∂/∂p (m r_y + [R a(η)]_y) through its G (a = ∫ρp, module docs).
     pub gravity: DVector<f64>,
     /// Per actuator: its joint angle `ACTUATOR.angle` as a linear form of q.
     pub angles: Vec<Option<DVector<f64>>>,
@@ -559,16 +720,24 @@ impl Chain {
                         for i in 0..e {
                             g[(3 + i, root + 1 + i)] = 1.0;
                         }
+                        // Foreshortening: the frame's points at [x − ½ηᵀH(x)η; w(x)], kept to
+                        // second order in η in T (module docs). a = ∫ρp = (S_x − ½ηᵀCη, Sᵀη),
+                        // a_η = ∂a/∂η = [−(Cη)ᵀ; Sᵀ].
+                        let ax = &f.axial;
+                        let c_eta = &ax.c * &eta;
+                        let a_vec = Vector2::new(f.sx - 0.5 * eta.dot(&c_eta), f.s.dot(&eta));
+                        let a_eta = |k: usize| Vector2::new(-c_eta[k], f.s[k]);
+                        let soft = &f.mee - &ax.d;
                         let mut big = DMatrix::<f64>::zeros(3 + e, 3 + e);
                         big[(0, 0)] = f.m;
                         big[(1, 1)] = f.m;
-                        let rtheta = r * perp(Vector2::new(f.sx, f.s.dot(&eta)));
+                        let rtheta = r * perp(a_vec);
                         for i in 0..2 {
                             big[(i, 2)] = rtheta[i];
                             big[(2, i)] = rtheta[i];
                         }
                         for k in 0..e {
-                            let c = r * Vector2::new(0.0, f.s[k]);
+                            let c = r * a_eta(k);
                             for i in 0..2 {
                                 big[(i, 3 + k)] = c[i];
                                 big[(3 + k, i)] = c[i];
@@ -576,21 +745,22 @@ impl Chain {
                             big[(2, 3 + k)] = f.sxk[k];
                             big[(3 + k, 2)] = f.sxk[k];
                         }
-                        big[(2, 2)] = f.ixx + (eta.transpose() * &f.mee * &eta)[0];
+                        big[(2, 2)] = f.ixx + (eta.transpose() * &soft * &eta)[0];
                         big.view_mut((3, 3), (e, e)).copy_from(&f.mee);
-                        // h: Gᵀ(𝕄 Ġq̇ + the body's quadratic velocity terms), Ġq̇ = (a, 0, 0);
-                        // with a = (S_x, Sᵀη): −θ̇² R a + 2θ̇ R S (0, Sᵀη̇) on r, 2θ̇ ηᵀM_ee η̇ on
-                        // θ, −θ̇² M_ee η on η (module docs).
+                        // h: Gᵀ(𝕄 Ġq̇ + the body's quadratic velocity terms), Ġq̇ = (a_P, 0, 0):
+                        // −θ̇² R a + 2θ̇ R S a_η η̇ + R (−η̇ᵀCη̇, 0) on r, 2θ̇ ηᵀ(M_ee − D) η̇ on θ,
+                        // −θ̇² (M_ee − D) η on η (module docs).
                         let w = qd[root];
                         let etad = DVector::from_fn(e, |i, _| qd[root + 1 + i]);
-                        let a_vec = Vector2::new(f.sx, f.s.dot(&eta));
+                        let a_dot = Vector2::new(-c_eta.dot(&etad), f.s.dot(&etad));
                         let mut qvv = DVector::<f64>::zeros(3 + e);
                         let on_r = -(r * a_vec) * (w * w)
-                            + r * perp(Vector2::new(0.0, f.s.dot(&etad))) * (2.0 * w);
+                            + r * perp(a_dot) * (2.0 * w)
+                            + r * Vector2::new(-etad.dot(&(&ax.c * &etad)), 0.0);
                         qvv[0] = on_r[0];
                         qvv[1] = on_r[1];
-                        qvv[2] = 2.0 * w * (eta.transpose() * &f.mee * &etad)[0];
-                        let cent = &f.mee * &eta * (-w * w);
+                        qvv[2] = 2.0 * w * (eta.transpose() * &soft * &etad)[0];
+                        let cent = &soft * &eta * (-w * w);
                         for i in 0..e {
                             qvv[3 + i] = cent[i];
                         }
@@ -599,13 +769,13 @@ impl Chain {
                         gdq[1] = bias[1];
                         h += g.transpose() * (&big * gdq + qvv);
                         if grav != 0.0 {
-                            // V_g = g (m r_y + [R a]_y); ∂/∂p = g (0, m, [R S a]_y, [R (0, Sₖ)]_y).
+                            // V_g = g (m r_y + [R a]_y); ∂/∂p = g (0, m, [R S a]_y, [R a_η]_y).
                             potential += grav * (f.m * pos[1] + (r * a_vec)[1]);
                             let mut dp = DVector::<f64>::zeros(3 + e);
                             dp[1] = grav * f.m;
                             dp[2] = grav * (r * perp(a_vec))[1];
                             for k in 0..e {
-                                dp[3 + k] = grav * (r * Vector2::new(0.0, f.s[k]))[1];
+                                dp[3 + k] = grav * (r * a_eta(k))[1];
                             }
                             gvec += g.transpose() * dp;
                         }
@@ -616,19 +786,26 @@ impl Chain {
                                 dd[(root + 1 + i, root + 1 + j)] += f.dee[(i, j)];
                             }
                         }
-                        // The tip.
-                        let local = Vector2::new(f.l, f.tip_w.dot(&eta));
+                        // The tip, foreshortened: L = [l − ½ηᵀH(l)η; w(l)], L_η = [−(H(l)η)ᵀ;
+                        // φ(l)ᵀ].
+                        let hl_eta = &ax.hl * &eta;
+                        let local = Vector2::new(f.l - 0.5 * eta.dot(&hl_eta), f.tip_w.dot(&eta));
+                        let local_dot = Vector2::new(-hl_eta.dot(&etad), f.tip_w.dot(&etad));
                         pos += r * local;
-                        // The tip's bias: −θ̇² R [l; w(l)] + 2θ̇ R S [0; ẇ(l)].
+                        // The tip's bias: −θ̇² R L + 2θ̇ R S L_η η̇ + R (−η̇ᵀH(l)η̇, 0).
                         bias += -(r * local) * (w * w)
-                            + r * perp(Vector2::new(0.0, f.tip_w.dot(&etad))) * (2.0 * w);
+                            + r * perp(local_dot) * (2.0 * w)
+                            + r * Vector2::new(-etad.dot(&(&ax.hl * &etad)), 0.0);
                         let dtheta = r * perp(local);
                         for i in 0..2 {
                             for j in 0..n {
                                 jp[(i, j)] += dtheta[i] * g[(2, j)];
                             }
-                            for k in 0..e {
-                                jp[(i, root + 1 + k)] += (r * Vector2::new(0.0, f.tip_w[k]))[i];
+                        }
+                        for k in 0..e {
+                            let dk = r * Vector2::new(-hl_eta[k], f.tip_w[k]);
+                            for i in 0..2 {
+                                jp[(i, root + 1 + k)] += dk[i];
                             }
                         }
                         js = unit(root);

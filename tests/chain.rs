@@ -928,3 +928,191 @@ fn a_small_motion_of_continuous_links_follows_the_linearisation() {
         "gap ratio {ratio} ({d1} / {d2})"
     );
 }
+
+/// The reference's samples (t, q1, q2) from `tests/reference/two_link_swing_exudyn.csv`.
+fn exudyn_swing() -> Vec<[f64; 3]> {
+    include_str!("reference/two_link_swing_exudyn.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// The swing's torques: +4 N·m on both joints to 0.6 s, −4 N·m after.
+struct BangBang;
+
+impl flexdyn::runtime::sim::Inputs for BangBang {
+    fn count(&self) -> usize {
+        2
+    }
+    fn eval(&self, t: f64, out: &mut [f64]) {
+        out.fill(if t < 0.6 { 4.0 } else { -4.0 });
+    }
+    fn switches(&self, t0: f64, t1: f64) -> Vec<f64> {
+        if t0 < 0.6 && 0.6 < t1 {
+            vec![0.6]
+        } else {
+            Vec::new()
+        }
+    }
+    fn constant_near(&self, _t: f64) -> bool {
+        true
+    }
+}
+
+/// max |Δq1|, max |Δq2| of a nonlinear run of the swing with `elements(N)` per link against
+/// the Exudyn reference's 121 samples (Radau5 at rtol 1e-6, atol 1e-8).
+fn swing_against_exudyn(elements: usize) -> (f64, f64) {
+    use flexdyn::runtime::sim;
+    let src = include_str!("models/two_link_swing_elements.flex")
+        .replace("elements(8)", &format!("elements({elements})"));
+    let m = load(&src);
+    let mech = chain::ChainMechanics::new(&m).expect("chain");
+    let n = chain::Chain::new(&m).expect("chain").dof();
+    let options = sim::nonlinear::NonlinearOptions {
+        tol: sim::ode::Tolerances {
+            rtol: 1e-6,
+            atol: 1e-8,
+        },
+        integrator: sim::nonlinear::Integrator::Radau5,
+        max_wall: None,
+        ..Default::default()
+    };
+    let zero = vec![0.0; n];
+    let grid = sim::Grid {
+        dt: 0.01,
+        count: 121,
+    };
+    let rec = sim::nonlinear::run(
+        &mech,
+        &[],
+        &BangBang,
+        &zero,
+        &zero,
+        grid,
+        options,
+        &mut |_| {},
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let (i1, i2) = (
+        m.outputs.iter().position(|o| o.name == "q1").expect("q1"),
+        m.outputs.iter().position(|o| o.name == "q2").expect("q2"),
+    );
+    let reference = exudyn_swing();
+    assert_eq!(reference.len(), 121);
+    let (mut d1, mut d2) = (0.0f64, 0.0f64);
+    for (k, [t, q1, q2]) in reference.into_iter().enumerate() {
+        assert!((rec.t[k] - t).abs() < 1e-9, "sample {k} at {} s", rec.t[k]);
+        d1 = d1.max((rec.y[i1][k] - q1).abs());
+        d2 = d2.max((rec.y[i2][k] - q2).abs());
+    }
+    let turned = rec.y[i2].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(turned > 2.0, "the elbow turns by {turned} rad");
+    (d1, d2)
+}
+
+/// Issue 15's comparison against an independent flexible-multibody simulation: the two-link
+/// swing of `tests/models/two_link_swing_elements.flex` (elements(8) per link, nonlinear)
+/// against Exudyn's geometrically exact ANCF cables (16 elements per link, converged to
+/// ~1e-5 / 5e-5 rad; `tests/reference/two_link_swing_exudyn.py`) at its 121 samples over
+/// 1.2 s: within 3e-4 rad in both joint angles (measured 5.1e-5 and 2.7e-4; without the links'
+/// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`, as
+/// `simulate` runs it) by Radau5 at rtol 1e-6: the same figures to 1e-7 rad at 1e-5 and 1e-7.
+/// Not SDIRK4, `simulate`'s default: on this undamped 34-dof arm its error control resolves
+/// the elements' top modes (steps of ~5e-6 s: 0.13 s of the run in its 60 s budget).
+/// 27 s in the test profile, so it runs with `--ignored`.
+#[test]
+#[ignore = "27 s: cargo test --test chain -- --ignored"]
+fn the_swing_by_elements_8_agrees_with_exudyn() {
+    let (d1, d2) = swing_against_exudyn(8);
+    eprintln!("elements(8) vs Exudyn: max |dq1| {d1:.2e}, max |dq2| {d2:.2e} rad");
+    assert!(d1 < 3e-4 && d2 < 3e-4, "off by {d1:.2e} / {d2:.2e} rad");
+}
+
+/// The same swing with elements(4) per link (5 s): 5.3e-5 rad on the shoulder and 5.8e-4 on
+/// the elbow from Exudyn (the elbow, measured from the upper link's tip tangent, carries the
+/// coarser discretisation); without foreshortening 2.2e-3 and 5.2e-3 (measured).
+#[test]
+fn the_swing_by_elements_4_follows_exudyn() {
+    let (d1, d2) = swing_against_exudyn(4);
+    assert!(d1 < 1e-4 && d2 < 7e-4, "off by {d1:.2e} / {d2:.2e} rad");
+}
+
+/// The foreshortening's centrifugal stiffening, against the rotating-cantilever result: a
+/// uniform link (ρ = l = EI = 1; elements(12), ritz(degree = 12), modes(8)) whose root turns at a constant rate Ω (the
+/// root angle prescribed), linearised in its floating frame about η = 0, θ̇ = Ω: the
+/// deflection's stiffness is K_ee + ∂h_η/∂η = K_ee + Ω²(D − M_ee). Bending in the plane of
+/// rotation obeys EI w'''' − (T w')' − ρΩ²w = ρω²w with the centrifugal tension
+/// T(x) = ρΩ²(l² − x²)/2, so its frequencies are λ² = λ_flap² − Ω² with λ_flap those of the
+/// flapwise rotating cantilever (the same equation without −ρΩ²w), tabulated by Hodges and
+/// Rutkowski (AIAA J. 19, 1981) and Wright et al. (J. Appl. Mech. 49, 1982) in units of
+/// √(EI/ρl⁴): Ω = 1: 3.6816, 22.1810; Ω = 5: 6.4495, 25.4461; Ω = 10: 11.2023, 33.6404
+/// (reproduced to 1e-4 by an independent Ritz solution of the flapwise problem, x² … x¹¹).
+/// Without the term the first frequency at Ω = 10 would be imaginary (λ² = 3.516² − 100).
+/// Tolerance 2e-4 relative: the table's five digits, amplified by λ_flap²/λ² ≤ 5.
+#[test]
+fn a_spinning_link_is_stiffened_as_the_rotating_cantilever() {
+    for method in ["elements(12)", "ritz(degree = 12)", "modes(8)"] {
+        spinning_link(method);
+    }
+}
+
+fn spinning_link(method: &str) {
+    let m = load(&format!(
+        "model spin\nlink beam {{ length = 1 [m]; density = 1 [kg/m]; EI = 1 [N*m^2]; \
+         discretize = {method} }}\nactuator hub {{ inertia = 0.1 [kg*m^2] }}\n\
+         chain = ground, hub, beam\ninput tau = hub.torque\noutput a = hub.angle\n"
+    ));
+    let c = chain::Chain::new(&m).expect("chain");
+    let n = c.dof();
+    let e = n - 1;
+    for (omega, table) in [
+        (1.0, [3.6816, 22.1810]),
+        (5.0, [6.4495, 25.4461]),
+        (10.0, [11.2023, 33.6404]),
+    ] {
+        let mut q = vec![0.0; n];
+        q[0] = 0.7;
+        let mut qd = vec![0.0; n];
+        qd[0] = omega;
+        let s0 = c.at(&m, &q, &qd).expect("at");
+        let mass = s0.linear.m.view((1, 1), (e, e)).into_owned();
+        let mut k = s0.linear.k.view((1, 1), (e, e)).into_owned();
+        let step = 1e-6;
+        for j in 0..e {
+            let (mut up, mut down) = (q.clone(), q.clone());
+            up[1 + j] += step;
+            down[1 + j] -= step;
+            let (hu, hd) = (
+                c.at(&m, &up, &qd).expect("at").h,
+                c.at(&m, &down, &qd).expect("at").h,
+            );
+            for i in 0..e {
+                k[(i, j)] += (hu[1 + i] - hd[1 + i]) / (2.0 * step);
+            }
+        }
+        let asym = (&k - k.transpose()).amax() / k.amax();
+        assert!(
+            asym < 1e-8,
+            "the rotating-frame stiffness is symmetric: {asym:e}"
+        );
+        let l = mass.cholesky().expect("M_ee positive definite").l();
+        let li = l.clone().try_inverse().expect("L");
+        let a = &li * &k * li.transpose();
+        let mut w2: Vec<f64> = a.symmetric_eigen().eigenvalues.iter().copied().collect();
+        w2.sort_by(f64::total_cmp);
+        for (i, flap) in table.iter().enumerate() {
+            let want = (flap * flap - omega * omega).sqrt();
+            let got = w2[i].sqrt();
+            assert!(
+                (got / want - 1.0).abs() < 2e-4,
+                "{method}, Ω = {omega}: mode {} at {got} rad/s, rotating cantilever {want}",
+                i + 1
+            );
+        }
+    }
+}
