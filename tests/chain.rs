@@ -1069,7 +1069,6 @@ fn spinning_link(method: &str) {
     ));
     let c = chain::Chain::new(&m).expect("chain");
     let n = c.dof();
-    let e = n - 1;
     for (omega, table) in [
         (1.0, [3.6816, 22.1810]),
         (5.0, [6.4495, 25.4461]),
@@ -1079,39 +1078,88 @@ fn spinning_link(method: &str) {
         q[0] = 0.7;
         let mut qd = vec![0.0; n];
         qd[0] = omega;
-        let s0 = c.at(&m, &q, &qd).expect("at");
-        let mass = s0.linear.m.view((1, 1), (e, e)).into_owned();
-        let mut k = s0.linear.k.view((1, 1), (e, e)).into_owned();
-        let step = 1e-6;
-        for j in 0..e {
-            let (mut up, mut down) = (q.clone(), q.clone());
-            up[1 + j] += step;
-            down[1 + j] -= step;
-            let (hu, hd) = (
-                c.at(&m, &up, &qd).expect("at").h,
-                c.at(&m, &down, &qd).expect("at").h,
-            );
-            for i in 0..e {
-                k[(i, j)] += (hu[1 + i] - hd[1 + i]) / (2.0 * step);
-            }
-        }
-        let asym = (&k - k.transpose()).amax() / k.amax();
-        assert!(
-            asym < 1e-8,
-            "the rotating-frame stiffness is symmetric: {asym:e}"
-        );
-        let l = mass.cholesky().expect("M_ee positive definite").l();
-        let li = l.clone().try_inverse().expect("L");
-        let a = &li * &k * li.transpose();
-        let mut w2: Vec<f64> = a.symmetric_eigen().eigenvalues.iter().copied().collect();
-        w2.sort_by(f64::total_cmp);
+        let w = frame_frequencies(&c, &m, &q, &qd);
         for (i, flap) in table.iter().enumerate() {
             let want = (flap * flap - omega * omega).sqrt();
-            let got = w2[i].sqrt();
+            let got = w[i];
             assert!(
                 (got / want - 1.0).abs() < 2e-4,
                 "{method}, Ω = {omega}: mode {} at {got} rad/s, rotating cantilever {want}",
                 i + 1
+            );
+        }
+    }
+}
+
+/// The frequencies of a single continuous link's deflection with its root angle held,
+/// linearised at (q, q̇) in its floating frame: M_ee and K_ee + ∂(h + g)_η/∂η (central
+/// differences of the exact h and ∂V_g/∂q), in rad/s, ascending.
+fn frame_frequencies(c: &chain::Chain, m: &flexdyn::dsl::Model, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let e = c.dof() - 1;
+    let s0 = c.at(m, q, qd).expect("at");
+    let mass = s0.linear.m.view((1, 1), (e, e)).into_owned();
+    let mut k = s0.linear.k.view((1, 1), (e, e)).into_owned();
+    let step = 1e-6;
+    for j in 0..e {
+        let (mut up, mut down) = (q.to_vec(), q.to_vec());
+        up[1 + j] += step;
+        down[1 + j] -= step;
+        let (su, sd) = (
+            c.at(m, &up, qd).expect("at"),
+            c.at(m, &down, qd).expect("at"),
+        );
+        let (fu, fd) = (&su.h + &su.gravity, &sd.h + &sd.gravity);
+        for i in 0..e {
+            k[(i, j)] += (fu[1 + i] - fd[1 + i]) / (2.0 * step);
+        }
+    }
+    let asym = (&k - k.transpose()).amax() / k.amax();
+    assert!(asym < 1e-8, "the frame's stiffness is symmetric: {asym:e}");
+    let l = mass.cholesky().expect("M_ee positive definite").l();
+    let li = l.try_inverse().expect("L");
+    let a = &li * &k * li.transpose();
+    let mut w: Vec<f64> = a
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .map(|v| v.sqrt())
+        .collect();
+    w.sort_by(f64::total_cmp);
+    w
+}
+
+/// Gravity's geometric stiffness through the foreshortening, on a link hanging from a held
+/// root (ρ = l = EI = 1, g = 20; elements(24), ritz(degree = 12), modes(8); root angle −90°, an equilibrium with η = 0): its tension
+/// T(x) = ρg(l − x) gives EI w'''' − (T w')' = ρω²w, whose first two frequencies are 6.597772
+/// and 25.644658 rad/s (an independent Ritz solution of that equation, shifted-Legendre w'' of
+/// degree < 12, 16 and 20 agreeing to 1e-8; 3.516015 and 22.034492 without the tension).
+/// The stiffness is ∂g/∂q by differences of the exact gradient, as `flexdyn::pose` takes it
+/// at an equilibrium. Measured: elements(24) 1e-7 and 9e-7 (elements(12): 2e-6 and 1.4e-5, the
+/// h⁴ of cubic elements), ritz(degree = 12) 6e-9, modes(8) 9e-6; tolerance 2e-5 relative.
+#[test]
+fn a_hanging_link_is_stiffened_by_its_weight() {
+    for method in ["elements(24)", "ritz(degree = 12)", "modes(8)"] {
+        let m = load(&format!(
+            "model hang\nlink beam {{ length = 1 [m]; density = 1 [kg/m]; EI = 1 [N*m^2]; \
+             discretize = {method} }}\nactuator hub {{ inertia = 0.1 [kg*m^2] }}\n\
+             chain = ground, hub, beam\ngravity = 20 [m/s^2]\ninput tau = hub.torque\n\
+             output a = hub.angle\n"
+        ));
+        let c = chain::Chain::new(&m).expect("chain");
+        let rest = vec![0.0; c.dof()];
+        let mut q = rest.clone();
+        q[0] = -std::f64::consts::FRAC_PI_2;
+        let s = c.at(&m, &q, &rest).expect("at");
+        assert!(
+            s.gravity.amax() < 1e-12,
+            "hanging is an equilibrium: {}",
+            s.gravity
+        );
+        let w = frame_frequencies(&c, &m, &q, &rest);
+        for (got, want) in w.iter().zip([6.597772, 25.644658]) {
+            assert!(
+                (got / want - 1.0).abs() < 2e-5,
+                "{method}: {got} rad/s, the hanging beam's {want}"
             );
         }
     }
