@@ -260,47 +260,54 @@ fn velocity_terms_are_lagranges() {
             );
         }
     }
-    // Continuous forearm: against the Christoffel form from M(q).
-    let m = two_link("elements(3)");
-    let c = chain::Chain::new(&m).expect("chain");
-    let n = c.dof();
-    for _ in 0..3 {
-        let q: Vec<f64> = (0..n)
-            .map(|i| {
-                if c.coords[i].contains(".w") || c.coords[i].contains(".s") {
-                    0.05 * rnd()
-                } else {
-                    3.0 * rnd()
+    // Continuous links: against the Christoffel form from M(q) — a continuous forearm, and
+    // both links continuous (the upper link's foreshortened tip carrying the forearm).
+    for m in [
+        two_link("elements(3)"),
+        load(&both_links("elements(3)", "ritz(degree = 4)")),
+        load(&both_links("modes(2)", "elements(2)")),
+    ] {
+        let c = chain::Chain::new(&m).expect("chain");
+        let n = c.dof();
+        for _ in 0..3 {
+            let q: Vec<f64> = (0..n)
+                .map(|i| {
+                    let elastic = [".w", ".s", ".q", ".mode"];
+                    if elastic.iter().any(|e| c.coords[i].contains(e)) {
+                        0.05 * rnd()
+                    } else {
+                        3.0 * rnd()
+                    }
+                })
+                .collect();
+            let qd: Vec<f64> = (0..n).map(|_| 4.0 * rnd()).collect();
+            let snap = c.at(&m, &q, &qd).expect("at");
+            let step = 1e-5;
+            let dm: Vec<DMatrix<f64>> = (0..n)
+                .map(|k| {
+                    let (mut a, mut b) = (q.clone(), q.clone());
+                    a[k] += step;
+                    b[k] -= step;
+                    let ma = c.at(&m, &a, &qd).expect("at").linear.m;
+                    let mb = c.at(&m, &b, &qd).expect("at").linear.m;
+                    (ma - mb) / (2.0 * step)
+                })
+                .collect();
+            let scale = snap.linear.m.amax() * qd.iter().map(|v| v * v).sum::<f64>();
+            for i in 0..n {
+                let mut want = 0.0;
+                for j in 0..n {
+                    for k in 0..n {
+                        want += (dm[k][(i, j)] - 0.5 * dm[i][(j, k)]) * qd[j] * qd[k];
+                    }
                 }
-            })
-            .collect();
-        let qd: Vec<f64> = (0..n).map(|_| 4.0 * rnd()).collect();
-        let snap = c.at(&m, &q, &qd).expect("at");
-        let step = 1e-5;
-        let dm: Vec<DMatrix<f64>> = (0..n)
-            .map(|k| {
-                let (mut a, mut b) = (q.clone(), q.clone());
-                a[k] += step;
-                b[k] -= step;
-                let ma = c.at(&m, &a, &qd).expect("at").linear.m;
-                let mb = c.at(&m, &b, &qd).expect("at").linear.m;
-                (ma - mb) / (2.0 * step)
-            })
-            .collect();
-        let scale = snap.linear.m.amax() * qd.iter().map(|v| v * v).sum::<f64>();
-        for i in 0..n {
-            let mut want = 0.0;
-            for j in 0..n {
-                for k in 0..n {
-                    want += (dm[k][(i, j)] - 0.5 * dm[i][(j, k)]) * qd[j] * qd[k];
-                }
+                assert!(
+                    (snap.h[i] - want).abs() <= 1e-7 * scale,
+                    "h[{i}] = {} vs {want} ({})",
+                    snap.h[i],
+                    c.coords[i]
+                );
             }
-            assert!(
-                (snap.h[i] - want).abs() <= 1e-7 * scale,
-                "h[{i}] = {} vs {want} ({})",
-                snap.h[i],
-                c.coords[i]
-            );
         }
     }
 }
