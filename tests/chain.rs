@@ -1027,13 +1027,12 @@ fn swing_against_exudyn(elements: usize) -> (f64, f64) {
 /// against Exudyn's geometrically exact ANCF cables (16 elements per link, converged to
 /// ~1e-5 / 5e-5 rad; `tests/reference/two_link_swing_exudyn.py`) at its 121 samples over
 /// 1.2 s: within 3e-4 rad in both joint angles (measured 5.1e-5 and 2.7e-4; without the links'
-/// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`, as
-/// `simulate` runs it) by Radau5 at rtol 1e-6: the same figures to 1e-7 rad at 1e-5 and 1e-7.
-/// Not SDIRK4, `simulate`'s default: on this undamped 34-dof arm its error control resolves
-/// the elements' top modes (steps of ~5e-6 s: 0.13 s of the run in its 60 s budget).
-/// 27 s in the test profile, so it runs with `--ignored`.
+/// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`) by
+/// Radau5, as `simulate` runs chains with continuous links, at rtol 1e-6: the same figures to
+/// 1e-7 rad at 1e-5 and 1e-7. (Not SDIRK4, the default elsewhere: on this undamped 34-dof arm
+/// its error control resolves the elements' top modes, steps of ~5e-6 s.) About 27 s in the
+/// test profile; it is the criterion itself, so it runs with the suite.
 #[test]
-#[ignore = "27 s: cargo test --test chain -- --ignored"]
 fn the_swing_by_elements_8_agrees_with_exudyn() {
     let (d1, d2) = swing_against_exudyn(8);
     eprintln!("elements(8) vs Exudyn: max |dq1| {d1:.2e}, max |dq2| {d2:.2e} rad");

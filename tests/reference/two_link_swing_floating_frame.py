@@ -18,7 +18,9 @@ Results (--shapes 5, RK4 at 1e-4 s; max |dq1|, max |dq2| over the 121 samples):
     with foreshortening    vs flexdyn elements(8)   2.2e-03  4.9e-03
     6 shapes: without vs flexdyn 9.6e-07 / 3.9e-04, with vs ANCF 6.4e-05 / 6.7e-04;
     q1 moves 1.2e-05 from 4 to 5 shapes and 4e-06 from 5 to 6.
-So the gap is the omitted foreshortening alone: flexdyn computes its stated model correctly,
+(These figures are of flexdyn before it added foreshortening to its chains; with the term,
+flexdyn's elements(8) is 5.1e-5 / 2.7e-4 rad from Exudyn, tests/chain.rs.)
+So the gap was the omitted foreshortening alone: flexdyn computed its stated model correctly,
 and Exudyn's geometrically exact cables agree with the consistent second-order model. (q2's
 few 1e-4 are this model's truncation and RK4's handling of its top modes: the largest sit at
 t = 0.61-0.63 s, just after the torque step, where the upper link's high modes ring in q2,
