@@ -421,16 +421,13 @@ pub fn run(
             };
             if crate::chain::applies(model) {
                 // Several links with continuous ones: the floating-frame chain's full
-                // equations. These keep Radau5 (at its rtol 1e-8): `ChainMechanics` assembles
-                // the whole chain for every M and every f, and SDIRK4 needs both at each of
-                // its ~10 Newton iterations per step where Radau5 needs one f per iteration
-                // with a frozen Jacobian, and its per-step error control resolves the undamped
-                // element modes — measured on issue 17's swing with elements(8) per link
-                // (tests/models/two_link_swing_elements.flex), 10 s against more than 60 s.
-                start.options.integrator = sim::nonlinear::Integrator::Radau5;
-                if settings.tolerances.is_none() {
-                    start.options.tol = sim::ode::Tolerances::default();
-                }
+                // equations, by SDIRK4 with the position error norm. Why not the state norm:
+                // these links are undamped beams, whose top element modes ring in the rates
+                // while moving the positions by nothing, and the state norm resolves them
+                // (issue 17's elements(8) swing, tests/models/two_link_swing_elements.flex,
+                // did not finish in the 60 s budget; with the position norm 7 s, against
+                // Radau5's 10 s, the joint angles within 2e-6 rad of Radau5 at rtol 1e-8).
+                start.options.norm = sim::sdirk::ErrorNorm::Positions;
                 let nm = crate::chain::linear_model(model, None)?;
                 let mech = crate::chain::ChainMechanics::new(model)?;
                 let dry = continuous_dry(model)?;

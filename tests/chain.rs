@@ -971,7 +971,7 @@ impl flexdyn::runtime::sim::Inputs for BangBang {
 }
 
 /// max |Δq1|, max |Δq2| of a nonlinear run of the swing with `elements(N)` per link against
-/// the Exudyn reference's 121 samples (Radau5 at rtol 1e-6, atol 1e-8).
+/// the Exudyn reference's 121 samples (SDIRK4 at rtol 1e-6, atol 1e-8, position norm).
 fn swing_against_exudyn(elements: usize) -> (f64, f64) {
     use flexdyn::runtime::sim;
     let src = include_str!("models/two_link_swing_elements.flex")
@@ -979,12 +979,9 @@ fn swing_against_exudyn(elements: usize) -> (f64, f64) {
     let m = load(&src);
     let mech = chain::ChainMechanics::new(&m).expect("chain");
     let n = chain::Chain::new(&m).expect("chain").dof();
+    // As `simulate` runs such chains: SDIRK4 at its default tolerances, position error norm.
     let options = sim::nonlinear::NonlinearOptions {
-        tol: sim::ode::Tolerances {
-            rtol: 1e-6,
-            atol: 1e-8,
-        },
-        integrator: sim::nonlinear::Integrator::Radau5,
+        norm: sim::sdirk::ErrorNorm::Positions,
         max_wall: None,
         ..Default::default()
     };
@@ -1027,11 +1024,10 @@ fn swing_against_exudyn(elements: usize) -> (f64, f64) {
 /// against Exudyn's geometrically exact ANCF cables (16 elements per link, converged to
 /// ~1e-5 / 5e-5 rad; `tests/reference/two_link_swing_exudyn.py`) at its 121 samples over
 /// 1.2 s: within 3e-4 rad in both joint angles (measured 5.1e-5 and 2.7e-4; without the links'
-/// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`) by
-/// Radau5, as `simulate` runs chains with continuous links, at rtol 1e-6: the same figures to
-/// 1e-7 rad at 1e-5 and 1e-7. (Not SDIRK4, the default elsewhere: on this undamped 34-dof arm
-/// its error control resolves the elements' top modes, steps of ~5e-6 s.) About 27 s in the
-/// test profile; it is the criterion itself, so it runs with the suite.
+/// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`) as
+/// `simulate` runs chains with continuous links: SDIRK4 with the position error norm (Radau5
+/// at rtol 1e-5 … 1e-7 gives the same figures to 1e-7 rad). It is the criterion
+/// itself, so it runs with the suite although it takes some 20 s in the test profile.
 #[test]
 fn the_swing_by_elements_8_agrees_with_exudyn() {
     let (d1, d2) = swing_against_exudyn(8);

@@ -35,7 +35,7 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVector};
 
 use super::ode::{Frozen, Stepper, System, Tolerances, radau5};
-use super::sdirk::{MassForce, sdirk4};
+use super::sdirk::{ErrorNorm, MassForce, sdirk4};
 use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
 
 /// The mechanics of a model, evaluated numerically.
@@ -141,6 +141,9 @@ pub struct NonlinearOptions {
     pub max_wall: Option<std::time::Duration>,
     /// The integrator (default [`Integrator::Sdirk4`]).
     pub integrator: Integrator,
+    /// What SDIRK4's step-size control measures (default [`ErrorNorm::State`]; chains with
+    /// continuous links run with [`ErrorNorm::Positions`]).
+    pub norm: ErrorNorm,
 }
 
 impl Default for NonlinearOptions {
@@ -152,6 +155,7 @@ impl Default for NonlinearOptions {
             max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
             integrator: Integrator::Sdirk4,
+            norm: ErrorNorm::State,
         }
     }
 }
@@ -676,7 +680,9 @@ fn start<'a, M: Mechanics>(
     h0: f64,
 ) -> Result<Box<dyn Stepper + 'a>> {
     Ok(match options.integrator {
-        Integrator::Sdirk4 => Box::new(sdirk4(red, t0, y0, t_end, options.tol, h0)?),
+        Integrator::Sdirk4 => {
+            Box::new(sdirk4(red, t0, y0, t_end, options.tol, h0)?.with_norm(options.norm))
+        }
         Integrator::Radau5 => radau5(red, t0, y0, t_end, options.tol, h0)?,
     })
 }

@@ -54,6 +54,22 @@ pub trait MassForce {
     }
 }
 
+/// What the step-size control measures the embedded error on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ErrorNorm {
+    /// Every state component, positions and rates, each against its own `atol + rtol·|y|`.
+    #[default]
+    State,
+    /// The positions, and each rate's error times the step size (what it moves the position
+    /// by within the step), both against the position's tolerance. Why: an undamped model
+    /// with stiff modes (beam elements) has rates whose fast ringing is large while the
+    /// positions it moves are tiny; the state norm then resolves those modes (steps of
+    /// 5e-6 s on issue 17's elements(8) swing, which never finished in 60 s), the position
+    /// norm steps over them with the L-stable method's damping of what it cannot follow
+    /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8).
+    Positions,
+}
+
 const GAMMA: f64 = 0.25;
 const C: [f64; 5] = [0.25, 0.75, 11.0 / 20.0, 0.5, 1.0];
 /// Lower triangle of A without the diagonal (γ).
@@ -135,6 +151,8 @@ pub struct Sdirk<'a, S: MassForce> {
     /// per stage ([`MAX_NEWTON`]).
     kappa: f64,
     max_newton: usize,
+    /// What the error control measures ([`ErrorNorm`]).
+    norm: ErrorNorm,
     /// LU of G for the step size `lu_h`.
     lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     lu_h: f64,
@@ -186,6 +204,7 @@ pub fn sdirk4<'a, S: MassForce>(
         sys,
         n,
         tol,
+        norm: ErrorNorm::State,
         t: t0,
         t_prev: t0,
         h: 0.0,
@@ -246,6 +265,12 @@ pub fn sdirk4<'a, S: MassForce>(
 }
 
 impl<S: MassForce> Sdirk<'_, S> {
+    /// The same stepper with error norm `norm` (default [`ErrorNorm::State`]).
+    pub fn with_norm(mut self, norm: ErrorNorm) -> Self {
+        self.norm = norm;
+        self
+    }
+
     /// q̈ = M⁻¹ f at a point.
     fn acceleration(&mut self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) -> bool {
         self.evals += 1;
@@ -482,8 +507,11 @@ impl<S: MassForce> Sdirk<'_, S> {
         let mut err = 0.0;
         for i in 0..n {
             let e_q = eq[i] + hg * rhs[i];
-            err +=
-                (e_q / self.scale(i, y_new)).powi(2) + (rhs[i] / self.scale(n + i, y_new)).powi(2);
+            let e_v = match self.norm {
+                ErrorNorm::State => rhs[i] / self.scale(n + i, y_new),
+                ErrorNorm::Positions => h * rhs[i] / self.scale(i, y_new),
+            };
+            err += (e_q / self.scale(i, y_new)).powi(2) + e_v.powi(2);
         }
         let err = (err / (2 * n) as f64).sqrt();
         if !err.is_finite() || y_new.iter().any(|x| !x.is_finite()) {
