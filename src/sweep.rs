@@ -16,7 +16,7 @@ use flexdyn_dsl::lower::{Bindings, lower};
 use flexdyn_dsl::model::{Discretization, MassSpec, Model, Quantity};
 use flexdyn_dsl::sym::{self, Env, Expr, Tape, Var};
 use flexdyn_dsl::units::Dim;
-use flexdyn_runtime::linear::{Analysis, C64, LinearError, SecondOrder, SisoZeros};
+use flexdyn_runtime::linear::{Analysis, C64, LinearError, SecondOrder, SisoZeros, ZeroReuse};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
@@ -692,8 +692,15 @@ impl Prepared {
         }
     }
 
-    /// Poles and every pair's zeros at value `v`.
-    fn point(&self, v: f64, scratch: &mut Vec<f64>) -> Result<Point, Failure> {
+    /// Poles and every pair's zeros at value `v` (`scratch`: the tape's; `reuse`: the zeros
+    /// of this thread's previous value, taken again where a pair's zero dynamics did not
+    /// change).
+    fn point(
+        &self,
+        v: f64,
+        scratch: &mut Vec<f64>,
+        reuse: &mut ZeroReuse,
+    ) -> Result<Point, Failure> {
         let nm = self.numeric_at(v, scratch)?;
         let sys = SecondOrder::new(nm.m, nm.d, nm.k, nm.b, nm.cq, nm.cv).map_err(linear)?;
         let an = Analysis::new(sys).map_err(linear)?;
@@ -701,7 +708,7 @@ impl Prepared {
         let mut failed = Vec::new();
         for j in 0..self.inputs.len() {
             for i in 0..self.outputs.len() {
-                match pair_zeros(&an, j, i) {
+                match pair_zeros(&an, j, i, reuse) {
                     Ok(z) => zeros.push(z),
                     Err(e) => {
                         failed.push((zeros.len(), e));
@@ -742,8 +749,13 @@ fn linear(e: LinearError) -> Failure {
 }
 
 /// The zeros of one pair: the one place the sweep reads the runtime's zero computation.
-fn pair_zeros(an: &Analysis, input: usize, output: usize) -> Result<Vec<C64>, String> {
-    match an.zeros(input, output) {
+fn pair_zeros(
+    an: &Analysis,
+    input: usize,
+    output: usize,
+    reuse: &mut ZeroReuse,
+) -> Result<Vec<C64>, String> {
+    match an.zeros_reusing(input, output, reuse) {
         Ok(SisoZeros::NoTransfer) => Ok(Vec::new()),
         Ok(SisoZeros::Zeros(z)) => Ok(z.zeros),
         Err(e) => Err(e.to_string()),
@@ -792,14 +804,17 @@ pub fn run(prep: &Prepared, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> R
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<Result<Point, Failure>> = vals
         .par_iter()
-        .map_init(Vec::new, |scratch, &v| {
-            let r = prep.point(v, scratch);
-            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if k.is_multiple_of(64) || k == spec.points {
-                progress(k);
-            }
-            r
-        })
+        .map_init(
+            || (Vec::new(), ZeroReuse::default()),
+            |(scratch, reuse), &v| {
+                let r = prep.point(v, scratch, reuse);
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                if k.is_multiple_of(64) || k == spec.points {
+                    progress(k);
+                }
+                r
+            },
+        )
         .collect();
     let param = &spec.param;
     let mut values = Vec::new();
@@ -845,9 +860,11 @@ pub fn run(prep: &Prepared, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> R
             skipped.first().map_or("", |s| s.reason.as_str())
         )));
     }
-    let nominal_point = prep.point(nominal, &mut Vec::new()).map_err(|f| match f {
-        Failure::Invalid(s) | Failure::Numeric(s) => Error::Numeric(s),
-    })?;
+    let nominal_point = prep
+        .point(nominal, &mut Vec::new(), &mut ZeroReuse::default())
+        .map_err(|f| match f {
+            Failure::Invalid(s) | Failure::Numeric(s) => Error::Numeric(s),
+        })?;
     let poles: Vec<Vec<C64>> = points.iter().map(|p| p.poles.clone()).collect();
     // Each set is tracked on its own, in parallel: the poles and every pair's zeros.
     let npairs = prep.inputs.len() * prep.outputs.len();

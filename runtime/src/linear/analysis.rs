@@ -4,7 +4,7 @@
 use nalgebra::DMatrix;
 
 use super::poles::second_order_poles;
-use super::zeros::siso_zeros_with;
+use super::zeros::{ZeroReuse, siso_zeros_with};
 use super::{C64, Modal, Mode, Result, SecondOrder, SisoZeros, TransferFunction, modes_from_poles};
 
 /// Poles, undamped modes and pole-derived modes of a model; SISO zeros and transfer
@@ -81,6 +81,26 @@ impl Analysis {
             &self.damping_in_modes,
             input,
             output,
+            None,
+        )
+    }
+
+    /// [`Analysis::zeros`], reusing the zeros of an earlier analysis where the pair's
+    /// constrained quadratic is bit for bit the same ([`ZeroReuse`]; a sweep keeps one per
+    /// thread). The result is identical to [`Analysis::zeros`].
+    pub fn zeros_reusing(
+        &self,
+        input: usize,
+        output: usize,
+        reuse: &mut ZeroReuse,
+    ) -> Result<SisoZeros> {
+        siso_zeros_with(
+            &self.system,
+            &self.modal,
+            &self.damping_in_modes,
+            input,
+            output,
+            Some(reuse),
         )
     }
 

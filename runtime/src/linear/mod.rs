@@ -58,7 +58,7 @@ pub use poles::{Mode, modes_from_poles, sort_canonical};
 pub use poly::{Polynomial, TransferFunction};
 pub use zero_check::ZERO_UNCERTAIN_REL_ERR;
 pub use zeros::{
-    Output, SisoZeros, ZeroMethod, ZeroSet, rosenbrock_relative_sigma_min,
+    Output, SisoZeros, ZeroMethod, ZeroReuse, ZeroSet, rosenbrock_relative_sigma_min,
     rosenbrock2_relative_sigma_min, siso_zeros,
 };
 

@@ -136,7 +136,46 @@ impl SisoZeros {
 pub fn siso_zeros(sys: &SecondOrder, input: usize, output: usize) -> Result<SisoZeros> {
     let modal = super::modal_analysis(sys)?;
     let dm = damping_in_modes(&modal, sys.d());
-    siso_zeros_with(sys, &modal, &dm, input, output)
+    siso_zeros_with(sys, &modal, &dm, input, output, None)
+}
+
+/// The last constrained quadratic `(WᵀMT, WᵀDT, WᵀKT)` of each pair and its refined zeros,
+/// kept between analyses of models that differ in a few entries (the values of a sweep):
+/// a parameter that the zero dynamics do not read — the rotor inertia or the rotor's
+/// friction for a pair whose input acts on the rotor — leaves the quadratic bit for bit
+/// the same (its entries of `M`, `D` meet exact zeros of `T`, `W`), and then the zeros are
+/// those already computed, exactly what the computation would give again. Any other
+/// change, however small, recomputes them.
+#[derive(Debug, Clone, Default)]
+pub struct ZeroReuse {
+    entries: Vec<ReuseEntry>,
+    reused: usize,
+}
+
+impl ZeroReuse {
+    /// How many zero sets were taken from an earlier analysis instead of computed.
+    pub fn reused(&self) -> usize {
+        self.reused
+    }
+}
+
+#[derive(Debug, Clone)]
+struct ReuseEntry {
+    /// Input, output, and which output row (position or rate) the quadratic is of.
+    key: (usize, usize, Output),
+    /// `M̂`, `D̂`, `K̂` before any symmetrisation or scaling.
+    quadratic: [DMatrix<f64>; 3],
+    colocated: bool,
+    zeros: Checked,
+    method: ZeroMethod,
+}
+
+/// Equal bit for bit (`==` would take `0.0` for `−0.0`, which can change a result's sign).
+fn same_bits(a: &DMatrix<f64>, b: &DMatrix<f64>) -> bool {
+    a.shape() == b.shape()
+        && a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// As [`siso_zeros`] with a precomputed modal analysis and modal damping `ΦᵀDΦ`.
@@ -146,6 +185,7 @@ pub(crate) fn siso_zeros_with(
     dm: &DMatrix<f64>,
     input: usize,
     output: usize,
+    mut reuse: Option<&mut ZeroReuse>,
 ) -> Result<SisoZeros> {
     let b = sys.input_column(input)?;
     let (cq, cv) = sys.output_rows(output)?;
@@ -160,13 +200,20 @@ pub(crate) fn siso_zeros_with(
         _ => Output::Mixed,
     };
     let structured = match kind {
-        Output::Position => constrained(sys, &b, &cq)?,
-        Output::Rate => constrained(sys, &b, &cv)?.map(|(mut zs, g, method)| {
-            // G(s) = s·c_v P(s)⁻¹ b: the factor s is an exact zero.
-            zs.push((C64::new(0.0, 0.0), 0.0));
-            sort_pairs(&mut zs);
-            (zs, g, method)
-        }),
+        Output::Position => constrained(
+            sys,
+            &b,
+            &cq,
+            reuse.as_deref_mut().map(|r| (r, (input, output, kind))),
+        )?,
+        Output::Rate => constrained(sys, &b, &cv, reuse.map(|r| (r, (input, output, kind))))?.map(
+            |(mut zs, g, method)| {
+                // G(s) = s·c_v P(s)⁻¹ b: the factor s is an exact zero.
+                zs.push((C64::new(0.0, 0.0), 0.0));
+                sort_pairs(&mut zs);
+                (zs, g, method)
+            },
+        ),
         Output::Mixed => None,
     };
     let result = match structured {
@@ -283,6 +330,7 @@ fn constrained(
     sys: &SecondOrder,
     b: &DVector<f64>,
     c: &DVector<f64>,
+    reuse: Option<(&mut ZeroReuse, (usize, usize, Output))>,
 ) -> Result<Option<(Checked, f64, ZeroMethod)>> {
     let n = sys.dof();
     let x = sys.solve_mass(&DMatrix::from_column_slice(n, 1, b.as_slice()))?;
@@ -310,6 +358,23 @@ fn constrained(
     let mut mh = &wt * sys.m() * &t;
     let mut dh = &wt * sys.d() * &t;
     let mut kh = &wt * sys.k() * &t;
+    let slot = match reuse {
+        Some((r, key)) => {
+            let at = r.entries.iter().position(|e| e.key == key);
+            if let Some(e) = at.map(|i| &r.entries[i])
+                && e.colocated == colocated
+                && same_bits(&e.quadratic[0], &mh)
+                && same_bits(&e.quadratic[1], &dh)
+                && same_bits(&e.quadratic[2], &kh)
+            {
+                let found = (e.zeros.clone(), gain, e.method);
+                r.reused += 1;
+                return Ok(Some(found));
+            }
+            Some((r, key, at, [mh.clone(), dh.clone(), kh.clone()]))
+        }
+        None => None,
+    };
     if colocated {
         mh = 0.5 * (&mh + mh.transpose());
         dh = 0.5 * (&dh + dh.transpose());
@@ -338,7 +403,20 @@ fn constrained(
         origin_multiplicity_tolerance(m),
         |z, gap| pencil.refine(z, gap),
     )?;
-    let zeros = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
+    let zeros: Checked = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
+    if let Some((r, key, at, quadratic)) = slot {
+        let entry = ReuseEntry {
+            key,
+            quadratic,
+            colocated,
+            zeros: zeros.clone(),
+            method,
+        };
+        match at {
+            Some(i) => r.entries[i] = entry,
+            None => r.entries.push(entry),
+        }
+    }
     Ok(Some((zeros, gain, method)))
 }
 

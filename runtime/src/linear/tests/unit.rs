@@ -364,3 +364,54 @@ fn quadratics_with_huge_coefficients_do_not_overflow() {
         "{a}"
     );
 }
+
+/// Reused zeros are exactly the computed ones: along a sequence of models where the rotor
+/// inertia and friction change (entries the constrained quadratics of pairs with the input
+/// on the rotor never read), then the joint stiffness (which they do), every pair's zeros
+/// from [`Analysis::zeros_reusing`] equal a fresh [`Analysis::zeros`] bit for bit, the
+/// first changes are served from the reuse and the stiffness change is not.
+#[test]
+fn reused_zeros_equal_computed_ones_and_follow_a_stiffness_change() {
+    let base = beam(3, true);
+    let with = |ir: f64, cr: f64, stiff: f64| {
+        let (mut m, mut d, mut k) = (base.m().clone(), base.d().clone(), base.k().clone());
+        m[(0, 0)] *= ir;
+        d[(0, 0)] *= cr;
+        k *= stiff;
+        let (b, cq, cv) = (base.b().clone(), base.cq().clone(), base.cv().clone());
+        Analysis::new(SecondOrder::new(m, d, k, b, cq, cv).expect("model")).expect("analysis")
+    };
+    let mut reuse = ZeroReuse::default();
+    let mut stiff_zeros = None;
+    for (step, (ir, cr, stiff)) in [
+        (1.0, 1.0, 1.0),
+        (10.0, 1.0, 1.0),
+        (10.0, 7.0, 1.0),
+        (10.0, 7.0, 1.5),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let an = with(ir, cr, stiff);
+        let before = reuse.reused();
+        // Outputs 0–3 are position and rate outputs (the structured path that reuses);
+        // output 4 is mixed (zero dynamics, never reused).
+        for out in 0..5 {
+            let fresh = an.zeros(0, out).expect("zeros");
+            let got = an.zeros_reusing(0, out, &mut reuse).expect("zeros");
+            assert_eq!(got, fresh, "step {step}, output {out}");
+            if out == 1 {
+                stiff_zeros = Some(got);
+            }
+        }
+        let served = reuse.reused() - before;
+        assert_eq!(
+            served,
+            if step == 1 || step == 2 { 4 } else { 0 },
+            "step {step}"
+        );
+    }
+    // The stiffer model's zeros did move (the reuse did not hand back stale ones).
+    let soft = with(10.0, 7.0, 1.0).zeros(0, 1).expect("zeros");
+    assert_ne!(stiff_zeros, Some(soft));
+}
