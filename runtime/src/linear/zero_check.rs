@@ -33,6 +33,15 @@ pub const ZERO_UNCERTAIN_REL_ERR: f64 = 1e-6;
 /// accurate as the shift-and-invert matrix, which can leave the estimate pessimistic.
 const DENSE_REFINE_ABOVE: f64 = 1e-10;
 
+/// A zero whose relative backward error `η` with the first Hessenberg vectors is at most
+/// this is at rounding level: the Rayleigh update and a second pair of vectors
+/// ([`Pencil::refine`]) cannot lower its error bound `(η + η₀)·κ` by more than
+/// `(ROUNDING_BACKWARD_ERROR + η₀)/η₀ = 3`-fold (`κ` is the problem's, `η₀ = 2ε` stays), and
+/// are skipped. The dense fallback is not: on the 41-DOF chain's ill-conditioned tip zeros
+/// (estimates 1e-5…0.1) the dense rounds still lowered estimates whose `η` was at `4ε` by
+/// up to 2.3× (and skipping at `16ε` left them 2–8× higher).
+const ROUNDING_BACKWARD_ERROR: f64 = 4.0 * f64::EPSILON;
+
 /// `Q(μ) = A₂μ² + A₁μ + A₀`, real coefficients, in scaled units (`s = γμ`).
 #[derive(Debug, Clone)]
 pub(crate) struct Quadratic {
@@ -177,8 +186,10 @@ impl Quadratic {
     /// a relative error, invariant under this change of variable): every term is then of
     /// the size of the matrices themselves, so a zero at 1e302 (a joint damping of 1e300)
     /// gets a finite estimate instead of one overflowing through `|μ|²`.
+    #[cfg(test)]
     pub(crate) fn error_estimate(&self, mu: C64, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
-        self.estimate(mu, &self.apply(x), x, y)
+        self.estimate_with_backward_error(mu, &self.apply(x), x, y)
+            .0
     }
 
     /// `A₂x`, `A₁x`, `A₀x`: what both the estimate and the Rayleigh update read of `x`.
@@ -190,8 +201,15 @@ impl Quadratic {
         }
     }
 
-    /// [`Quadratic::error_estimate`] with the products `p` of `x` already formed.
-    fn estimate(&self, mu: C64, p: &Applied, x: &DVector<C64>, y: &DVector<C64>) -> f64 {
+    /// [`Quadratic::error_estimate`] with the products `p` of `x` already formed, and the
+    /// backward error `η` it is made of.
+    fn estimate_with_backward_error(
+        &self,
+        mu: C64,
+        p: &Applied,
+        x: &DVector<C64>,
+        y: &DVector<C64>,
+    ) -> (f64, f64) {
         let sigma = Self::scale_of(mu);
         let t = mu / sigma;
         let rt = t.norm();
@@ -210,7 +228,8 @@ impl Quadratic {
         let eta0 = 2.0 * f64::EPSILON;
         let denom = rt * ydq.norm();
         let est = (eta + eta0) * alpha * xn * yn / denom;
-        if est.is_finite() { est } else { f64::INFINITY }
+        let eta = if eta.is_finite() { eta } else { f64::INFINITY };
+        (if est.is_finite() { est } else { f64::INFINITY }, eta)
     }
 
     /// Two-sided Rayleigh functional: the root nearest `mu` of `yᴴQ(s)x = 0` (a scalar
@@ -277,7 +296,7 @@ impl Quadratic {
                 break;
             };
             let p = self.apply(&x);
-            let est = self.estimate(mu, &p, &x, &y);
+            let (est, _) = self.estimate_with_backward_error(mu, &p, &x, &y);
             if est < best.1 {
                 best = (mu, est);
             }
@@ -774,16 +793,20 @@ impl Pencil {
         let mut best = (mu, f64::INFINITY);
         if let Some((x, y)) = self.vectors(mu) {
             let p = self.q.apply(&x);
-            best = (mu, self.q.estimate(mu, &p, &x, &y));
-            if let Some(r) = self.q.update(mu, &p, &y, 0.25 * gap)
+            let (e0, eta0) = self.q.estimate_with_backward_error(mu, &p, &x, &y);
+            best = (mu, e0);
+            if eta0 > ROUNDING_BACKWARD_ERROR
+                && let Some(r) = self.q.update(mu, &p, &y, 0.25 * gap)
                 && let Some((x1, y1)) = self.vectors(r)
             {
-                let e1 = self.q.error_estimate(r, &x1, &y1);
+                let p1 = self.q.apply(&x1);
+                let (e1, _) = self.q.estimate_with_backward_error(r, &p1, &x1, &y1);
                 if e1 < best.1 {
                     best = (r, e1);
                 }
             }
         }
+        // Not skipped when η is already at rounding (see ROUNDING_BACKWARD_ERROR).
         if best.1 > DENSE_REFINE_ABOVE {
             let gap_left = gap - (best.0 - mu).norm();
             let (m2, e2) = self.q.refine_dense(best.0, gap_left.max(0.0));
