@@ -802,19 +802,24 @@ pub fn run(prep: &Prepared, spec: &Spec, progress: &(dyn Fn(usize) + Sync)) -> R
     let (from, to) = (spec.from.resolve(nominal), spec.to.resolve(nominal));
     let vals = values(from, to, spec.points, spec.log)?;
     let done = std::sync::atomic::AtomicUsize::new(0);
+    // Contiguous runs of values, four per thread: enough to balance the load (the values
+    // cost about the same), few enough that the zeros a run can reuse ([`ZeroReuse`]) are
+    // computed a handful of times, not once per rayon split.
+    let chunk = vals.len().div_ceil(4 * rayon::current_num_threads()).max(1);
     let results: Vec<Result<Point, Failure>> = vals
-        .par_iter()
-        .map_init(
-            || (Vec::new(), ZeroReuse::default()),
-            |(scratch, reuse), &v| {
-                let r = prep.point(v, scratch, reuse);
+        .par_chunks(chunk)
+        .flat_map_iter(|values| {
+            let (mut scratch, mut reuse) = (Vec::new(), ZeroReuse::default());
+            let done = &done;
+            values.iter().map(move |&v| {
+                let r = prep.point(v, &mut scratch, &mut reuse);
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if k.is_multiple_of(64) || k == spec.points {
                     progress(k);
                 }
                 r
-            },
-        )
+            })
+        })
         .collect();
     let param = &spec.param;
     let mut values = Vec::new();
