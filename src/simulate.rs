@@ -413,7 +413,7 @@ pub fn run(
             }
         }
         Mode::Nonlinear => {
-            let mut start = Start {
+            let start = Start {
                 model,
                 exp,
                 held,
@@ -421,13 +421,8 @@ pub fn run(
             };
             if crate::chain::applies(model) {
                 // Several links with continuous ones: the floating-frame chain's full
-                // equations, by SDIRK4 with the position error norm. Why not the state norm:
-                // these links are undamped beams, whose top element modes ring in the rates
-                // while moving the positions by nothing, and the state norm resolves them
-                // (issue 17's elements(8) swing, tests/models/two_link_swing_elements.flex,
-                // did not finish in the 60 s budget; with the position norm 7 s, against
-                // Radau5's 10 s, the joint angles within 2e-6 rad of Radau5 at rtol 1e-8).
-                start.options.norm = sim::sdirk::ErrorNorm::Positions;
+                // equations (by SDIRK4 with the position error norm, the default: the state
+                // norm would resolve the undamped beams' top element modes).
                 let nm = crate::chain::linear_model(model, None)?;
                 let mech = crate::chain::ChainMechanics::new(model)?;
                 let dry = continuous_dry(model)?;

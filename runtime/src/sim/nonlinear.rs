@@ -141,8 +141,8 @@ pub struct NonlinearOptions {
     pub max_wall: Option<std::time::Duration>,
     /// The integrator (default [`Integrator::Sdirk4`]).
     pub integrator: Integrator,
-    /// What SDIRK4's step-size control measures (default [`ErrorNorm::State`]; chains with
-    /// continuous links run with [`ErrorNorm::Positions`]).
+    /// What SDIRK4's step-size control measures (default [`ErrorNorm::Positions`]: an
+    /// undamped model's stiff modes would otherwise be resolved, see [`ErrorNorm`]).
     pub norm: ErrorNorm,
 }
 
@@ -155,7 +155,7 @@ impl Default for NonlinearOptions {
             max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
             integrator: Integrator::Sdirk4,
-            norm: ErrorNorm::State,
+            norm: ErrorNorm::Positions,
         }
     }
 }
