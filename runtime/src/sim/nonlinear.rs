@@ -90,15 +90,18 @@ pub enum Contact {
 /// (release build, the model's terms bound to their parameters by `flexdyn_dsl::sym::Program`)
 /// against a run at 100× tighter tolerance, largest joint-angle error:
 ///
-/// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6 |
-/// |---|---|---|
-/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad |
-/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad |
-/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad |
+/// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6, state norm | SDIRK4, rtol 1e-6, position norm |
+/// |---|---|---|---|
+/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad | — |
+/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad | 0.63 s, 3.1e-6 rad |
+/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad | — |
 ///
 /// The crate's Radau5 barely responds to its tolerance here (the same step count at 1e-6 and
 /// 1e-8), so it cannot be asked for the accuracy that SDIRK4 delivers at a similar or lower
-/// cost. Radau5 stays available.
+/// cost. Radau5 stays available. The default error norm is the position norm
+/// ([`ErrorNorm::Positions`]): less accurate on these damped swings at equal rtol, but the
+/// state norm never finishes an undamped model with stiff modes (the same swing without joint
+/// damping, or beam elements).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Integrator {
     /// The `differential-equations` crate's Radau5 on the generic 2n system (its tolerance
@@ -111,9 +114,9 @@ pub enum Integrator {
 }
 
 /// The default tolerances of a nonlinear run: rtol 1e-6, atol 1e-8 (local, per step, in
-/// SDIRK4's weighted norm). Why: on the benchmarks above they give joint angles within
-/// 3e-7 rad of a 100× tighter run (the issue-17 target is 1e-6 rad), where rtol 1e-8 costs
-/// 3–4× the time for accuracy no one plots.
+/// SDIRK4's weighted norm). Why: on the benchmarks above they give joint angles within a few
+/// 1e-6 rad of a 100× tighter run (the issue-17 target is 1e-6 rad: rtol 1e-8 gives 1.4e-7
+/// with the position norm, at three times the cost).
 pub const NONLINEAR_TOLERANCES: Tolerances = Tolerances {
     rtol: 1e-6,
     atol: 1e-8,
