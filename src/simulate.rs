@@ -413,7 +413,7 @@ pub fn run(
             }
         }
         Mode::Nonlinear => {
-            let start = Start {
+            let mut start = Start {
                 model,
                 exp,
                 held,
@@ -421,8 +421,10 @@ pub fn run(
             };
             if crate::chain::applies(model) {
                 // Several links with continuous ones: the floating-frame chain's full
-                // equations (by SDIRK4 with the position error norm, the default: the state
-                // norm would resolve the undamped beams' top element modes).
+                // equations, by SDIRK4 with the position error norm: the state norm would
+                // resolve the undamped beams' top element modes (issue 17's elements(8)
+                // swing did not finish in 60 s; 7-9 s with this one).
+                start.options.norm = sim::sdirk::ErrorNorm::Positions;
                 let nm = crate::chain::linear_model(model, None)?;
                 let mech = crate::chain::ChainMechanics::new(model)?;
                 let dry = continuous_dry(model)?;

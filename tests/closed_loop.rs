@@ -109,8 +109,7 @@ fn saturated_law_is_integrated_to_its_tolerance() {
         "the amplifier saturates at ±8 N·m"
     );
     assert!(sat.iter().all(|u| u.abs() <= 8.0 + 1e-12));
-    // Default rtol 1e-6 (position norm) against 1e-11: the global error is within 1e-5 of
-    // each peak (measured 2.9e-6 on the rotor angle: about 3 rtol).
+    // Default rtol 1e-8 against 1e-11: the global error is within 1e-6 of each peak.
     for i in 0..a.outputs.len() {
         let peak = b.record.y[i].iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let worst = a.record.y[i]
@@ -118,7 +117,7 @@ fn saturated_law_is_integrated_to_its_tolerance() {
             .zip(&b.record.y[i])
             .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
         assert!(
-            worst <= 1e-5 * peak,
+            worst <= 1e-6 * peak,
             "{}: {worst:e} of {peak}",
             a.outputs[i]
         );

@@ -98,10 +98,10 @@ pub enum Contact {
 ///
 /// The crate's Radau5 barely responds to its tolerance here (the same step count at 1e-6 and
 /// 1e-8), so it cannot be asked for the accuracy that SDIRK4 delivers at a similar or lower
-/// cost. Radau5 stays available. The default error norm is the position norm
-/// ([`ErrorNorm::Positions`]): less accurate on these damped swings at equal rtol, but the
-/// state norm never finishes an undamped model with stiff modes (the same swing without joint
-/// damping, or beam elements).
+/// cost. Radau5 stays available. The default error norm is the state norm: the position norm
+/// ([`ErrorNorm::Positions`]) is faster on these swings but controls the rates only through
+/// the positions (a closed-loop rate output 9e-5 off at rtol 1e-6); chains with continuous
+/// links use it, whose undamped element modes the state norm would resolve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Integrator {
     /// The `differential-equations` crate's Radau5 on the generic 2n system (its tolerance
@@ -114,9 +114,9 @@ pub enum Integrator {
 }
 
 /// The default tolerances of a nonlinear run: rtol 1e-6, atol 1e-8 (local, per step, in
-/// SDIRK4's weighted norm). Why: on the benchmarks above they give joint angles within a few
-/// 1e-6 rad of a 100× tighter run (the issue-17 target is 1e-6 rad: rtol 1e-8 gives 1.4e-7
-/// with the position norm, at three times the cost).
+/// SDIRK4's weighted norm). Why: on the benchmarks above they give joint angles within
+/// 3e-7 rad of a 100× tighter run (the issue-17 target is 1e-6 rad), where rtol 1e-8 costs
+/// 3–4× the time for accuracy no one plots.
 pub const NONLINEAR_TOLERANCES: Tolerances = Tolerances {
     rtol: 1e-6,
     atol: 1e-8,
@@ -144,8 +144,8 @@ pub struct NonlinearOptions {
     pub max_wall: Option<std::time::Duration>,
     /// The integrator (default [`Integrator::Sdirk4`]).
     pub integrator: Integrator,
-    /// What SDIRK4's step-size control measures (default [`ErrorNorm::Positions`]: an
-    /// undamped model's stiff modes would otherwise be resolved, see [`ErrorNorm`]).
+    /// What SDIRK4's step-size control measures (default [`ErrorNorm::State`]; chains with
+    /// continuous links run with [`ErrorNorm::Positions`], see [`ErrorNorm`]).
     pub norm: ErrorNorm,
 }
 
@@ -158,7 +158,7 @@ impl Default for NonlinearOptions {
             max_steps: 200_000,
             max_wall: Some(std::time::Duration::from_secs(60)),
             integrator: Integrator::Sdirk4,
-            norm: ErrorNorm::Positions,
+            norm: ErrorNorm::State,
         }
     }
 }

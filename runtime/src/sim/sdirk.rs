@@ -66,10 +66,10 @@ pub enum ErrorNorm {
     /// positions it moves are tiny; the state norm then resolves those modes (steps of
     /// 5e-6 s on issue 17's elements(8) swing, which never finished in 60 s), the position
     /// norm steps over them with the L-stable method's damping of what it cannot follow
-    /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). The default of
-    /// [`super::nonlinear::NonlinearOptions`]: undamped lumped chains fare the same (the
-    /// 10-joint-per-link swing without joint damping spent the 200,000-step budget under the
-    /// state norm; 1.5 s under this one).
+    /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
+    /// fare the same (the 10-joint-per-link swing without joint damping spends the
+    /// 200,000-step budget under the state norm, 1.5 s under this one), but the rates are
+    /// then controlled only through the positions.
     Positions,
 }
 
