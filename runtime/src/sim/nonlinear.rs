@@ -375,12 +375,6 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         }
     }
 
-    /// The full forces (with the slipping elements' friction) at `(t, s.q, s.q̇)` into `s.f`,
-    /// and the full mass matrix into `s.m` if asked.
-    fn load(&self, t: f64, s: &mut Scratch, with_mass: bool) {
-        self.forces_at(t, s, with_mass);
-    }
-
     /// Nᵀ f of the full forces in `s.f`.
     fn project_force(&self, s: &Scratch, fr: &mut [f64]) {
         for (i, &ci) in self.free.iter().enumerate() {
@@ -585,7 +579,7 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
         self.expand_qv(q, v, &mut s.q, &mut s.qd);
-        self.load(t, s, true);
+        self.forces_at(t, s, true);
         self.project_force(s, f);
         self.project_mass(s, m);
         f.iter().all(|x| x.is_finite()) && m.iter().all(|x| x.is_finite())
@@ -594,7 +588,7 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
         self.expand_qv(q, v, &mut s.q, &mut s.qd);
-        self.load(t, s, false);
+        self.forces_at(t, s, false);
         self.project_force(s, f);
         f.iter().all(|x| x.is_finite())
     }
