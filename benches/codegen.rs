@@ -18,6 +18,7 @@ flexdyn::model!("examples/uniform10.flex");
 flexdyn::model!("examples/seed_modes.flex");
 flexdyn::model!("examples/seed_elements.flex");
 flexdyn::model!("examples/seed_ritz.flex");
+flexdyn::model!("examples/two_link_arm.flex");
 
 fn mass_matrix(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/uniform10.flex");
@@ -104,5 +105,34 @@ fn continuous(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mass_matrix, continuous);
+/// A chain with continuous links (examples/two_link_arm.flex, 19 DOF): what building the chain
+/// at new parameter values costs, and M(q) at a new pose (one floating-frame assembly) and at
+/// the last one (the snapshot cache).
+fn chain(c: &mut Criterion) {
+    let mut g = c.benchmark_group("chain with continuous links");
+    let p = two_link_arm::Params::default();
+    let values = two_link_arm::parameter_values(&p);
+    g.bench_function("two_link_arm Assembled::new", |b| {
+        b.iter(|| {
+            flexdyn::generated::Assembled::new(
+                two_link_arm::SOURCE_NAME,
+                two_link_arm::SOURCE,
+                black_box(&values),
+            )
+        })
+    });
+    let mut q = SVector::<f64, { two_link_arm::DOF }>::zeros();
+    g.bench_function("two_link_arm mass_matrix, new pose", |b| {
+        b.iter(|| {
+            q[0] += 1e-3;
+            two_link_arm::mass_matrix(black_box(&p), black_box(&q))
+        })
+    });
+    g.bench_function("two_link_arm mass_matrix, same pose", |b| {
+        b.iter(|| two_link_arm::mass_matrix(black_box(&p), black_box(&q)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mass_matrix, continuous, chain);
 criterion_main!(benches);

@@ -75,19 +75,11 @@ use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
 /// Whether a model needs this stage: a chain of more than one link with a continuous one.
 pub fn applies(model: &Model) -> bool {
-    let links = model
-        .chain
-        .iter()
-        .filter(|c| matches!(c, ChainItem::Link(_)))
-        .count();
-    links > 1 && model.links.iter().any(is_continuous)
+    model.is_continuous_chain()
 }
 
 fn is_continuous(l: &flexdyn_dsl::model::Link) -> bool {
-    !matches!(
-        l.method,
-        Discretization::Rigid | Discretization::Lumped { .. }
-    )
+    l.method.is_continuous()
 }
 
 /// A continuous link's invariants (see the module docs), at the file's values.
@@ -108,7 +100,6 @@ struct Flexible {
     /// H(x) = ∫₀ˣ φ'φ'ᵀ dξ.
     axial: Axial,
     l: f64,
-    names: Vec<String>,
 }
 
 /// Writes the shapes' slopes φₖ'(x) at x into its slice.
@@ -300,7 +291,6 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
         tip_s: DVector::from_fn(e, |i, _| cq[(1, 1 + i)]),
         axial,
         l,
-        names: c.coords[1..].to_vec(),
     })
 }
 
@@ -410,7 +400,6 @@ fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure
         tip_s: DVector::from_iterator(n, modes.iter().map(|m| m.tip_slope)),
         axial,
         l,
-        names: (1..=n).map(|k| format!("{}.mode{k}", link.name)).collect(),
     })
 }
 
@@ -465,8 +454,9 @@ impl Chain {
     /// The bodies of `model`'s chain (the invariants of each continuous link are assembled
     /// here, once).
     pub fn new(model: &Model) -> Result<Chain, Failure> {
-        // First pass: coordinates.
-        let mut coords: Vec<String> = Vec::new();
+        // First pass: coordinates (named by the language's rule, which generated code shares).
+        let coords = model.chain_coordinates();
+        let mut next = 0usize;
         let mut flex: Vec<Option<Flexible>> = (0..model.links.len()).map(|_| None).collect();
         let mut pending: Option<usize> = None;
         let mut rotor_of = vec![None; model.actuators.len()];
@@ -477,8 +467,8 @@ impl Chain {
             match *item {
                 ChainItem::Actuator(a) => {
                     if model.actuators[a].has_rotor_coordinate() {
-                        rotor_of[a] = Some(coords.len());
-                        coords.push(format!("{}.rotor", model.actuators[a].name));
+                        rotor_of[a] = Some(next);
+                        next += 1;
                     }
                     pending = Some(a);
                 }
@@ -487,11 +477,10 @@ impl Chain {
                     let a = pending.take().ok_or_else(|| {
                         Failure::Numeric(format!("link `{}` has no actuator before it", link.name))
                     })?;
-                    first_of[li] = coords.len();
+                    first_of[li] = next;
                     if is_continuous(link) {
                         let f = flexible(model, a, li)?;
-                        coords.push(format!("{}.angle", link.name));
-                        coords.extend(f.names.iter().cloned());
+                        next += 1 + f.kee.nrows();
                         flex[li] = Some(f);
                     } else {
                         let l = flexdyn_dsl::lower::lower(
@@ -507,21 +496,17 @@ impl Chain {
                             t: 0.0,
                         };
                         parts_of[li] = lengths.iter().map(|e| e.eval(&env)).collect();
-                        let from_ground = coords.is_empty();
-                        for k in 0..parts_of[li].len() {
-                            // Named as `flexdyn_dsl::derive` names them.
-                            coords.push(if k == 0 && from_ground {
-                                format!("{}.angle", model.actuators[a].name)
-                            } else if parts_of[li].len() == 1 {
-                                format!("{}.angle", link.name)
-                            } else {
-                                format!("{}.part{}", link.name, k + 1)
-                            });
-                        }
+                        next += parts_of[li].len();
                     }
                 }
                 ChainItem::Payload(_) => {}
             }
+        }
+        if next != coords.len() {
+            return Err(Failure::Numeric(format!(
+                "internal error: the chain has {next} coordinates and {} names",
+                coords.len()
+            )));
         }
         // A joint deflection exists only where a lumped link has that joint (`--method` may
         // have made the link continuous): every such output, located, at once.

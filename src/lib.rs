@@ -27,6 +27,7 @@ pub mod compare;
 pub mod error;
 pub mod exact_model;
 pub mod fit;
+pub mod generated;
 pub mod method;
 pub mod pipeline;
 pub mod pose;

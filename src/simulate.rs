@@ -936,6 +936,10 @@ pub fn run_mechanical<M: MechanicalModel + ?Sized>(
         Mode::Nonlinear => {
             let mech = ModelMechanics::new(model);
             let dry = model.dry_friction();
+            let options = sim::nonlinear::NonlinearOptions {
+                norm: model.error_norm(),
+                ..options
+            };
             Ok(sim::nonlinear::run(
                 &mech, &dry, inputs, q0, qd0, grid, options, progress, observe,
             )?)

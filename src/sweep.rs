@@ -333,6 +333,107 @@ fn fields(m: &Model) -> Vec<(Loc, String, Rule)> {
     out
 }
 
+/// The values of `fields` at parameters `p`, each checked by the check stage's rule.
+fn checked_fields(model: &Model, fields: &[Field], p: &[f64]) -> Result<Vec<f64>, Failure> {
+    let env = Env {
+        params: p,
+        ..Env::default()
+    };
+    let vals: Vec<f64> = fields.iter().map(|f| f.expr.eval(&env)).collect();
+    for (f, &x) in fields.iter().zip(&vals) {
+        let bad = match f.rule {
+            _ if !x.is_finite() => Some(format!("{} is not finite ({x})", f.what)),
+            Rule::Positive if x <= 0.0 => Some(format!("{} must be positive, found {x}", f.what)),
+            Rule::NonNegative if x < 0.0 => {
+                Some(format!("{} cannot be negative, found {x}", f.what))
+            }
+            Rule::Ratio if !(0.0..1.0).contains(&x) => {
+                Some(format!("{} must be in [0, 1), found {x}", f.what))
+            }
+            _ => None,
+        };
+        if let Some(b) = bad {
+            return Err(Failure::Invalid(b));
+        }
+    }
+    // Joint positions: strictly increasing inside the link, with the values at p.
+    if fields
+        .iter()
+        .any(|f| matches!(f.loc, Loc::Position(..) | Loc::LinkLength(_)))
+    {
+        let m = with_fields(model, fields, p, &vals);
+        for l in &m.links {
+            if let Discretization::Lumped { positions, .. } = &l.method {
+                let mut prev = 0.0;
+                for q in positions {
+                    if q.value <= prev || q.value >= l.length.value {
+                        return Err(Failure::Invalid(format!(
+                            "joint position {} of link `{}` is not inside the link \
+                             (after {prev}, before its length {})",
+                            q.value, l.name, l.length.value
+                        )));
+                    }
+                    prev = q.value;
+                }
+            }
+        }
+    }
+    Ok(vals)
+}
+
+/// `model` with the parameters at `p` and `fields` at `vals`.
+fn with_fields(model: &Model, fields: &[Field], p: &[f64], vals: &[f64]) -> Model {
+    let mut m = model.clone();
+    for (par, v) in m.params.iter_mut().zip(p) {
+        par.value = *v;
+    }
+    for (f, v) in fields.iter().zip(vals) {
+        if let Some(q) = quantity_mut(&mut m, f.loc) {
+            q.value = *v;
+        }
+    }
+    m
+}
+
+/// `model` with every parameter at `p` (derived ones included, in the order of
+/// `Model::params`: the caller evaluates them) and every field that reads a parameter
+/// re-evaluated at `p` and checked by the check stage's rules. A field whose expression the
+/// symbolic layer cannot read (an `if` written in the field itself) keeps its file value.
+pub(crate) fn model_with_params(model: &Model, p: &[f64]) -> Result<Model, String> {
+    if p.len() != model.params.len() {
+        return Err(format!(
+            "{} parameter values for the {} parameters of `{}`",
+            p.len(),
+            model.params.len(),
+            model.name
+        ));
+    }
+    if let Some((par, v)) = model.params.iter().zip(p).find(|(_, v)| !v.is_finite()) {
+        return Err(format!("parameter `{}` is not finite ({v})", par.name));
+    }
+    let mut fields = Vec::new();
+    for (loc, what, rule) in self::fields(model) {
+        let mut m = model.clone();
+        let Some(q) = quantity_mut(&mut m, loc) else {
+            continue;
+        };
+        let Ok(expr) = lower(model, &q.expr, &Bindings::default()) else {
+            continue;
+        };
+        if expr.free_vars().iter().any(|v| matches!(v, Var::Param(_))) {
+            fields.push(Field {
+                loc,
+                what,
+                rule,
+                expr,
+            });
+        }
+    }
+    let vals = checked_fields(model, &fields, p)
+        .map_err(|(Failure::Invalid(e) | Failure::Numeric(e))| e)?;
+    Ok(with_fields(model, &fields, p, &vals))
+}
+
 /// A field that changes with the swept parameter.
 #[derive(Clone, Debug)]
 struct Field {
@@ -536,68 +637,12 @@ impl Prepared {
 
     /// The check stage's rules on every field that changes.
     fn check_fields(&self, p: &[f64]) -> Result<Vec<f64>, Failure> {
-        let env = Env {
-            params: p,
-            ..Env::default()
-        };
-        let vals: Vec<f64> = self.fields.iter().map(|f| f.expr.eval(&env)).collect();
-        for (f, &x) in self.fields.iter().zip(&vals) {
-            let bad = match f.rule {
-                _ if !x.is_finite() => Some(format!("{} is not finite ({x})", f.what)),
-                Rule::Positive if x <= 0.0 => {
-                    Some(format!("{} must be positive, found {x}", f.what))
-                }
-                Rule::NonNegative if x < 0.0 => {
-                    Some(format!("{} cannot be negative, found {x}", f.what))
-                }
-                Rule::Ratio if !(0.0..1.0).contains(&x) => {
-                    Some(format!("{} must be in [0, 1), found {x}", f.what))
-                }
-                Rule::Position => None,
-                _ => None,
-            };
-            if let Some(b) = bad {
-                return Err(Failure::Invalid(b));
-            }
-        }
-        // Joint positions: strictly increasing inside the link, with the values at p.
-        if self
-            .fields
-            .iter()
-            .any(|f| matches!(f.loc, Loc::Position(..) | Loc::LinkLength(_)))
-        {
-            let m = self.model_at(p, &vals);
-            for l in &m.links {
-                if let Discretization::Lumped { positions, .. } = &l.method {
-                    let mut prev = 0.0;
-                    for q in positions {
-                        if q.value <= prev || q.value >= l.length.value {
-                            return Err(Failure::Invalid(format!(
-                                "joint position {} of link `{}` is not inside the link \
-                                 (after {prev}, before its length {})",
-                                q.value, l.name, l.length.value
-                            )));
-                        }
-                        prev = q.value;
-                    }
-                }
-            }
-        }
-        Ok(vals)
+        checked_fields(&self.model, &self.fields, p)
     }
 
     /// The model with the parameters at `p` and the changed fields at `vals`.
     fn model_at(&self, p: &[f64], vals: &[f64]) -> Model {
-        let mut m = self.model.clone();
-        for (par, v) in m.params.iter_mut().zip(p) {
-            par.value = *v;
-        }
-        for (f, v) in self.fields.iter().zip(vals) {
-            if let Some(q) = quantity_mut(&mut m, f.loc) {
-                q.value = *v;
-            }
-        }
-        m
+        with_fields(&self.model, &self.fields, p, vals)
     }
 
     /// The numeric linear model at value `v` of the swept parameter.

@@ -28,6 +28,7 @@ flexdyn::model!("examples/seed_elements.flex");
 flexdyn::model!("examples/seed_modes.flex");
 flexdyn::model!("tests/ui/models/ritz_cosine.flex");
 flexdyn::model!("tests/ui/models/modes_gear.flex");
+flexdyn::model!("examples/two_link_arm.flex");
 
 fn derived(path: &str) -> (flexdyn::dsl::Model, Derived) {
     let full = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
@@ -450,7 +451,7 @@ fn generated_linear_models_equal_the_pipeline_for_every_example() {
                 "examples/{}",
                 path.file_name().and_then(|n| n.to_str()).unwrap_or("?")
             );
-            // `model!` has no code for chains with continuous links yet (issue 15).
+            // A chain with continuous links: `generated_chain_equals_the_command_line_chain`.
             if name == "examples/two_link_arm.flex" {
                 continue;
             }
@@ -787,4 +788,226 @@ fn generated_experiments_run_as_the_file_does() {
     let d = record_difference(&generated, &cli.record);
     // Measured 1.04e-6 (largest on the rate output and the torque).
     assert!(d <= 1e-5, "PD loop differs by {d:e}");
+}
+
+/// A pseudo-random number in [−1, 1) (xorshift; the tests need spread, not quality).
+fn unit(state: &mut u64) -> f64 {
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    (*state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
+/// A chain with continuous links (issue 15; `examples/two_link_arm.flex`: a lumped upper arm,
+/// an elements(6) forearm, an elastic geared elbow, gravity): the generated module is the
+/// command line's floating-frame chain (`flexdyn::chain`) — its coordinates, M(q), h(q, q̇),
+/// ∂V_g/∂q and y(q, q̇) at random poses and rates, the linear matrices, and the same at
+/// changed `Params` against the file with those values written in and loaded afresh (so that
+/// re-evaluating the fields at new values is checked against the front end's own evaluation).
+/// Tolerance 1e-13 of each matrix's largest entry (the same assembly, different call paths).
+#[test]
+fn generated_chain_equals_the_command_line_chain() {
+    use flexdyn::chain::{Chain, linear_model};
+    let path = "examples/two_link_arm.flex";
+    let check = |what: &str, text: &str, p: &two_link_arm::Params| {
+        let model = load_text(path, text);
+        let chain = Chain::new(&model).expect("chain");
+        assert_eq!(two_link_arm::COORDINATES.as_slice(), chain.coords, "{what}");
+        let n = two_link_arm::DOF;
+        let zero = vec![0.0; n];
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        for trial in 0..4 {
+            let q: Vec<f64> = (0..n).map(|_| 0.8 * unit(&mut state)).collect();
+            let qd: Vec<f64> = (0..n).map(|_| 3.0 * unit(&mut state)).collect();
+            let at = chain.at(&model, &q, &qd).expect("snapshot");
+            let rest_rates = chain.at(&model, &q, &zero).expect("snapshot");
+            let (qs, qds) = (
+                SVector::from_column_slice(&q),
+                SVector::from_column_slice(&qd),
+            );
+            let dm = |m: &[f64], r: usize| DMatrix::from_column_slice(r, m.len() / r, m);
+            let what = format!("{what}, pose {trial}");
+            assert_close(
+                &format!("{what}: M"),
+                &dm(two_link_arm::mass_matrix(p, &qs).as_slice(), n),
+                &at.linear.m,
+                1e-13,
+            );
+            assert_close(
+                &format!("{what}: h"),
+                &dm(two_link_arm::h(p, &qs, &qds).as_slice(), n),
+                &dm(at.h.as_slice(), n),
+                1e-13,
+            );
+            assert_close(
+                &format!("{what}: gravity"),
+                &dm(two_link_arm::gravity(p, &qs).as_slice(), n),
+                &dm(rest_rates.gravity.as_slice(), n),
+                1e-13,
+            );
+            assert_close(
+                &format!("{what}: y"),
+                &dm(
+                    two_link_arm::outputs(p, &qs, &qds).as_slice(),
+                    two_link_arm::NY,
+                ),
+                &dm(at.y.as_slice(), two_link_arm::NY),
+                1e-13,
+            );
+        }
+        let nm = linear_model(&model, None).expect("linear model");
+        let dyn_of = |m: &[f64], r: usize| DMatrix::from_column_slice(r, m.len() / r, m);
+        for (name, got, want) in [
+            (
+                "K",
+                dyn_of(two_link_arm::stiffness_matrix(p).as_slice(), n),
+                &nm.k,
+            ),
+            (
+                "D",
+                dyn_of(two_link_arm::damping_matrix(p).as_slice(), n),
+                &nm.d,
+            ),
+            (
+                "B",
+                dyn_of(two_link_arm::input_matrix(p).as_slice(), n),
+                &nm.b,
+            ),
+            (
+                "Cq",
+                dyn_of(
+                    two_link_arm::output_position_matrix(p).as_slice(),
+                    two_link_arm::NY,
+                ),
+                &nm.cq,
+            ),
+            (
+                "Cv",
+                dyn_of(
+                    two_link_arm::output_rate_matrix(p).as_slice(),
+                    two_link_arm::NY,
+                ),
+                &nm.cv,
+            ),
+        ] {
+            assert_close(&format!("{what}: {name}"), &got, want, 1e-13);
+        }
+    };
+    let text = file_text(path);
+    let p = two_link_arm::Params::default();
+    check("the file's values", &text, &p);
+    // Gravity holds the horizontal rest out of equilibrium, as on the command line.
+    assert!(
+        matches!(
+            two_link_arm::state_space(&p),
+            Err(ModelError::NotAnEquilibrium { .. })
+        ),
+        "{:?}",
+        two_link_arm::state_space(&p).map(|_| ())
+    );
+    let edited = text
+        .replace("param l2  = 0.5 [m]", "param l2  = 0.6 [m]")
+        .replace("param EI2 = 90 [N*m^2]", "param EI2 = 120 [N*m^2]")
+        .replace("param mg  = 0.4 [kg]", "param mg  = 0.7 [kg]")
+        .replace("param g0  = 9.81 [m/s^2]", "param g0  = 0 [m/s^2]");
+    assert_ne!(edited, text);
+    let changed = two_link_arm::Params {
+        l2: 0.6,
+        EI2: 120.0,
+        mg: 0.7,
+        g0: 0.0,
+        ..p
+    };
+    check("changed parameters", &edited, &changed);
+    // Without gravity rest is an equilibrium: the generated state space has the command
+    // line's poles (the analysis of the edited file), to 1e-9 relative.
+    two_link_arm::state_space(&changed).expect("state space");
+    let got = MechanicalModel::poles(&changed).expect("poles");
+    let report = flexdyn::analyze::analyze_model(&load_text(path, &edited)).expect("analysis");
+    assert_eq!(got.len(), report.poles.len());
+    for want in &report.poles {
+        let nearest = got
+            .iter()
+            .map(|z| ((z.re - want[0]).powi(2) + (z.im - want[1]).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let size = want[0].hypot(want[1]).max(1.0);
+        assert!(
+            nearest <= 1e-9 * size,
+            "pole {want:?} missing: nearest at {nearest:e}"
+        );
+    }
+    // A field that breaks a rule at the new values: the error says which, matrices are NaN.
+    let bad = two_link_arm::Params { EI2: -1.0, ..p };
+    match two_link_arm::state_space(&bad) {
+        Err(ModelError::Assembly(m)) => assert!(m.contains("EI of link `fore`"), "{m}"),
+        other => panic!("{:?}", other.map(|_| ())),
+    }
+    let q0 = SVector::<f64, { two_link_arm::DOF }>::zeros();
+    assert!(
+        two_link_arm::mass_matrix(&bad, &q0)
+            .iter()
+            .all(|x| x.is_nan())
+    );
+}
+
+/// The generated chain simulated by the runtime (`flexdyn::simulate::run_mechanical`, through
+/// the `MechanicalModel` impl, position error norm) against the command line's mechanics of the
+/// same file (`flexdyn::chain::ChainMechanics`), under the same PD law on both joints from
+/// rest, 0.3 s: the joint angles agree to 1e-6 rad (the integrator's tolerance; the two routes
+/// differ only by rounding in how f is formed).
+#[test]
+fn generated_chain_simulates_as_the_command_line() {
+    use flexdyn::runtime::sim::{Feedback, Grid, nonlinear};
+    let path = "examples/two_link_arm.flex";
+    let model = load_text(path, &file_text(path));
+    let p = two_link_arm::Params::default();
+    let (q1, q2, w1, w2) = (0, 1, 2, 3);
+    assert_eq!(&two_link_arm::OUTPUTS[..4], &["q1", "q2", "w1", "w2"]);
+    let law = Feedback::new(two_link_arm::NU, |_t: f64, y: &[f64], u: &mut [f64]| {
+        u[0] = 300.0 * (0.4 - y[q1]) - 35.0 * y[w1];
+        u[1] = (60.0 * (-0.6 - y[q2]) - 5.0 * y[w2]) / 60.0;
+    });
+    let grid = Grid {
+        dt: 0.005,
+        count: 61,
+    };
+    let generated = flexdyn::simulate::run_mechanical(
+        &p,
+        &law,
+        grid,
+        flexdyn::simulate::Mode::Nonlinear,
+        None,
+        None,
+        &mut |_| {},
+        None,
+    )
+    .expect("generated run");
+    let mech = flexdyn::chain::ChainMechanics::new(&model).expect("mechanics");
+    let rest = vec![0.0; two_link_arm::DOF];
+    let options = nonlinear::NonlinearOptions {
+        norm: flexdyn::runtime::sim::sdirk::ErrorNorm::Positions,
+        ..Default::default()
+    };
+    let cli = nonlinear::run(
+        &mech,
+        &[],
+        &law,
+        &rest,
+        &rest,
+        grid,
+        options,
+        &mut |_| {},
+        None,
+    )
+    .expect("command-line run");
+    let mut worst = 0.0f64;
+    for out in [q1, q2] {
+        for (a, b) in generated.y[out].iter().zip(&cli.y[out]) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    // The arm moved (the shoulder turned by more than 0.1 rad), and both routes agree.
+    let moved = cli.y[q1].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    assert!(moved > 0.1, "{moved}");
+    assert!(worst <= 1e-6, "the runs differ by {worst:e} rad");
 }

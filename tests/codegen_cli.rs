@@ -58,12 +58,24 @@ fn model_errors_exit_2_with_located_diagnostics() {
     );
     assert!(err.contains("unknown name `rhoo`"), "{err}");
     assert!(out.stdout.is_empty());
-    let out = run(&["codegen", "tests/ui/models/ritz_two_links.flex"]);
+    let out = run(&["codegen", "tests/ui/models/ritz_elastic_reducer.flex"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("tests/ui/models/ritz_two_links.flex:16:1"),
+        err.contains("tests/ui/models/ritz_elastic_reducer.flex:16:17"),
         "{err}"
     );
-    assert!(err.contains("ritz needs a single-link chain"), "{err}");
+    assert!(err.contains("internal elasticity (`stiffness`)"), "{err}");
+    assert!(out.stdout.is_empty());
+    // A chain with continuous links generates (issue 15): its sizes and coordinates, and the
+    // file it assembles at run time.
+    let out = run(&["codegen", "examples/two_link_arm.flex"]);
+    assert_eq!(out.status.code(), Some(0));
+    let code = String::from_utf8_lossy(&out.stdout);
+    assert!(code.contains("pub const DOF: usize = 19;"), "{code}");
+    assert!(code.contains("\"fore.angle\""), "{code}");
+    assert!(
+        code.contains("::flexdyn::generated::assembled(SOURCE_NAME, SOURCE"),
+        "{code}"
+    );
 }

@@ -75,6 +75,9 @@ fn report(model: &Model, source: &flexdyn::dsl::SourceFile) -> String {
             source.render_all(&d)
         );
     }
+    if model.is_continuous_chain() {
+        return chain_report(model, source);
+    }
     let continuous = model.links.iter().any(|l| {
         !matches!(
             l.method,
@@ -323,4 +326,51 @@ fn generated_code_of_ritz_and_modes() {
         let code = flexdyn::dsl::codegen::generate_pretty(&l.model, &l.source).expect("generates");
         insta::assert_snapshot!(format!("generated_code_of_{name}"), code);
     }
+}
+
+/// A chain with continuous links: the generated module's items (its numbers are the command
+/// line's floating-frame assembly at run time, `flexdyn::generated`) and those numbers at
+/// rest at the file's values.
+fn chain_report(model: &Model, source: &flexdyn::dsl::SourceFile) -> String {
+    let code = flexdyn::dsl::codegen::generate_pretty(model, source).expect("generates");
+    let mut out = String::new();
+    let coords = model.chain_coordinates();
+    let _ = writeln!(
+        out,
+        "model {}: a chain with continuous links, {} coordinates (assembled at run time)",
+        model.name,
+        coords.len()
+    );
+    for (i, c) in coords.iter().enumerate() {
+        let _ = writeln!(out, "  q{i} = {c}");
+    }
+    let _ = writeln!(out, "\ngenerated items");
+    for line in code.lines() {
+        let t = line.trim_start();
+        let item = [
+            "pub fn ",
+            "pub const ",
+            "pub struct ",
+            "pub type ",
+            "fn error_norm",
+        ]
+        .iter()
+        .any(|k| t.starts_with(k));
+        if item {
+            // The embedded file is the file itself: its length only.
+            let shown = match t.find(" = \"") {
+                Some(at) if t.starts_with("pub const SOURCE:") => {
+                    format!("{} = <the file, {} bytes>", &t[..at], source.text.len())
+                }
+                _ => t.trim_end_matches(['{', ' ']).to_string(),
+            };
+            let _ = writeln!(out, "  {shown}");
+        }
+    }
+    let nm = flexdyn::chain::linear_model(model, None).expect("the chain assembles");
+    let _ = writeln!(out, "\nnumeric at the file's values (at rest)");
+    numeric_matrix(&mut out, "M", &nm.m);
+    numeric_matrix(&mut out, "K", &nm.k);
+    numeric_matrix(&mut out, "D", &nm.d);
+    out
 }

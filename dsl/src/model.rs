@@ -102,6 +102,26 @@ impl Discretization {
             Discretization::Elements(n) => 1 + 2 * n,
         }
     }
+    /// Whether the link is continuous (`modes`, `ritz`, `elements`): neither lumped nor rigid.
+    pub fn is_continuous(&self) -> bool {
+        !matches!(self, Discretization::Rigid | Discretization::Lumped { .. })
+    }
+    /// The names of a continuous link's elastic coordinates, in their order: `LINK.q1, …`
+    /// (ritz), `LINK.w1, LINK.s1, …` (elements: deflection and slope at each node),
+    /// `LINK.mode1, …` (modes in a chain); none for lumped and rigid links.
+    pub fn elastic_names(&self, link: &str) -> Vec<String> {
+        match self {
+            Discretization::Rigid | Discretization::Lumped { .. } => Vec::new(),
+            Discretization::Modes(n) => (1..=*n).map(|k| format!("{link}.mode{k}")).collect(),
+            Discretization::Elements(n) => (1..=*n)
+                .flat_map(|node| [format!("{link}.w{node}"), format!("{link}.s{node}")])
+                .collect(),
+            Discretization::RitzDegree { .. } | Discretization::RitzShapes(_) => (1..=self
+                .flexible())
+                .map(|k| format!("{link}.q{k}"))
+                .collect(),
+        }
+    }
     /// Number of flexible modes (the length `modal_damping` describes).
     pub fn flexible(&self) -> usize {
         self.dof() - 1
@@ -395,6 +415,57 @@ impl Model {
                 .iter()
                 .filter(|a| a.has_rotor_coordinate())
                 .count()
+    }
+    /// Whether the chain has several links and a continuous one among them: the floating-frame
+    /// chain of the facade's `chain` module, not the symbolic derivation of `derive`.
+    pub fn is_continuous_chain(&self) -> bool {
+        let links = self
+            .chain
+            .iter()
+            .filter(|c| matches!(c, ChainItem::Link(_)))
+            .count();
+        links > 1 && self.links.iter().any(|l| l.method.is_continuous())
+    }
+    /// The coordinates of a chain with continuous links, in the order of q: an actuator with
+    /// internal elasticity adds `ACTUATOR.rotor`; a continuous link `LINK.angle` (its root
+    /// tangent's absolute angle) and its [`Discretization::elastic_names`]; a lumped or rigid
+    /// link the absolute angle of each rigid part, named as [`crate::derive`] names them
+    /// (`ACTUATOR.angle` for the first part from the ground, `LINK.angle` for a one-part
+    /// link, `LINK.partK` otherwise).
+    pub fn chain_coordinates(&self) -> Vec<String> {
+        let mut coords = Vec::new();
+        let mut pending: Option<&Actuator> = None;
+        for item in &self.chain {
+            match *item {
+                ChainItem::Actuator(a) => {
+                    let act = &self.actuators[a];
+                    if act.has_rotor_coordinate() {
+                        coords.push(format!("{}.rotor", act.name));
+                    }
+                    pending = Some(act);
+                }
+                ChainItem::Link(li) => {
+                    let link = &self.links[li];
+                    let from_ground = coords.is_empty();
+                    let driver = pending.take();
+                    if link.method.is_continuous() {
+                        coords.push(format!("{}.angle", link.name));
+                        coords.extend(link.method.elastic_names(&link.name));
+                        continue;
+                    }
+                    let parts = link.method.dof();
+                    for k in 0..parts {
+                        coords.push(match driver {
+                            Some(act) if k == 0 && from_ground => format!("{}.angle", act.name),
+                            _ if parts == 1 => format!("{}.angle", link.name),
+                            _ => format!("{}.part{}", link.name, k + 1),
+                        });
+                    }
+                }
+                ChainItem::Payload(_) => {}
+            }
+        }
+        coords
     }
     /// Replace the discretisation of every flexible link (`--method` on the command line).
     pub fn with_method(mut self, method: &Discretization) -> Self {

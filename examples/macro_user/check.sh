@@ -41,9 +41,25 @@ def same(a, b, tol):
 same("generated.csv", "cli.csv", 1e-9)
 same("pd_rust.csv", "pd_cli.csv", 1e-5)
 PY
+# The chain with continuous links: the generated module's lowest flexible pole (gravity off)
+# is the command line's, for the same file with g0 = 0, to the 6 decimals it prints (1e-6 relative).
+sed 's/^param g0  = 9.81 \[m\/s^2\]/param g0  = 0 [m\/s^2]/' ../two_link_arm.flex >"$tmpcsv/arm0.flex"
+grep -q '^param g0  = 0 ' "$tmpcsv/arm0.flex" || { echo "FAIL: could not turn gravity off in two_link_arm.flex"; exit 1; }
+"${flexdyn[@]}" analyze "$tmpcsv/arm0.flex" --json >"$tmpcsv/arm0.json"
+python3 - "$tmpcsv/arm0.json" "$out" <<'PY'
+import json, re, sys
+poles = json.load(open(sys.argv[1]))["poles"]
+want = min((p for p in poles if p[1] > 1e-9), key=lambda p: p[1])
+m = re.search(r"two_link_arm \(19 DOF\): lowest flexible pole (\S+) ([+-]\S+)i", sys.argv[2])
+assert m, "no two_link_arm pole in the output:\n" + sys.argv[2]
+got = (float(m.group(1)), float(m.group(2)))
+err = abs(complex(*got) - complex(*want)) / abs(complex(*want))
+assert err <= 1e-6, f"two_link_arm: generated {got} vs command line {want} ({err:.1e})"
+print(f"ok: the generated two-link chain's lowest flexible pole {got[0]:.6f}{got[1]:+.6f}i is the command line's ({err:.1e})")
+PY
 rm -rf "$tmpcsv"
 cargo clippy --quiet --all-features -- -D warnings
-echo "ok: builds, runs, prints the seed's poles and seed_ritz's first flexible pole; clippy -D warnings clean (pedantic, missing_docs)"
+echo "ok: builds, runs, prints the seed's poles, seed_ritz's and two_link_arm's first flexible poles; clippy -D warnings clean (pedantic, missing_docs)"
 
 # A scratch copy with its own model file, to edit.
 tmp="$(mktemp -d)"
@@ -52,8 +68,10 @@ mkdir -p "$tmp/src"
 cp ../seed_arm.flex "$tmp/arm.flex"
 cp ../seed_ritz.flex "$tmp/ritz.flex"
 cp ../seed_arm_pd.flex "$tmp/pd.flex"
+cp ../two_link_arm.flex "$tmp/two_link_arm.flex"
 sed -e 's|"\.\./seed_arm\.flex"|"arm.flex"|' -e 's|"\.\./seed_ritz\.flex"|"ritz.flex"|' \
-    -e 's|"\.\./seed_arm_pd\.flex"|"pd.flex"|' src/main.rs >"$tmp/src/main.rs"
+    -e 's|"\.\./seed_arm_pd\.flex"|"pd.flex"|' -e 's|"\.\./two_link_arm\.flex"|"two_link_arm.flex"|' \
+    src/main.rs >"$tmp/src/main.rs"
 sed -e "s|path = \"\.\./\.\.\"|path = \"$here/../..\"|" -e 's|^name = "macro_user"|name = "macro_user_scratch"|' \
     Cargo.toml >"$tmp/Cargo.toml"
 cd "$tmp"

@@ -53,6 +53,11 @@ pub enum ModelError {
     /// The linear analysis of the linearisation failed.
     #[error(transparent)]
     Linear(#[from] LinearError),
+    /// A model assembled numerically at run time (generated code for a chain with continuous
+    /// links) cannot be assembled at these parameters: a field breaks a rule of the language
+    /// (a negative length, a damping ratio ≥ 1), or the assembly failed.
+    #[error("the model cannot be assembled at these parameters: {0}")]
+    Assembly(String),
 }
 
 /// Generalised forces at rest below this (N·m or N) count as an equilibrium; the same bound
@@ -162,6 +167,13 @@ pub trait MechanicalModel {
     /// nonlinear integrator switches on. None by default.
     fn dry_friction(&self) -> Vec<Dry> {
         Vec::new()
+    }
+
+    /// What the nonlinear integrator's step-size control measures for this model: the state
+    /// by default; the positions for a chain with continuous links, as on the command line
+    /// (see [`crate::sim::sdirk::ErrorNorm`]).
+    fn error_norm(&self) -> crate::sim::sdirk::ErrorNorm {
+        crate::sim::sdirk::ErrorNorm::State
     }
 
     /// The linearisation about rest ([`linearize`]) as a state space:

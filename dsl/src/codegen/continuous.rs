@@ -452,6 +452,7 @@ pub(super) fn ritz_or_elements(
             code,
             state_space: state_space(),
             frozen,
+            trait_items: TokenStream::new(),
         },
     );
     Ok(Generated { tokens, stats })
@@ -685,6 +686,7 @@ pub(super) fn modes(
             code,
             state_space: state_space(),
             frozen: Vec::new(),
+            trait_items: TokenStream::new(),
         },
     );
     Ok(Generated { tokens, stats })

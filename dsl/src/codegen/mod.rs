@@ -25,8 +25,11 @@
 //! continuous link (`ritz`, `elements`, `modes`; `codegen/continuous.rs`) gets the same items — the
 //! model is linear there, M constant and h = 0 — plus `FLEXIBLE`, `modal_damping_ratios`,
 //! `LinearModel` and `linear_model(&Params)`, which assembles every matrix at once with the
-//! runtime's modal damping (and, for `modes(N)`, the runtime's assumed modes).
+//! runtime's modal damping (and, for `modes(N)`, the runtime's assumed modes). A chain of
+//! several links with a continuous one (`codegen/chain.rs`) gets the same items too, the
+//! numbers from the command line's floating-frame assembly at run time.
 
+mod chain;
 mod continuous;
 mod emit;
 mod experiment;
@@ -348,6 +351,8 @@ struct Parts {
     state_space: TokenStream,
     /// Parameters whose file values some entries bake in (documented on their fields).
     frozen: Vec<usize>,
+    /// Extra items of the `MechanicalModel` impl (methods whose defaults do not fit).
+    trait_items: TokenStream,
 }
 
 /// The module: constants, `Params`, the functions, `state_space` and the trait impl.
@@ -370,6 +375,7 @@ fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Part
         parts.coords.join(", ")
     );
     let (consts, code, state_space) = (&parts.consts, &parts.code, &parts.state_space);
+    let trait_items = &parts.trait_items;
     let experiments = experiment::experiments(model, param_names);
     let linear_by_default = model.linear_by_default();
     quote! {
@@ -462,6 +468,7 @@ fn module(model: &Model, source: &SourceFile, param_names: &[Ident], parts: Part
                     fn output(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
                         column(&outputs(self, &vector(q), &vector(qd)))
                     }
+                    #trait_items
                 }
             };
         }
@@ -482,6 +489,9 @@ pub fn generate_with_stats(model: &Model, source: &SourceFile) -> Result<Generat
         .iter()
         .map(|l| &l.method)
         .find(|m| !matches!(m, Discretization::Rigid | Discretization::Lumped { .. }));
+    if model.is_continuous_chain() {
+        return chain::chain(model, source, &param_names);
+    }
     match method {
         None => lumped(model, source, &param_names),
         Some(Discretization::Modes(n)) => continuous::modes(model, source, &param_names, *n),
@@ -628,6 +638,7 @@ fn lumped(
             code,
             state_space,
             frozen: Vec::new(),
+            trait_items: TokenStream::new(),
         },
     );
     Ok(Generated { tokens, stats })

@@ -132,8 +132,9 @@ fn quadrature_documents_the_frozen_parameters() {
     assert!(!code.contains("Frozen") && !code.contains("Gauss"));
 }
 
-/// What code generation still refuses is a located error from the continuous derivation
-/// (a continuous link in a multi-link chain, reducer elasticity, lumped-only outputs).
+/// A continuous link in a multi-link chain generates the chain's module (`codegen/chain.rs`);
+/// what code generation still refuses is a located error from the continuous derivation
+/// (reducer elasticity on a single continuous link, lumped-only outputs).
 #[test]
 fn unsupported_chains_are_located_errors() {
     let two = include_str!("../../../examples/two_link.flex")
@@ -141,13 +142,22 @@ fn unsupported_chains_are_located_errors() {
         .replace("output bend = upper.joint(1).deflection\n", "")
         .replace("joint_damping = 0.01 [N*m*s/rad]", "");
     let l = load("two.flex", &two);
-    let d = generate(&l.model, &l.source).expect_err("refused");
-    let msgs: Vec<String> = d.0.iter().map(|x| l.source.short(x)).collect();
-    assert_eq!(msgs.len(), 1, "{msgs:?}");
-    assert!(
-        msgs[0].starts_with("two.flex:27:1: error: elements needs a single-link chain"),
-        "{msgs:?}"
+    let code = generate_pretty(&l.model, &l.source).expect("a chain with continuous links");
+    assert!(code.contains("pub const DOF: usize = 8;"), "{code}");
+    assert_eq!(
+        l.model.chain_coordinates(),
+        [
+            "upper.angle",
+            "upper.w1",
+            "upper.s1",
+            "upper.w2",
+            "upper.s2",
+            "fore.part1",
+            "fore.part2",
+            "fore.part3"
+        ]
     );
+    assert!(code.contains("\"fore.part3\""), "{code}");
     let geared = include_str!("../../../examples/harmonic_drive.flex")
         .replace("lumped(joints = 3)", "ritz(degree = 4)")
         .replace("    joint_damping = 0.005 * n^2 * cr\n", "")

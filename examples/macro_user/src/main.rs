@@ -2,7 +2,9 @@
 //! and simulated with the runtime the command line uses.
 //!
 //! * no argument: M(0), K and the poles; then the same arm by Rayleigh–Ritz
-//!   (`ritz(degree = 5)` with modal damping), its lowest flexible pole;
+//!   (`ritz(degree = 5)` with modal damping), its lowest flexible pole; then the two-link
+//!   arm (a lumped upper arm, a forearm by cubic elements) with gravity off, its lowest
+//!   flexible pole;
 //! * `simulate`: the file's `bang_bang` experiment, run from the generated model, as CSV on
 //!   stdout (the columns and formatting of `flexdyn simulate --csv`);
 //! * `pd`: the seed's arm under a PD hub controller written as a Rust closure, as CSV (the
@@ -21,6 +23,10 @@ flexdyn::model!("../seed_arm.flex");
 flexdyn::model!("../seed_ritz.flex");
 
 flexdyn::model!("../seed_arm_pd.flex");
+
+// A chain with continuous links: checked here, assembled at run time by flexdyn's
+// floating-frame chain.
+flexdyn::model!("../two_link_arm.flex");
 
 #[cfg(feature = "uniform10")]
 flexdyn::model!("../uniform10.flex");
@@ -118,6 +124,21 @@ fn report() {
         }
         Err(e) => {
             eprintln!("seed_ritz: no state space: {e}");
+            std::process::exit(1);
+        }
+    }
+    // A chain with continuous links, without gravity so that rest is an equilibrium.
+    let arm = two_link_arm::Params {
+        g0: 0.0,
+        ..two_link_arm::Params::default()
+    };
+    match two_link_arm::state_space(&arm) {
+        Ok(ss) => {
+            let first = lowest_flexible_pole(&ss.to_dynamic().a);
+            println!("two_link_arm ({} DOF): lowest flexible pole {first}", two_link_arm::DOF);
+        }
+        Err(e) => {
+            eprintln!("two_link_arm: no state space: {e}");
             std::process::exit(1);
         }
     }

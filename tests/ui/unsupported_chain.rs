@@ -1,3 +1,0 @@
-flexdyn::model!("models/ritz_two_links.flex");
-
-fn main() {}

@@ -1,0 +1,3 @@
+flexdyn::model!("models/ritz_elastic_reducer.flex");
+
+fn main() {}
