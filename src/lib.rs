@@ -28,6 +28,7 @@ pub mod error;
 pub mod exact_model;
 pub mod fit;
 pub mod generated;
+mod lumped_terms;
 pub mod method;
 pub mod pipeline;
 pub mod pose;

@@ -452,6 +452,17 @@ pub fn run(
                 )?
             } else {
                 let mech = TapeMechanics::new(model)?;
+                if let Some((omega, zeta)) = lightly_damped_mode(&mech.m0, &mech.k, &mech.d)? {
+                    // Its ringing would hold the state norm's steps at a fraction of its
+                    // period for as long as it lasts (1/(ζω)): issue 17's undamped swing spent
+                    // the 200,000-step budget. The position norm steps over it.
+                    start.options.norm = sim::sdirk::ErrorNorm::Positions;
+                    notes.push(format!(
+                        "a mode at {omega:.4e} rad/s has damping ratio {zeta:.1e} (below \
+                         {LIGHT_DAMPING:e}): the integrator controls its error on the positions \
+                         (the rates through them)"
+                    ));
+                }
                 start.integrate(
                     &mech, &mech.dry, &mech.m0, &mech.k, inputs_at, grid, progress, observe,
                 )?
@@ -502,6 +513,44 @@ pub fn run(
     })
 }
 
+/// Damping ratio below which a mode counts as lightly damped for the choice of error norm
+/// (`lightly_damped_mode`). Issue 17's swing: with joint damping every mode has ζ ≥ 0.026;
+/// without, the top modes of the 10-joint links have ζ from 6e-6 to 7e-3.
+pub const LIGHT_DAMPING: f64 = 1e-3;
+
+/// The elastic mode of (K, M) at rest with the smallest damping ratio ζ = φᵀDφ / (2ω)
+/// (mass-normalised φ; D's coupling of modes is ignored, this is an indicator), as (ω, ζ),
+/// if that ζ is below [`LIGHT_DAMPING`]. Modes with ω² ≤ 1e-9 of the largest are rigid.
+fn lightly_damped_mode(
+    m: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+) -> Result<Option<(f64, f64)>, Failure> {
+    use flexdyn_runtime::linalg;
+    let numeric = |e: linalg::DecompError| Failure::Numeric(e.to_string());
+    let l = linalg::cholesky("the mass matrix at rest", m.clone())
+        .map_err(numeric)?
+        .l();
+    let li = linalg::inverse("the mass matrix's Cholesky factor", l).map_err(numeric)?;
+    let a = &li * k * li.transpose();
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = linalg::symmetric_eigen("K in the mass metric", a).map_err(numeric)?;
+    let top = eig.eigenvalues.amax();
+    let phi = li.transpose() * &eig.eigenvectors;
+    let mut worst: Option<(f64, f64)> = None;
+    for (j, &w2) in eig.eigenvalues.iter().enumerate() {
+        if w2 <= 1e-9 * top {
+            continue;
+        }
+        let p = phi.column(j);
+        let zeta = (p.transpose() * d * p)[(0, 0)] / (2.0 * w2.sqrt());
+        if worst.is_none_or(|(_, z)| zeta < z) {
+            worst = Some((w2.sqrt(), zeta));
+        }
+    }
+    Ok(worst.filter(|&(_, z)| z < LIGHT_DAMPING))
+}
+
 /// The nonzero entries of `a`, row and column with the value.
 fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
     let mut nz = Vec::new();
@@ -524,14 +573,12 @@ fn eval_params(
     pipeline::eval_matrix(e, p, rows, cols)
 }
 
-/// The nonlinear equations of a model, evaluated from compiled tapes.
+/// The nonlinear equations of a lumped or rigid chain: M(q), h(q, q̇) and ∂V_g/∂q from their
+/// structure (`crate::lumped_terms`), the outputs from a program bound to the parameters.
 pub struct TapeMechanics {
     n: usize,
     params: Vec<f64>,
-    /// M(q), row-major n × n, bound to the parameters (as are the others).
-    mass: Program,
-    /// h(q, q̇) and ∂V_g/∂q, n each.
-    forces: Program,
+    terms: crate::lumped_terms::LumpedTerms,
     outputs: Program,
     p: usize,
     k: DMatrix<f64>,
@@ -544,7 +591,6 @@ pub struct TapeMechanics {
     /// M at rest (for the initial-value problem).
     m0: DMatrix<f64>,
     dry: Vec<Dry>,
-    scratch: std::sync::Mutex<Vec<f64>>,
 }
 
 impl std::fmt::Debug for TapeMechanics {
@@ -563,15 +609,6 @@ impl TapeMechanics {
         let d: Derived = derive::derive(&aug)?;
         let n = d.dof();
         let params = model.param_values();
-        // Each entry from the upper triangle, so that M comes out exactly symmetric whatever
-        // the canonical forms of M_ij and M_ji (`mass` relies on it).
-        let mm = d.mass_matrix();
-        let mass_exprs: Vec<Expr> = (0..n)
-            .flat_map(|i| (0..n).map(move |j| (i.min(j), i.max(j))))
-            .map(|(i, j)| mm[i][j].clone())
-            .collect();
-        let mut force_exprs = d.velocity_terms();
-        force_exprs.extend(d.gravity_forces());
         let b_all = eval_params(&d.input, &params, n, aug.inputs.len())?;
         let dry = dry_elements(model, &dry_acts, &b_all);
         let m_in = model.inputs.len();
@@ -581,8 +618,7 @@ impl TapeMechanics {
         let b = b_all.columns(0, m_in).into_owned();
         Ok(TapeMechanics {
             n,
-            mass: Program::bind(&compile(&mass_exprs), &params),
-            forces: Program::bind(&compile(&force_exprs), &params),
+            terms: crate::lumped_terms::LumpedTerms::new(&d, &params)?,
             outputs: Program::bind(&compile(&d.outputs), &params),
             p: d.outputs.len(),
             k_nz: nonzeros(&k),
@@ -593,7 +629,6 @@ impl TapeMechanics {
             m0: eval_params(&lin.mass, &params, n, n)?,
             params,
             dry,
-            scratch: std::sync::Mutex::new(vec![0.0; 2 * n]),
         })
     }
 
@@ -625,19 +660,29 @@ impl Mechanics for TapeMechanics {
         self.p
     }
     fn mass(&self, q: &[f64], m: &mut DMatrix<f64>) {
-        // Row-major into nalgebra's column-major storage: the transpose, which is M itself
-        // (the derivation's M_ij and M_ji are one expression, so one slot of the program).
-        self.mass.eval(&self.env(q, &[]), m.as_mut_slice());
+        self.terms.mass(q, m);
     }
     fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
-        let n = self.n;
-        let mut s = match self.scratch.lock() {
-            Ok(s) => s,
-            Err(p) => p.into_inner(),
-        };
-        self.forces.eval(&self.env(q, qd), &mut s[..]);
-        for i in 0..n {
-            f[i] = -s[i] - s[n + i];
+        self.terms.bias(q, qd, f);
+        self.linear_forces(q, qd, u, f);
+    }
+    fn mass_forces(&self, q: &[f64], qd: &[f64], u: &[f64], m: &mut DMatrix<f64>, f: &mut [f64]) {
+        self.terms.mass_bias(q, qd, m, f);
+        self.linear_forces(q, qd, u, f);
+    }
+    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
+        self.outputs.eval(&self.env(q, qd), y);
+    }
+    fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        Some((&self.k, &self.d))
+    }
+}
+
+impl TapeMechanics {
+    /// `f = B u − (h + g) − K q − D q̇` from `f = h + g` in place.
+    fn linear_forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
+        for x in f[..self.n].iter_mut() {
+            *x = -*x;
         }
         for &(i, j, k) in &self.k_nz {
             f[i] -= k * q[j];
@@ -648,12 +693,6 @@ impl Mechanics for TapeMechanics {
         for &(i, j, b) in &self.b_nz {
             f[i] += b * u[j];
         }
-    }
-    fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
-        self.outputs.eval(&self.env(q, qd), y);
-    }
-    fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
-        Some((&self.k, &self.d))
     }
 }
 

@@ -526,3 +526,51 @@ fn initial_values_are_met_with_the_motor_held_at_zero() {
         assert!((later - 0.01).abs() > 1e-4, "{mode:?}");
     }
 }
+
+/// A lumped chain whose top modes are all but undamped (issue 17's two-link swing without
+/// joint damping, 4 joints per link: ζ down to 2e-4 at 1.2e3 rad/s) runs with the position
+/// error norm, says so in a note, and its joint angles at the default rtol 1e-6 agree with a
+/// run at rtol 1e-8 to 2e-5 rad (measured 1.1e-5, 3e-6 of the 3.4 rad the elbow turns; the
+/// rates are controlled through the positions only).
+#[test]
+fn lightly_damped_chains_run_with_the_position_norm() {
+    let src = include_str!("../benches/models/two_link_swing.flex")
+        .replace("    joint_damping = 0.01 [N*m*s/rad]\n", "");
+    let model = load(&src);
+    let coarse = run(&model, &Settings::default());
+    assert!(
+        coarse
+            .notes
+            .iter()
+            .any(|n| n.contains("controls its error on the positions")),
+        "{:?}",
+        coarse.notes
+    );
+    let tight = Settings {
+        tolerances: Some(flexdyn::runtime::sim::ode::Tolerances {
+            rtol: 1e-8,
+            atol: 1e-10,
+        }),
+        ..Settings::default()
+    };
+    let fine = run(&model, &tight);
+    let mut worst = 0.0f64;
+    for out in 0..2 {
+        for (a, b) in coarse.record.y[out].iter().zip(&fine.record.y[out]) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    println!(
+        "undamped swing: {} steps; joint angles within {worst:.2e} rad of rtol 1e-8",
+        coarse.record.stats.steps
+    );
+    assert!(worst < 2e-5, "{worst:e}");
+    // With joint damping every mode has ζ ≥ 0.026: the state norm, no note.
+    let damped = load(include_str!("../benches/models/two_link_swing.flex"));
+    let r = run(&damped, &Settings::default());
+    assert!(
+        !r.notes.iter().any(|n| n.contains("on the positions")),
+        "{:?}",
+        r.notes
+    );
+}

@@ -336,18 +336,22 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// `M N`, with `N = [I on F; R on P]` the basis of the stuck elements' constraints: the
     /// free columns of M plus the pivot columns weighted by R.
     fn mass_times_n(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+        // Column by column on the contiguous storage: this runs at every evaluation while an
+        // element sticks (the indexed version was a fifth of a stick-slip run).
         let n = m.nrows();
         let mut mn = DMatrix::zeros(n, self.nf());
+        let src = m.as_slice();
+        let dst = mn.as_mut_slice();
         for (j, &c) in self.free.iter().enumerate() {
-            for i in 0..n {
-                let mut v = m[(i, c)];
-                for (k, &p) in self.piv.iter().enumerate() {
-                    let rkj = self.r[(k, j)];
-                    if rkj != 0.0 {
-                        v += m[(i, p)] * rkj;
+            let out = &mut dst[j * n..(j + 1) * n];
+            out.copy_from_slice(&src[c * n..(c + 1) * n]);
+            for (k, &p) in self.piv.iter().enumerate() {
+                let rkj = self.r[(k, j)];
+                if rkj != 0.0 {
+                    for (o, x) in out.iter_mut().zip(&src[p * n..(p + 1) * n]) {
+                        *o += rkj * x;
                     }
                 }
-                mn[(i, j)] = v;
             }
         }
         mn
@@ -396,18 +400,22 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             return;
         }
         let nf = self.nf();
+        let n = s.m.nrows();
         let mn = self.mass_times_n(&s.m);
-        for (i, &ci) in self.free.iter().enumerate() {
-            for j in 0..nf {
-                mr[(i, j)] = mn[(ci, j)];
-            }
-            for (k, &p) in self.piv.iter().enumerate() {
-                let rki = self.r[(k, i)];
-                if rki != 0.0 {
-                    for j in 0..nf {
-                        mr[(i, j)] += rki * mn[(p, j)];
+        let src = mn.as_slice();
+        let dst = mr.as_mut_slice();
+        for j in 0..nf {
+            let col = &src[j * n..(j + 1) * n];
+            let out = &mut dst[j * nf..(j + 1) * nf];
+            for (i, &ci) in self.free.iter().enumerate() {
+                let mut v = col[ci];
+                for (k, &p) in self.piv.iter().enumerate() {
+                    let rki = self.r[(k, i)];
+                    if rki != 0.0 {
+                        v += rki * col[p];
                     }
                 }
+                out[i] = v;
             }
         }
     }
@@ -582,7 +590,10 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         self.forces_at(t, s, true);
         self.project_force(s, f);
         self.project_mass(s, m);
-        f.iter().all(|x| x.is_finite()) && m.iter().all(|x| x.is_finite())
+        // Over the contiguous storage without an early exit, which vectorises (nalgebra's
+        // strided iterator took a quarter of a 22-dof run here).
+        let finite = |x: &[f64]| x.iter().fold(true, |a, v| a & v.is_finite());
+        finite(f) && finite(m.as_slice())
     }
     fn force(&self, t: f64, q: &[f64], v: &[f64], f: &mut [f64]) -> bool {
         let mut s = self.scratch.borrow_mut();

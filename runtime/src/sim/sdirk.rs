@@ -68,8 +68,9 @@ pub enum ErrorNorm {
     /// norm steps over them with the L-stable method's damping of what it cannot follow
     /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
     /// fare the same (the 10-joint-per-link swing without joint damping spends the
-    /// 200,000-step budget under the state norm, 1.5 s under this one), but the rates are
-    /// then controlled only through the positions.
+    /// 200,000-step budget under the state norm), but the rates are then controlled only
+    /// through the positions; the facade's `simulate` chooses this norm for chains with
+    /// continuous links and for lumped chains with a mode damped below ζ = 1e-3.
     Positions,
 }
 
@@ -157,7 +158,7 @@ pub struct Sdirk<'a, S: MassForce> {
     /// What the error control measures ([`ErrorNorm`]).
     norm: ErrorNorm,
     /// LU of G for the step size `lu_h`.
-    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    lu: Option<DenseLu>,
     lu_h: f64,
     /// Step-size growth cap (1 right after a rejection).
     facmax: f64,
@@ -171,6 +172,87 @@ pub struct Sdirk<'a, S: MassForce> {
     f: Vec<f64>,
     vs: Vec<Vec<f64>>,
     as_: Vec<Vec<f64>>,
+}
+
+/// The iteration matrix G's LU factors with partial pivoting (LAPACK's getrf convention: L
+/// unit lower and U in one column-major array, row interchanges in order). Why not
+/// nalgebra's `LU`: G is solved about 11 times a step, and its generic `solve_mut` (a view
+/// and an axpy per column) was a sixth of a 22-coordinate run; these loops run on
+/// contiguous slices. Backward stable as any partial-pivoting LU: growth-factor times ε.
+#[derive(Clone, Debug)]
+struct DenseLu {
+    n: usize,
+    a: Vec<f64>,
+    piv: Vec<usize>,
+}
+
+impl DenseLu {
+    /// The factors of `g`; `None` if a pivot is zero or not finite (G singular).
+    fn new(g: &DMatrix<f64>) -> Option<DenseLu> {
+        let n = g.nrows();
+        let mut a = g.as_slice().to_vec();
+        let mut piv = vec![0; n];
+        for k in 0..n {
+            let col = k * n;
+            let (mut p, mut best) = (k, a[col + k].abs());
+            for i in k + 1..n {
+                if a[col + i].abs() > best {
+                    (p, best) = (i, a[col + i].abs());
+                }
+            }
+            if !(best > 0.0 && best.is_finite()) {
+                return None;
+            }
+            piv[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(j * n + k, j * n + p);
+                }
+            }
+            let d = 1.0 / a[col + k];
+            for x in &mut a[col + k + 1..col + n] {
+                *x *= d;
+            }
+            for j in k + 1..n {
+                let akj = a[j * n + k];
+                if akj != 0.0 {
+                    let (left, right) = a.split_at_mut(j * n);
+                    for (x, l) in right[k + 1..n].iter_mut().zip(&left[col + k + 1..col + n]) {
+                        *x -= akj * l;
+                    }
+                }
+            }
+        }
+        Some(DenseLu { n, a, piv })
+    }
+
+    /// b ← G⁻¹ b.
+    fn solve(&self, b: &mut [f64]) {
+        let n = self.n;
+        for (k, &p) in self.piv.iter().enumerate() {
+            b.swap(k, p);
+        }
+        for k in 0..n {
+            let bk = b[k];
+            if bk != 0.0 {
+                for (x, l) in b[k + 1..]
+                    .iter_mut()
+                    .zip(&self.a[k * n + k + 1..(k + 1) * n])
+                {
+                    *x -= bk * l;
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            b[k] /= self.a[k * n + k];
+            let bk = b[k];
+            if bk != 0.0 {
+                for (x, u) in b[..k].iter_mut().zip(&self.a[k * n..k * n + k]) {
+                    *x -= bk * u;
+                }
+            }
+        }
+    }
 }
 
 impl<S: MassForce> std::fmt::Debug for Sdirk<'_, S> {
@@ -353,19 +435,17 @@ impl<S: MassForce> Sdirk<'_, S> {
         let hg = h * GAMMA;
         let g = &self.mj + &self.cj * hg + &self.kt * (hg * hg);
         self.factorizations += 1;
-        let lu = g.lu();
-        if !lu.is_invertible() {
-            self.lu = None;
-            return false;
-        }
-        self.lu = Some(lu);
+        self.lu = DenseLu::new(&g);
         self.lu_h = h;
-        true
+        self.lu.is_some()
     }
 
     fn solve_g(&self, r: &mut DVector<f64>) -> bool {
         match &self.lu {
-            Some(lu) => lu.solve_mut(r),
+            Some(lu) => {
+                lu.solve(r.as_mut_slice());
+                true
+            }
             None => false,
         }
     }
@@ -386,6 +466,7 @@ impl<S: MassForce> Sdirk<'_, S> {
         let mut qs = vec![0.0; n];
         let mut vcur = vec![0.0; n];
         let mut r = DVector::zeros(n);
+        let mut dv = DVector::zeros(n);
         let mut m = DMatrix::zeros(n, n);
         let mut f = vec![0.0; n];
         self.worst_rate = 0.0;
@@ -427,12 +508,14 @@ impl<S: MassForce> Sdirk<'_, S> {
                 if !self.sys.mass_force(ts, &qs, &vcur, &mut m, &mut f) {
                     return None;
                 }
+                // r = hγ f − M (V − V_h), M by one matrix-vector product (the indexed double
+                // loop checked bounds on every entry).
                 for i in 0..n {
-                    let mut s = -hg * f[i];
-                    for j in 0..n {
-                        s += m[(i, j)] * (vcur[j] - vh[j]);
-                    }
-                    r[i] = -s;
+                    dv[i] = vcur[i] - vh[i];
+                }
+                r.gemv(-1.0, &m, &dv, 0.0);
+                for i in 0..n {
+                    r[i] += hg * f[i];
                 }
                 if !self.solve_g(&mut r) {
                     return None;
@@ -671,6 +754,54 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
 
 #[cfg(test)]
 mod tests {
+    /// The dense LU against a residual check on random and badly scaled matrices, and a
+    /// permutation that needs every interchange: ‖G x − b‖ ≤ 1e-12 ‖G‖ ‖x‖; singular G is
+    /// refused.
+    #[test]
+    fn dense_lu_solves_to_a_backward_stable_residual() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for n in [1, 2, 7, 22, 43] {
+            for scaled in [false, true] {
+                let g = DMatrix::from_fn(n, n, |i, j| {
+                    let x = unit();
+                    if scaled {
+                        x * 10f64.powi((i as i32 - j as i32) * 2)
+                    } else {
+                        x
+                    }
+                });
+                let b: Vec<f64> = (0..n).map(|_| unit()).collect();
+                let lu = super::DenseLu::new(&g).expect("regular");
+                let mut x = b.clone();
+                lu.solve(&mut x);
+                let xv = DVector::from_column_slice(&x);
+                let r = &g * &xv - DVector::from_column_slice(&b);
+                let bound = 1e-12 * g.norm() * xv.norm().max(1.0);
+                assert!(r.norm() <= bound, "n {n}: residual {} > {bound}", r.norm());
+            }
+        }
+        // Anti-diagonal: every step swaps.
+        let n = 6;
+        let g = DMatrix::from_fn(
+            n,
+            n,
+            |i, j| if i + j == n - 1 { (i + 1) as f64 } else { 0.0 },
+        );
+        let lu = super::DenseLu::new(&g).expect("regular");
+        let mut x = vec![1.0; n];
+        lu.solve(&mut x);
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - 1.0 / (n - i) as f64).abs() < 1e-15, "{x:?}");
+        }
+        assert!(super::DenseLu::new(&DMatrix::zeros(3, 3)).is_none());
+    }
+
     use super::*;
 
     #[test]
