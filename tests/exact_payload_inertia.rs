@@ -303,24 +303,27 @@ fn elements_and_ritz_tip_zeros_agree_with_exact() {
     }
 }
 
-/// The same with converged elements, N = 32 and 40: fails in runtime/src/linear/zeros.rs
-/// (issue 10, open; the tip's c M⁻¹ b is at rounding level): on the seed's arm with
-/// J_c = 0.05, elements(16) returns 62 of 64 zeros with ±67.29i twice and ±222.3 missing,
-/// elements(32) a spurious quartet ±53.31 ± 21.25i in place of ±39.12, and elements(40)
-/// the error "gain -inf". Tip slope: on the second arm elements(12) and elements(16) return
-/// 2n − 2 zeros but not the lowest pair ±17.3667 (exact, the 40-digit determinant and
-/// ritz(14) agree on it; elements(6), (8), (10) have it).
+/// The same with converged elements: tip zeros from elements(32) and (48), tip-slope zeros
+/// from elements(12) and (20), each zero found on its exact axis, the finer within 1e-6
+/// (tip) and 1e-4 (slope) of exact and the Richardson extrapolation within 1e-8 and 1e-5.
+/// The meshes are the coarsest where the third pair's discretisation error meets these
+/// (cubic elements converge as h⁴, the extrapolation gains three digits): at elements(40)
+/// the third tip pair is 1.7e-6 off (seed_jc ±222.32, second ±465.84, heavy_jc ±229.84;
+/// extrapolated from 32 and 40 to 2.2e-9), at elements(16) the third slope pair 1.07e-4
+/// (±293.17, ±653.53; extrapolated 1.1e-6). elements(32) and (12) are kept for what they
+/// used to get wrong (issue 10): a spurious quartet ±53.31 ± 21.25i in place of ±39.12 on
+/// the seed's arm with J_c = 0.05, the lowest slope pair ±17.3667 of the second arm missing;
+/// and elements(40) the error "gain -inf" (tip c M⁻¹ b at rounding level).
 #[test]
-#[ignore = "known failure in linear/zeros.rs: elements(32) tip zeros ±53.31±21.25i for ±39.12, elements(40) gain -inf, elements(12) slope misses ±17.37"]
 fn converged_elements_tip_zeros_agree_with_exact() {
     for (set, p) in ARMS {
         let src = &arm_source(set, &p);
         let b = beam(p);
         let pairs = b.tip_zero_pairs(3).expect("tip zeros");
         let e32 = tip_nearest(set, &elements(src, 32).tip, &pairs);
-        let e40 = tip_nearest(set, &elements(src, 40).tip, &pairs);
+        let e48 = tip_nearest(set, &elements(src, 48).tip, &pairs);
         for (k, p) in pairs.iter().flat_map(|p| [p, p]).enumerate() {
-            let (e, r) = richardson([e32[k], e40[k]], [32.0, 40.0], p.modulus());
+            let (e, r) = richardson([e32[k], e48[k]], [32.0, 48.0], p.modulus());
             assert!(e < 1e-6 && r < 1e-8, "{set} tip {p:?}: {e:e} {r:e}");
         }
         let slope: Vec<TipZeroPair> = b
@@ -330,9 +333,9 @@ fn converged_elements_tip_zeros_agree_with_exact() {
             .map(TipZeroPair::Real)
             .collect();
         let e12 = tip_nearest(set, &elements(src, 12).slope, &slope);
-        let e16 = tip_nearest(set, &elements(src, 16).slope, &slope);
+        let e20 = tip_nearest(set, &elements(src, 20).slope, &slope);
         for (k, p) in slope.iter().flat_map(|p| [p, p]).enumerate() {
-            let (e, r) = richardson([e12[k], e16[k]], [12.0, 16.0], p.modulus());
+            let (e, r) = richardson([e12[k], e20[k]], [12.0, 20.0], p.modulus());
             assert!(e < 1e-4 && r < 1e-5, "{set} slope {p:?}: {e:e} {r:e}");
         }
     }

@@ -633,7 +633,19 @@ fn hessenberg_triangular(
 /// refined on `Q` itself ([`Pencil::refine`]).
 pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
     let m = q.dim();
-    let mut best: Option<(f64, f64, crate::linalg::Lu<f64>)> = None;
+    let mut bmat = DMatrix::<f64>::zeros(2 * m, 2 * m);
+    for i in 0..m {
+        bmat[(i, i)] = 1.0;
+    }
+    bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
+    // Every shift is tried and the one with the smallest ‖C‖_F kept: the eigenvalues of C
+    // are computed with absolute errors ≈ ε‖C‖, so μ = σ + 1/θ with ≈ ε‖C‖·|μ − σ|², and
+    // ‖C‖ is what varies by orders of magnitude between shifts. (A pivot-ratio test on
+    // A − σB does not see it: the seed's arm by 24 undamped elements, tip output, has
+    // ‖C‖_F = 1.9e14 at σ = −0.618, where the three lowest came out 13–106 % off (±32.59 as
+    // 39.7 and −40.5), and 3.8e6 at σ = 6.2e-4, where the lowest three are within 1.2e-9
+    // before any refinement.)
+    let mut best: Option<(f64, f64, DMatrix<f64>)> = None;
     for &sigma in &SHIFTS {
         let mut l = DMatrix::<f64>::zeros(2 * m, 2 * m);
         for i in 0..m {
@@ -646,36 +658,26 @@ pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
                 l[(m + i, m + j)] = -q.a1[(i, j)] - sigma * q.a2[(i, j)];
             }
         }
-        let lu = crate::linalg::lu("shifted zero pencil A − σB", l)?;
-        let u = lu.u();
-        let (lo, hi) = (0..2 * m).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
-            let v = u[(i, i)].abs();
-            (lo.min(v), hi.max(v))
-        });
-        let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
-        if best.as_ref().is_none_or(|b| ratio > b.0) {
-            best = Some((ratio, sigma, lu));
+        // A shift on a zero (singular A − σB) or one whose C overflows is skipped.
+        let Ok(lu) = crate::linalg::lu("shifted zero pencil A − σB", l) else {
+            continue;
+        };
+        let Ok(c) = lu.solve(&bmat) else {
+            continue;
+        };
+        let norm = rnorm(&c);
+        if !(norm.is_finite() && c.iter().all(|x| x.is_finite())) {
+            continue;
         }
-        if ratio > 1e-8 {
-            break;
+        if best.as_ref().is_none_or(|b| norm < b.0) {
+            best = Some((norm, sigma, c));
         }
     }
-    let Some((_, sigma, lu)) = best else {
+    let Some((_, sigma, c)) = best else {
         return Err(LinearError::Singular {
             what: "shifted zero pencil A − σB",
         });
     };
-    let mut bmat = DMatrix::<f64>::zeros(2 * m, 2 * m);
-    for i in 0..m {
-        bmat[(i, i)] = 1.0;
-    }
-    bmat.view_mut((m, m), (m, m)).copy_from(&q.a2);
-    // The factorisation that chose σ is the one solved with.
-    let c = lu
-        .solve(&bmat)
-        .map_err(super::error::breakdown(LinearError::Singular {
-            what: "shifted zero pencil A − σB",
-        }))?;
     super::model::check_result_finite("shift-and-invert zero matrix", &c)?;
     let theta = eig::eigenvalues(&c, "shift-and-invert zero matrix")?;
     // θ = 0 exactly is a zero too large to resolve (M̂ invertible, so it is finite): it is
@@ -695,14 +697,16 @@ pub(crate) fn shift_invert_eigenvalues(q: &Quadratic) -> Result<Vec<C64>> {
         .collect())
 }
 
-/// Candidate shifts (scaled units, where the spectrum is spread around |μ| ≈ 1): irrational
-/// so that no model's structure puts a zero on them; the first with a well-conditioned
-/// `A − σB` is used.
-const SHIFTS: [f64; 4] = [
+/// Candidate shifts (scaled units, where the spectrum is spread around |μ| ≈ 1, and the
+/// lowest zeros of a long chain or a fine mesh are near 1e-3): irrational so that no model's
+/// structure puts a zero on them; small ones for spectra whose bulk lies around |μ| ≈ 1.
+const SHIFTS: [f64; 6] = [
+    0.000_618_033_988_7,
+    -0.004_142_135_624,
+    0.026_794_919_24,
     -0.618_033_988_7,
     0.414_213_562_4,
     -1.732_050_807_6,
-    0.267_949_192_4,
 ];
 
 /// The refinement of the zeros of one pair: `Q` with its first companion linearisation
@@ -853,10 +857,21 @@ pub(crate) fn refine_all(
         // The orbit's representative: upper half plane, and right half plane if even.
         let mut rep = C64::new(if even { z.re.abs() } else { z.re }, z.im.abs());
         let axis = 1e-12 * z.norm();
-        if even && z.re.abs() <= axis {
+        // A zero is on an axis of symmetry when no other computed zero is nearer its mirror
+        // image than it is itself: the orbit then has half the members, and giving it the
+        // full orbit would take the places of other zeros (ill-conditioned imaginary pairs
+        // of cubic elements come out with real parts 1e-5 of their modulus, and four
+        // members each pushed the two lowest zeros of the seed's arm by 24 elements out).
+        let mirror_alone = |m: C64| {
+            let own = (z - m).norm();
+            (0..zeros.len())
+                .filter(|&j| j != i && !used[j])
+                .all(|j| (zeros[j] - m).norm() > own)
+        };
+        if even && (z.re.abs() <= axis || mirror_alone(-z.conj())) {
             rep.re = 0.0;
         }
-        if z.im.abs() <= axis && (z.im == 0.0 || even) {
+        if (z.im.abs() <= axis && (z.im == 0.0 || even)) || (even && mirror_alone(z.conj())) {
             rep.im = 0.0;
         }
         let gap = zeros

@@ -7,7 +7,13 @@
 //!   `(n−1)`-dimensional quadratic problem `Wᵀ(M s² + D s + K)T z = 0`, `2(n−1)` of them
 //!   (relative degree 2) when `M̂ = WᵀMT` is invertible, which holds iff the high-frequency
 //!   gain `c M⁻¹ b ≠ 0` (`det[[M, b], [c, 0]] = −det M · c M⁻¹ b`).
-//!   `T`, `W` are orthonormal (Householder) null-space bases.
+//!   `T`, `W` are orthonormal (Householder) null-space bases. The gain is decided for the
+//!   matrices as given (binary), not to a fixed tolerance: `M⁻¹b` by Cholesky with
+//!   iterative refinement on residuals formed in twice the working precision, `c·M⁻¹b` by
+//!   a compensated dot product, with an error bound (`high_frequency_gain`); any value
+//!   above twice its bound is genuine. Cubic elements have tip gains of
+//!   `1.2e-14 ‖c‖‖M⁻¹b‖` (16 elements) and `≈ 1e-17` (40), resolved to `≈ 1e-25`; a plain
+//!   solve, wrong by `≈ nε·κ(M)`, took them as 0 and dropped a zero.
 //!   - *Colocated* (`c ∥ b`): take `W = T`; the constrained pencil is symmetric with
 //!     `M̂ ≻ 0`, so its eigenvalues are poles of a constrained mechanical system and use the
 //!     accurate modal path of [`super::poles`] (undamped zeros then interlace the poles).
@@ -15,7 +21,17 @@
 //!     `Q(s) = M̂ s² + D̂ s + K̂` after the eigenvalue scaling `s = γμ`,
 //!     `γ = sqrt(‖K̂‖_F/‖M̂‖_F)` (Fan–Lin–Van Dooren): `M̂` is never inverted, so a nearly
 //!     singular `M̂` (cubic elements: `c M⁻¹ b` small, some zeros very large) does not spoil
-//!     the low zeros (`zero_check::shift_invert_eigenvalues`).
+//!     the low zeros (`zero_check::shift_invert_eigenvalues`, with the shift of smallest
+//!     `‖(A − σB)⁻¹B‖` among six).
+//!   - When `c M⁻¹ b` is tiny, one zero (damped) or a `±` pair (undamped) escapes to
+//!     `≈ −m₂/g` (`z² ≈ −m₃/g`), where `M̂`'s near-null direction, known only to rounding,
+//!     decides the eigenvalue (elements:40, tip slope: `+8.9e11` came out `−1.0e5`,
+//!     estimate 17). It is then taken from the exact power sums of the zeros, `Σ zᵢ =
+//!     Σ pⱼ − m₂/g` and (undamped) `Σ zᵢ² = −2(m₃/g + Σ ωⱼ²)`, with the Markov parameters
+//!     `m₂ = −c M⁻¹DM⁻¹b`, `m₃ = −c M⁻¹KM⁻¹b` refined like the gain, when the error bound of
+//!     that value is below the eigenvalue's estimate (`escaped_zero`, `escaped_pair`;
+//!     elements:16 tip `−3.680896e10`, estimate 5e-12; elements:40 tip slope `8.948784e11`,
+//!     3e-6). Then `g·Π(s − zᵢ)` keeps the low-frequency gain of the transfer function.
 //!   - Every zero is then refined on `Q` (two-sided Rayleigh functional with eigenvectors
 //!     from inverse iteration on the Hessenberg–triangular form of the companion pencil,
 //!     reduced once per pair, `zero_check::Pencil`; dense inverse iteration on `Q` where
@@ -25,7 +41,8 @@
 //!     at 0 and are set to exactly 0.
 //! * **Rate output** `y = c q'`: `G(s) = s · c P(s)⁻¹ b`, so a zero at `s = 0` plus the
 //!   position-output zeros of `c`; relative degree 1.
-//! * **Mixed output**, or `c M⁻¹ b ≈ 0` (`M̂` singular): state-space zero dynamics. With
+//! * **Mixed output**, or `c M⁻¹ b = 0` within its bound (`M̂` singular): state-space zero
+//!   dynamics. With
 //!   relative degree `r` (first `k` with `C A^k B ≠ 0`, see [`RELATIVE_DEGREE_REL_TOL`]) and
 //!   `N` an orthonormal basis of `null([C; CA; …; CA^{r−1}])`, the zeros are
 //!   `eig(Nᵀ (A − B (CA^{r−1}B)⁻¹ C A^r) N)`, `2n − r` of them. This runs on the modal,
@@ -46,9 +63,10 @@ use super::zero_check::{
 };
 use super::{C64, LinearError, Result, SecondOrder, StateSpace, eig};
 
-/// A Markov parameter `C A^k B` (and the gain `c M⁻¹ b` of the structured path) counts as
-/// zero when `|C A^k B| ≤ RELATIVE_DEGREE_REL_TOL · ‖C A^{k−1}‖ ‖A‖_F ‖B‖` (for `k = 0`:
-/// `· ‖C‖ ‖B‖`; structured: `· ‖c‖ ‖M⁻¹b‖`). Rounding in these products is
+/// A Markov parameter `C A^k B` of the state-space zero dynamics (mixed outputs, or a
+/// structured gain `c M⁻¹ b` that is 0 within its error bound) counts as zero when
+/// `|C A^k B| ≤ RELATIVE_DEGREE_REL_TOL · ‖C A^{k−1}‖ ‖A‖_F ‖B‖` (for `k = 0`:
+/// `· ‖C‖ ‖B‖`). Rounding in these products is
 /// `≈ dim·ε ≈ 1e-14` relative, so 1e-10 is well clear of noise; a genuine coefficient that
 /// small would only contribute a zero beyond `1e10` × the system's frequency scale.
 pub const RELATIVE_DEGREE_REL_TOL: f64 = 1e-10;
@@ -202,18 +220,26 @@ pub(crate) fn siso_zeros_with(
     let structured = match kind {
         Output::Position => constrained(
             sys,
+            modal,
+            dm,
             &b,
             &cq,
             reuse.as_deref_mut().map(|r| (r, (input, output, kind))),
         )?,
-        Output::Rate => constrained(sys, &b, &cv, reuse.map(|r| (r, (input, output, kind))))?.map(
-            |(mut zs, g, method)| {
-                // G(s) = s·c_v P(s)⁻¹ b: the factor s is an exact zero.
-                zs.push((C64::new(0.0, 0.0), 0.0));
-                sort_pairs(&mut zs);
-                (zs, g, method)
-            },
-        ),
+        Output::Rate => constrained(
+            sys,
+            modal,
+            dm,
+            &b,
+            &cv,
+            reuse.map(|r| (r, (input, output, kind))),
+        )?
+        .map(|(mut zs, g, method)| {
+            // G(s) = s·c_v P(s)⁻¹ b: the factor s is an exact zero.
+            zs.push((C64::new(0.0, 0.0), 0.0));
+            sort_pairs(&mut zs);
+            (zs, g, method)
+        }),
         Output::Mixed => None,
     };
     let result = match structured {
@@ -328,18 +354,18 @@ fn eigenvalue_scale(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> f64
 /// ([`super::zero_check::Pencil`]).
 fn constrained(
     sys: &SecondOrder,
+    modal: &Modal,
+    dm: &DMatrix<f64>,
     b: &DVector<f64>,
     c: &DVector<f64>,
     reuse: Option<(&mut ZeroReuse, (usize, usize, Output))>,
 ) -> Result<Option<(Checked, f64, ZeroMethod)>> {
     let n = sys.dof();
-    let x = sys.solve_mass(&DMatrix::from_column_slice(n, 1, b.as_slice()))?;
-    let x = x.column(0);
-    let gain = c.dot(&x);
-    // Rounding of c·M⁻¹b is ≈ n·ε relative; cubic elements have genuine values down to
-    // ~1e-11 (tip outputs), which the shift-and-invert path handles, so only a value at
-    // rounding level counts as the structural zero of relative degree > 2.
-    if gain.abs() <= 16.0 * n as f64 * f64::EPSILON * c.norm() * x.norm() {
+    // Relative degree 2 iff c M⁻¹ b ≠ 0 for these matrices: a value that its own error
+    // bound does not cover is genuine, however small (then M̂ is nearly singular and some
+    // zeros are huge and ill-determined; shift-and-invert keeps them off the others).
+    let (gain, gain_err, minv_b) = high_frequency_gain(sys, b, c)?;
+    if gain.abs() <= 2.0 * gain_err {
         return Ok(None);
     }
     if n == 1 {
@@ -403,7 +429,20 @@ fn constrained(
         origin_multiplicity_tolerance(m),
         |z, gap| pencil.refine(z, gap),
     )?;
-    let zeros: Checked = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
+    let mut zeros: Checked = checked.into_iter().map(|(z, e)| (z * gamma, e)).collect();
+    if !colocated {
+        let xerr = gain_err / norm2(c.as_slice());
+        if even && sys.d().iter().all(|&v| v == 0.0) {
+            let m3 = markov_through(sys, sys.k(), &minv_b, xerr, c)?;
+            let w2: f64 = modal.frequencies.iter().map(|w| w * w).sum();
+            let w2 = mass_trace(sys, sys.k(), w2)?;
+            escaped_pair(&mut zeros, (gain, gain_err), m3, w2);
+        } else if !even {
+            let m2 = markov_through(sys, sys.d(), &minv_b, xerr, c)?;
+            let (trace, trace_err) = mass_trace(sys, sys.d(), dm.diagonal().sum())?;
+            escaped_zero(&mut zeros, (gain, gain_err), m2, (-trace, trace_err));
+        }
+    }
     if let Some((r, key, at, quadratic)) = slot {
         let entry = ReuseEntry {
             key,
@@ -418,6 +457,272 @@ fn constrained(
         }
     }
     Ok(Some((zeros, gain, method)))
+}
+
+/// `a + b = s + e` exactly (Knuth's TwoSum).
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let v = s - a;
+    (s, (a - (s - v)) + (b - v))
+}
+
+/// `a·b = p + e` exactly (the rounding error of a product by one fused multiply-add).
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// `Σ uᵢvᵢ` over every pair of slices, compensated (Ogita–Rump–Oishi `Dot2`): as accurate
+/// as if formed in twice the working precision, then rounded. Returns the value and the
+/// bound `ε|value| + (2Nε)²Σ|uᵢvᵢ|` on its error (`N` terms; γ_{2N}² of their theorem, with
+/// `γ_k ≤ 2kε` for the `N` here).
+fn dot2<'a>(pairs: impl Iterator<Item = (&'a [f64], &'a [f64])>) -> (f64, f64) {
+    let (mut s, mut e, mut abs, mut terms) = (0.0, 0.0, 0.0, 0usize);
+    for (u, v) in pairs {
+        for (&a, &b) in u.iter().zip(v) {
+            let (p, ep) = two_prod(a, b);
+            let (t, es) = two_sum(s, p);
+            s = t;
+            e += ep + es;
+            abs += p.abs();
+            terms += 1;
+        }
+    }
+    let value = s + e;
+    let g = 2.0 * terms as f64 * f64::EPSILON;
+    (value, f64::EPSILON * value.abs() + g * g * abs)
+}
+
+/// ‖v‖₂ scaled by the largest entry: the entries of `M⁻¹Dx` for a joint damping of 1e300
+/// are ≈ 1e300, whose squares overflow.
+fn norm2(v: &[f64]) -> f64 {
+    let big = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    big * v.iter().map(|x| (x / big).powi(2)).sum::<f64>().sqrt()
+}
+
+/// `M⁻¹r` for the exact (binary) `M`, `r`, as a sum of pieces `x₀ + d₁ + d₂ + …`, and a
+/// bound on the 2-norm of its error.
+///
+/// Each `dₖ` is the Cholesky solve of the residual `r − M(x₀ + … + d_{k−1})`, formed with
+/// error-free products and sums (as in twice the working precision), until the correction
+/// stops mattering (`‖dₖ‖ ≤ ε²‖x₀‖`) or stops shrinking. With `κ(M)ε < 1` each correction
+/// is `≈ κ(M)ε` times the one before, so two or three reach the `ε²` level. The bound is
+/// the norm of the last correction computed: the error of the sum before it (an
+/// overestimate of the error after it), or, if it did not shrink, about the error left.
+fn refined_mass_solve(sys: &SecondOrder, r: &DVector<f64>) -> Result<(Vec<DVector<f64>>, f64)> {
+    let n = sys.dof();
+    let m = sys.m();
+    let solve = |r: &DVector<f64>| -> Result<DVector<f64>> {
+        let x = sys.solve_mass(&DMatrix::from_column_slice(n, 1, r.as_slice()))?;
+        Ok(x.column(0).into_owned())
+    };
+    let mut pieces = vec![solve(r)?];
+    let x0 = norm2(pieces[0].as_slice());
+    let mut last = x0;
+    for _ in 0..6 {
+        let res = DVector::from_fn(n, |i, _| {
+            let (mut s, mut e) = (r[i], 0.0);
+            for piece in &pieces {
+                for j in 0..n {
+                    let (p, ep) = two_prod(m[(i, j)], piece[j]);
+                    let (t, es) = two_sum(s, -p);
+                    s = t;
+                    e += es - ep;
+                }
+            }
+            s + e
+        });
+        let d = solve(&res)?;
+        let dn = norm2(d.as_slice());
+        let shrinking = dn < 0.5 * last;
+        last = dn;
+        if !shrinking {
+            break;
+        }
+        pieces.push(d);
+        if dn <= f64::EPSILON * f64::EPSILON * x0 {
+            break;
+        }
+    }
+    Ok((pieces, last))
+}
+
+/// `c·M⁻¹r` ([`refined_mass_solve`], then one compensated dot product over the pieces) with
+/// a bound on its error (`‖c‖·` the solve's bound, plus the dot product's), and the pieces.
+fn refined_mass_form(
+    sys: &SecondOrder,
+    r: &DVector<f64>,
+    c: &DVector<f64>,
+) -> Result<(f64, f64, Vec<DVector<f64>>)> {
+    let (pieces, err) = refined_mass_solve(sys, r)?;
+    let (v, dot_err) = dot2(pieces.iter().map(|p| (c.as_slice(), p.as_slice())));
+    let bound = norm2(c.as_slice()) * err + dot_err;
+    if !(v.is_finite() && bound.is_finite()) {
+        return Err(LinearError::NonFiniteResult {
+            what: "c M⁻¹ r",
+            detail: format!("{v} ± {bound}"),
+        });
+    }
+    Ok((v, bound, pieces))
+}
+
+/// The high-frequency gain `g = c M⁻¹ b` of the exact (binary) `M`, `b`, `c`, a bound on
+/// the error of the value returned, and `M⁻¹b` as pieces.
+///
+/// Cubic elements put genuine values far below the rounding of a plain solve: the seed's
+/// arm by 16 elements has `c M⁻¹ b ≈ 1.2e-14 ‖c‖‖M⁻¹b‖` for the tip, by 40 elements
+/// `≈ 1e-17`, where a Cholesky solve and a dot product are wrong by `≈ nε·κ(M)` relative
+/// and even the sign is noise; [`refined_mass_form`] gets them to `≈ 1e-25` relative.
+fn high_frequency_gain(
+    sys: &SecondOrder,
+    b: &DVector<f64>,
+    c: &DVector<f64>,
+) -> Result<(f64, f64, Vec<DVector<f64>>)> {
+    refined_mass_form(sys, b, c)
+}
+
+/// `−c M⁻¹ A M⁻¹ b` for `A = D` (`m₂`, `G(s) = g/s² + m₂/s³ + …`) or `A = K` with `D = 0`
+/// (`m₃`, `G(s) = g/s² + m₃/s⁴ + …`), from `M⁻¹b` as pieces, and a bound on its error: the
+/// refined form's, plus the rounding of `A·M⁻¹b` and the error `xerr` of `M⁻¹b` carried
+/// through `|M⁻¹c|` and `‖M⁻¹c‖‖A‖`.
+fn markov_through(
+    sys: &SecondOrder,
+    a: &DMatrix<f64>,
+    x: &[DVector<f64>],
+    xerr: f64,
+    c: &DVector<f64>,
+) -> Result<(f64, f64)> {
+    let n = sys.dof();
+    let mut ax = DVector::zeros(n);
+    for piece in x {
+        ax += a * piece;
+    }
+    let (v, bound, _) = refined_mass_form(sys, &ax, c)?;
+    // Rounding of A·x is at most (kε)|A||x| entrywise (k terms per entry, summed over the
+    // pieces), and reaches the value through |M⁻¹c|.
+    let minv_c = sys.solve_mass(&DMatrix::from_column_slice(n, 1, c.as_slice()))?;
+    let minv_c = minv_c.column(0);
+    let xabs = x
+        .iter()
+        .fold(DVector::zeros(n), |acc: DVector<f64>, p| acc + p.abs());
+    let rounding = minv_c.abs().dot(&(a.abs() * xabs));
+    let k = (n + x.len()) as f64 * f64::EPSILON;
+    let carried = k * rounding + norm2(minv_c.as_slice()) * norm2(a.as_slice()) * xerr;
+    Ok((-v, bound + carried))
+}
+
+/// `tr(M⁻¹A)` (`A = D`: minus the sum of the poles; `A = K`: `Σ ωⱼ²`) as `tr(L⁻¹AL⁻ᵀ)`
+/// from the Cholesky factor, and a bound on its error: its distance from `modal`, the same
+/// trace from the modal basis (`tr(ΦᵀAΦ)`, or `Σ ωⱼ²`), two independent computations,
+/// plus `64nε Σ|(L⁻¹AL⁻ᵀ)ᵢᵢ|`.
+fn mass_trace(sys: &SecondOrder, a: &DMatrix<f64>, modal: f64) -> Result<(f64, f64)> {
+    let n = sys.dof();
+    let l = sys.mass_cholesky();
+    let singular = || LinearError::Singular {
+        what: "mass matrix",
+    };
+    let y = l.solve_lower_triangular(a).ok_or_else(singular)?;
+    let z = l
+        .solve_lower_triangular(&y.transpose())
+        .ok_or_else(singular)?;
+    let trace = z.diagonal().sum();
+    let abs: f64 = z.diagonal().iter().map(|v| v.abs()).sum();
+    let bound = (trace - modal).abs() + 64.0 * n as f64 * f64::EPSILON * abs;
+    Ok((trace, bound))
+}
+
+/// The one zero of a damped pair that the shift-and-invert eigenvalues cannot give, when
+/// `g = c M⁻¹ b` is tiny: as `g → 0` a single real zero escapes to `≈ −m₂/g` (the zero of
+/// `g s + m₂`, the leading terms of `s³G(s)`), where `M̂`'s near-null direction, known
+/// only to rounding, decides it (elements:40, tip slope: `+8.9e11` computed as `−1.0e5`,
+/// estimate 17). The sum of all zeros is exact from the first two numerator coefficients:
+/// `Σ zᵢ = Σ pⱼ − m₂/g` (`N = G·Δ`, `Δ` monic, `Σ pⱼ = −tr(M⁻¹D) = −tr(ΦᵀDΦ)`), so with
+/// every other zero known, `z = Σ pⱼ − m₂/g − Σ_{i≠k} zᵢ`. That value replaces the real zero
+/// with the largest estimate when its own error bound — the bounds of `m₂/g` and `Σ pⱼ`,
+/// plus `Σ_{i≠k} errᵢ|zᵢ|`, relative to `|z|` — is smaller than that estimate and
+/// below 1 (the other zeros known, so the identity tells the missing one).
+fn escaped_zero(zeros: &mut Checked, gain: (f64, f64), m2: (f64, f64), pole_sum: (f64, f64)) {
+    let Some(k) = (0..zeros.len())
+        .filter(|&i| zeros[i].0.im == 0.0)
+        .max_by(|&a, &b| zeros[a].1.total_cmp(&zeros[b].1))
+    else {
+        return;
+    };
+    let (est, g, ge) = (zeros[k].1, gain.0, gain.1);
+    if est <= super::zero_check::ZERO_UNCERTAIN_REL_ERR {
+        return;
+    }
+    let ratio = m2.0 / g;
+    let ratio_err = (m2.1 + ratio.abs() * ge) / g.abs();
+    let mut others = 0.0;
+    let mut others_err = 0.0;
+    for (i, (z, e)) in zeros.iter().enumerate() {
+        if i != k {
+            others += z.re;
+            others_err += e * z.norm();
+        }
+    }
+    let z = pole_sum.0 - ratio - others;
+    let err =
+        (pole_sum.1 + ratio_err + others_err + f64::EPSILON * (pole_sum.0.abs() + ratio.abs()))
+            / z.abs();
+    if z.is_finite() && err < est.min(1.0) {
+        zeros[k] = (C64::new(z, 0.0), err);
+        sort_pairs(zeros);
+    }
+}
+
+/// [`escaped_zero`] for an undamped pair (`D = 0`, zeros in `±` pairs): as `g → 0` a pair
+/// `±z` escapes with `z² ≈ −m₃/g` (`m₃ = −c M⁻¹KM⁻¹b`), real or imaginary by its sign.
+/// The second power sum is exact from the numerator's first coefficients:
+/// `Σ zᵢ² = −2(m₃/g + Σ ωⱼ²)` (`N = G·Δ`, `Δ = Π(s² + ωⱼ²)`, odd coefficients 0), so
+/// `z² = −(m₃/g + Σ ωⱼ²) − ½ Σ_{others} zᵢ²`. It replaces the real or imaginary pair with
+/// the largest estimate when its own bound (`|δ(z²)|/(2|z²|)`) is smaller and below 1.
+fn escaped_pair(zeros: &mut Checked, gain: (f64, f64), m3: (f64, f64), w2: (f64, f64)) {
+    let on_axis = |z: C64| z.re == 0.0 || z.im == 0.0;
+    let Some(k) = (0..zeros.len())
+        .filter(|&i| on_axis(zeros[i].0) && zeros[i].0.norm() > 0.0)
+        .max_by(|&a, &b| zeros[a].1.total_cmp(&zeros[b].1))
+    else {
+        return;
+    };
+    let zk = zeros[k].0;
+    let Some(partner) = (0..zeros.len()).find(|&i| i != k && zeros[i].0 == -zk) else {
+        return;
+    };
+    let est = zeros[k].1;
+    if est <= super::zero_check::ZERO_UNCERTAIN_REL_ERR {
+        return;
+    }
+    let (g, ge) = gain;
+    let ratio = m3.0 / g;
+    let ratio_err = (m3.1 + ratio.abs() * ge) / g.abs();
+    let (mut others, mut others_err) = (0.0, 0.0);
+    for (i, (z, e)) in zeros.iter().enumerate() {
+        if i != k && i != partner {
+            others += (z * z).re;
+            others_err += 2.0 * e * z.norm_sqr();
+        }
+    }
+    let z2 = -(ratio + w2.0) - 0.5 * others;
+    let abs2 = z2.abs();
+    let err = 0.5
+        * (ratio_err + w2.1 + 0.5 * others_err + f64::EPSILON * (ratio.abs() + w2.0.abs()))
+        / abs2;
+    if !(z2.is_finite() && abs2 > 0.0 && err < est.min(1.0)) {
+        return;
+    }
+    let z = if z2 > 0.0 {
+        C64::new(z2.sqrt(), 0.0)
+    } else {
+        C64::new(0.0, (-z2).sqrt())
+    };
+    zeros[k] = (z, err);
+    zeros[partner] = (-z, err);
+    sort_pairs(zeros);
 }
 
 /// Refines zero-dynamics zeros (computed on the modal realization) on the second-order

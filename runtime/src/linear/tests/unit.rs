@@ -128,27 +128,22 @@ fn uncoupled_output_reports_no_transfer() {
     assert!(z.zero_set().is_some());
 }
 
-/// A position output with `c M⁻¹ b = 0` (so `WᵀMT` is singular) falls back to the state-space
-/// zero dynamics; with damping `C A² B = −c M⁻¹DM⁻¹b ≠ 0`, so the relative degree is 3.
+/// A position output with `c M⁻¹ b = 0` exactly (so `WᵀMT` is singular) falls back to the
+/// state-space zero dynamics: a lumped chain (diagonal `M`, so `M⁻¹b ∥ e₀` exactly) observed
+/// at its last mass, with a damper from the first to the last, so
+/// `C A² B = −c M⁻¹DM⁻¹b = −d₀₂/(m₀m₂) ≠ 0` and the relative degree is 3.
 #[test]
 fn singular_projected_mass_falls_back_to_zero_dynamics() {
-    let sys = beam(3, true);
-    let n = sys.dof();
-    let x = sys.solve_mass(sys.b()).unwrap();
-    let x = x.column(0);
-    let mut c = nalgebra::DVector::from_fn(n, |i, _| 1.0 + i as f64);
-    c -= x * (c.dot(&x) / x.norm_squared());
-    let mut cq = DMatrix::zeros(1, n);
-    cq.set_row(0, &c.transpose());
     let sys = SecondOrder::new(
-        sys.m().clone(),
-        sys.d().clone(),
-        sys.k().clone(),
-        sys.b().clone(),
-        cq,
-        DMatrix::zeros(1, n),
+        DMatrix::from_diagonal(&nalgebra::dvector![1.0, 2.0, 0.5]),
+        dmatrix![0.3, -0.1, -0.2; -0.1, 0.4, -0.1; -0.2, -0.1, 0.3],
+        dmatrix![3.0, -2.0, 0.0; -2.0, 3.0, -1.0; 0.0, -1.0, 1.0],
+        dmatrix![1.0; 0.0; 0.0],
+        dmatrix![0.0, 0.0, 1.0],
+        DMatrix::zeros(1, 3),
     )
     .unwrap();
+    let n = sys.dof();
     let z = siso_zeros(&sys, 0, 0).unwrap();
     let z = z.zero_set().unwrap();
     assert_eq!(z.method, ZeroMethod::ZeroDynamics);
@@ -159,14 +154,131 @@ fn singular_projected_mass_falls_back_to_zero_dynamics() {
         let r = rosenbrock2_relative_sigma_min(&sys, 0, 0, zero).unwrap();
         assert!(r <= 1e-12, "{zero}: {r:e}");
     }
-    // The high-frequency gain is C A² B.
+    // The high-frequency gain is C A² B = −d₀₂/(m₀m₂) = 0.4.
     let ss = sys.state_space().unwrap();
     let cab = (ss.c.row(0) * &ss.a * &ss.a * ss.b.column(0))[(0, 0)];
+    assert!((cab - 0.4).abs() <= 1e-15, "{cab}");
     assert!(
         (z.gain - cab).abs() <= 1e-9 * cab.abs(),
         "{} vs {cab}",
         z.gain
     );
+}
+
+/// `c` made orthogonal to the computed `M⁻¹b` of a damped beam: `c M⁻¹ b` is then of the
+/// order of rounding (here −4.0e-14 against `‖c‖‖M⁻¹b‖` = 19.9), but not zero for these
+/// matrices, and the refined gain resolves it (its bound is 1.3e-27): relative degree 2,
+/// `2n − 2` zeros. As `g → 0` one zero escapes to `≈ −m₂/g`; the others are those of the
+/// relative-degree-3 zero dynamics (the forced state-space path takes `g` as 0), and
+/// `g·(−z_∞)` is the relative-degree-3 gain `C A² B` — so the polynomials `g·Π(s − zᵢ)` and
+/// `C A² B·Π'(s − zᵢ)` agree below the escaped zero, as the transfer function requires.
+/// (The shift-and-invert eigenvalue alone put it at 1.3e13, estimate 2.2; the trace
+/// identity of `zeros::escaped_zero` gives 6.89e14, estimate 3.5e-14.)
+#[test]
+fn rounding_level_gain_keeps_relative_degree_two_with_an_escaped_zero() {
+    let (sys, rel) = orthogonal_output(true);
+    let n = sys.dof();
+    let z = siso_zeros(&sys, 0, 0).unwrap();
+    let z = z.zero_set().unwrap();
+    assert_eq!(z.method, ZeroMethod::ConstrainedQuadratic);
+    assert_eq!(z.relative_degree, 2);
+    assert_eq!(z.zeros.len(), 2 * n - 2);
+    assert!(z.gain.abs() < 1e-12 * rel, "{}", z.gain);
+    let escaped = *z.zeros.last().unwrap();
+    let (rd3, gain3) = forced_zero_dynamics(&sys, 3);
+    agree_below(&z.zeros[..2 * n - 3], &z.errors, &rd3);
+    assert!(escaped.im == 0.0 && escaped.norm() > 1e6 * rd3[2 * n - 4].norm());
+    let ss = sys.state_space().unwrap();
+    let cab = (ss.c.row(0) * &ss.a * &ss.a * ss.b.column(0))[(0, 0)];
+    let implied = -z.gain * escaped.re;
+    assert!(
+        (implied - cab).abs() <= 1e-6 * cab.abs() && (gain3 - cab).abs() <= 1e-9 * cab.abs(),
+        "g·(−z) = {implied} vs C A² B = {cab} (zero dynamics: {gain3})"
+    );
+    let est = *z.errors.last().unwrap();
+    assert!(est <= 1e-6, "escaped zero {escaped}: estimate {est:e}");
+}
+
+/// The same undamped: the zeros come in `±` pairs and a pair escapes, `z² ≈ −m₃/g`
+/// (`m₃ = C A³ B = −c M⁻¹KM⁻¹b`), given by the second power sum (`zeros::escaped_pair`);
+/// the others are the relative-degree-4 zero dynamics' and `−g z²` is `C A³ B`.
+#[test]
+fn rounding_level_gain_undamped_keeps_an_escaped_pair() {
+    let (sys, rel) = orthogonal_output(false);
+    let n = sys.dof();
+    let z = siso_zeros(&sys, 0, 0).unwrap();
+    let z = z.zero_set().unwrap();
+    assert_eq!((z.relative_degree, z.zeros.len()), (2, 2 * n - 2));
+    assert!(z.gain.abs() < 1e-12 * rel, "{}", z.gain);
+    let (rd4, gain4) = forced_zero_dynamics(&sys, 4);
+    agree_below(&z.zeros[..2 * n - 4], &z.errors, &rd4);
+    let (lo, hi) = (z.zeros[2 * n - 4], z.zeros[2 * n - 3]);
+    assert_eq!(lo, -hi, "an exact ± pair");
+    assert!(hi.norm() > 1e3 * rd4[2 * n - 5].norm(), "{hi}");
+    let ss = sys.state_space().unwrap();
+    let a3 = &ss.a * &ss.a * &ss.a;
+    let cab = (ss.c.row(0) * a3 * ss.b.column(0))[(0, 0)];
+    let implied = -z.gain * (hi * hi).re;
+    assert!(
+        (implied - cab).abs() <= 1e-6 * cab.abs() && (gain4 - cab).abs() <= 1e-9 * cab.abs(),
+        "−g·z² = {implied} vs C A³ B = {cab} (zero dynamics: {gain4})"
+    );
+    assert!(
+        z.errors[2 * n - 3] <= 1e-6,
+        "{hi}: {:e}",
+        z.errors[2 * n - 3]
+    );
+}
+
+/// The 3-joint beam (damped or not) observed through `c` made orthogonal to its computed
+/// `M⁻¹b`; and `‖c‖‖M⁻¹b‖`.
+fn orthogonal_output(damped: bool) -> (SecondOrder, f64) {
+    let sys = beam(3, damped);
+    let n = sys.dof();
+    let x = sys.solve_mass(sys.b()).unwrap();
+    let x = x.column(0);
+    let mut c = nalgebra::DVector::from_fn(n, |i, _| 1.0 + i as f64);
+    c -= x * (c.dot(&x) / x.norm_squared());
+    let mut cq = DMatrix::zeros(1, n);
+    cq.set_row(0, &c.transpose());
+    let rel = c.norm() * x.norm();
+    let sys = SecondOrder::new(
+        sys.m().clone(),
+        sys.d().clone(),
+        sys.k().clone(),
+        sys.b().clone(),
+        cq,
+        DMatrix::zeros(1, n),
+    )
+    .unwrap();
+    (sys, rel)
+}
+
+/// Zeros and gain of pair (0, 0) by the state-space zero dynamics (which take the
+/// rounding-level `c M⁻¹ b` as 0), checked to have relative degree `r`.
+fn forced_zero_dynamics(sys: &SecondOrder, r: usize) -> (Vec<C64>, f64) {
+    let an = Analysis::new(sys.clone()).unwrap();
+    let dm = crate::linear::poles::damping_in_modes(an.modal(), sys.d());
+    let (zeros, gain, got) =
+        crate::linear::zeros::siso_zeros_via_zero_dynamics(sys, an.modal(), &dm, 0, 0)
+            .unwrap()
+            .unwrap();
+    assert_eq!((got, zeros.len()), (r, 2 * sys.dof() - r));
+    (zeros, gain)
+}
+
+/// Each of `want` has a zero among `got` within 1e-9 relative, whose estimate is ≤ 1e-8.
+fn agree_below(got: &[C64], errors: &[f64], want: &[C64]) {
+    for w in want {
+        let (k, g) = got
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - w).norm().total_cmp(&(b.1 - w).norm()))
+            .unwrap();
+        let err = (g - w).norm() / w.norm();
+        assert!(err <= 1e-9, "{g} vs zero dynamics {w} ({err:e})");
+        assert!(errors[k] <= 1e-8, "{g}: estimate {:e}", errors[k]);
+    }
 }
 
 #[test]
