@@ -92,11 +92,10 @@ fn check_outputs(name: &str, only: Option<&[&str]>) {
 fn elements_8() {
     check_case("elements8");
 }
-/// Known failure (issue 10, open): the tip pair has c M⁻¹ b ≈ 1e-14 relative, at rounding
-/// level, so the runtime takes relative degree 3 and returns 63 zeros where the 50-digit
-/// reference finds 64 (the 64th beyond any frequency of interest).
+/// The tip pair has c M⁻¹ b ≈ 1.2e-14 ‖c‖‖M⁻¹b‖, below the rounding of a plain solve: the
+/// runtime's refined gain resolves it (relative degree 2, 64 zeros; the 64th, −3.68e10, is
+/// the escaped zero of the trace identity).
 #[test]
-#[ignore = "known failure: tip relative degree at rounding level (63 of 64 zeros)"]
 fn elements_16() {
     check_case("elements16");
 }
@@ -109,10 +108,9 @@ fn assumed_modes() {
 fn ritz() {
     check_case("ritz5");
 }
-/// Known failure (issue 10, open): monomial shapes x²…x⁷ make M ill-conditioned; the 10th
-/// lowest tip zero is off by 5.6e-7.
+/// Monomial shapes x²…x⁷: κ(M) = 6e10. (The 5.6e-7 once seen on a tip zero here was the
+/// reference's: its b, rebuilt as M·(M⁻¹b), was 4e-11 off the unit column.)
 #[test]
-#[ignore = "known failure: 5.6e-7 on one tip zero of the x^2..x^7 Ritz basis"]
 fn ritz_shapes() {
     check_case("ritz_shapes6");
 }
@@ -127,13 +125,11 @@ fn ritz_degree_20() {
 fn elements_40_colocated() {
     check_outputs("elements40", Some(&["rotor"]));
 }
-/// Known failure (issue 10, open; in runtime/src/linear/zeros.rs): elements:40, the
-/// non-colocated pairs. Tip position: 159 of the 160 zeros the 50-digit reference finds
-/// (c M⁻¹ b at rounding level, as for elements_16), though its 10 lowest agree with the
-/// reference to 1.9e-10. Tip slope (`load_angle`): no zeros at all, the error "transmission
-/// zeros is not finite (overflow): gain inf".
+/// elements:40, the non-colocated pairs: tip position with c M⁻¹ b ≈ 1e-17 ‖c‖‖M⁻¹b‖
+/// (160 zeros, where a plain solve took it as 0 and returned 159), tip slope (`load_angle`)
+/// with 7e-15 (which a plain solve also took as 0, and the zero dynamics' gain then
+/// overflowed: "gain inf").
 #[test]
-#[ignore = "known failure: elements:40 tip 159 of 160 zeros, load_angle 'gain inf' overflow"]
 fn elements_40_non_colocated() {
     check_outputs("elements40", Some(&["tip", "load_angle"]));
 }

@@ -4,7 +4,8 @@
 For each case, `flexdyn analyze --json` prints the very matrices the analysis uses
 (M, K, D, the state-space B = [0; M^-1 b] and C = [c_q, c_v]); this script recomputes, in
 50-digit arithmetic (mpmath), the transmission zeros of every position-output pair from
-those matrices, by a method independent of the Rust code: b = M (M^-1 b); orthonormal null
+those matrices, by a method independent of the Rust code: b from M (M^-1 b) (see
+input_column: the unit vector of a joint torque where that is within rounding); orthonormal null
 bases T of c^T and W of b^T by Householder in mpmath; zeros = eigenvalues of
 (W^T M T) s^2 + (W^T D T) s + W^T K T, by the companion matrix with (W^T M T)^-1 formed in
 50 digits (its condition number, up to ~1e15 here, costs 15 of the 50 digits), mp.eig.
@@ -61,6 +62,25 @@ def householder_null(v):
         for i in range(n):
             t[i, j - 1] = (1 if i == j else 0) - 2 * u[i] * u[j] / uu
     return t
+
+
+def input_column(M, Bl):
+    """The input column b itself, as near as the JSON tells it. The JSON gives only
+    B = [0; M^-1 b], rounded from a double solve, and M (M^-1 b) differs from b by that
+    solve's residual, ~ n eps ||M|| ||M^-1 b||: up to 4e-11 for the Ritz monomial basis
+    (kappa(M) = 6e10), which moved its tip zeros by up to 9e-7 and its c M^-1 b by 2e-5
+    relative. A torque on a joint angle coordinate (lumped chains, elements, Ritz) has a
+    unit column: when the integer vector nearest M (M^-1 b) is within that residual, it is
+    b. Otherwise (assumed modes: the shapes' slopes at the root enter b) M (M^-1 b) is
+    used, exact to the residual."""
+    n = M.rows
+    rec = M * Bl
+    b = mp.matrix([[mp.nint(x)] for x in rec])
+    resid = max(abs(rec[i] - b[i]) for i in range(n))
+    scale = mp.norm(M) * mp.norm(Bl)
+    if resid <= 1e3 * n * mp.mpf(2) ** -52 * scale and max(abs(x) for x in b) > 0:
+        return b
+    return rec
 
 
 def zeros_of(M, D, K, b, c):
@@ -172,7 +192,7 @@ def main():
         D = mp.matrix([[mp.mpf(x) for x in r] for r in rep["damping"]])
         ss = rep["state_space"]
         Bl = mp.matrix([[mp.mpf(ss["B"][n + i][0])] for i in range(n)])
-        b = M * Bl
+        b = input_column(M, Bl)
         pairs = []
         for oi, oname in enumerate(ss["outputs"]):
             row = ss["C"][oi]
