@@ -246,7 +246,7 @@ fn converged_elements_poles_and_colocated_zeros_agree_with_exact() {
 /// within 1e-5 (measured on the seed's arm: 8e-6 and 7e-8 at ±39.12, 7e-6 and 2e-7 at
 /// ±67.29i, 2e-4 and 5e-6 at ±222.3); and ritz(degree = 14) (exponential convergence)
 /// within 1e-7 of exact on the same zeros. Tip slope likewise, its three lowest real pairs,
-/// from elements(6) and elements(10) (see the known failure below for 12 and 16): within
+/// from elements(6) and elements(10) (12 and 20 in the converged test below): within
 /// 1e-3 and 5e-5 (measured 1e-8…7e-4 and 7e-11…2.5e-5), ritz(14) within 1e-7.
 #[test]
 fn elements_and_ritz_tip_zeros_agree_with_exact() {
