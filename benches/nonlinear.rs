@@ -115,7 +115,8 @@ fn bench(cr: &mut Criterion) {
     g.sample_size(10);
     g.warm_up_time(Duration::from_millis(500));
     g.measurement_time(Duration::from_secs(5));
-    let rtol = 1e-8;
+    // The default tolerance (the targets are at it), against a run at 100× tighter.
+    let rtol = flexdyn::runtime::sim::nonlinear::NONLINEAR_TOLERANCES.rtol;
     let mut cases = Vec::new();
     for joints in [4, 10, 20] {
         let src = SWING.replace("joints = 4", &format!("joints = {joints}"));

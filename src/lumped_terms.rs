@@ -154,6 +154,54 @@ impl LumpedTerms {
     }
 }
 
+impl LumpedTerms {
+    /// The tangents of M(q) a + h(q, q̇) + ∂V_g/∂q at fixed a: `kt` = ∂/∂q, `c` = ∂/∂q̇.
+    /// With S_ij = C_ij sin(q_i − q_j) and Co_ij = C_ij cos(q_i − q_j) (C without its
+    /// diagonal; S antisymmetric, Co symmetric) and w = q̇²:
+    /// ∂(M a)/∂q = S diag(a) − diag(S a), ∂h/∂q = diag(Co w) − Co diag(w),
+    /// ∂g/∂q = −diag(G ∘ sin q), ∂h/∂q̇ = 2 S diag(q̇).
+    pub(crate) fn tangent(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        a: &[f64],
+        kt: &mut DMatrix<f64>,
+        c: &mut DMatrix<f64>,
+    ) {
+        let n = self.n;
+        with_buffers(n, &mut |cos, sin| {
+            Self::trig(q, cos, sin);
+            with_buffers(n, &mut |row_s, row_co| {
+                row_s.fill(0.0);
+                row_co.fill(0.0);
+                let cm = self.c.as_slice();
+                let (kts, cs) = (kt.as_mut_slice(), c.as_mut_slice());
+                for jj in 0..n {
+                    let (cj, sj, aj, vj) = (cos[jj], sin[jj], a[jj], qd[jj]);
+                    let wj = vj * vj;
+                    let col = jj * n..(jj + 1) * n;
+                    for (i, ((k, cc), &cij)) in kts[col.clone()]
+                        .iter_mut()
+                        .zip(cs[col.clone()].iter_mut())
+                        .zip(&cm[col])
+                        .enumerate()
+                    {
+                        let sij = cij * (sin[i] * cj - cos[i] * sj);
+                        let coij = cij * (cos[i] * cj + sin[i] * sj);
+                        *k = sij * aj - coij * wj;
+                        *cc = 2.0 * sij * vj;
+                        row_s[i] += sij * aj;
+                        row_co[i] += coij * wj;
+                    }
+                }
+                for i in 0..n {
+                    kts[i * n + i] += -row_s[i] + row_co[i] - self.g[i] * sin[i];
+                }
+            });
+        });
+    }
+}
+
 /// Two scratch vectors of length n: on the stack up to [`STACK`] coordinates (these terms
 /// are evaluated ~10⁵ times a run; heap scratch was 6 % of it), else on the heap.
 fn with_buffers(n: usize, f: &mut dyn FnMut(&mut [f64], &mut [f64])) {
@@ -173,6 +221,7 @@ const STACK: usize = 128;
 mod tests {
     use super::*;
     use flexdyn_dsl::sym::Env;
+    use nalgebra::DVector;
 
     /// Against the derivation's own expressions (`mass_matrix`, `velocity_terms`,
     /// `gravity_forces`, evaluated by the expression interpreter) at random (q, q̇), for
@@ -236,7 +285,42 @@ mod tests {
                 let mut m = DMatrix::zeros(n, n);
                 t.mass(&q, &mut m);
                 assert_eq!(m, got_m);
+                tangent_by_differences(file, &t, &q, &qd);
             }
+        }
+    }
+
+    /// The analytic tangents against central differences of r = M(q) a + h + g (step 1e-6:
+    /// truncation ~1e-12 and rounding ~1e-10 relative), to 1e-7 of their largest entry.
+    fn tangent_by_differences(file: &str, t: &LumpedTerms, q: &[f64], qd: &[f64]) {
+        let n = q.len();
+        let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin() * 4.0).collect();
+        let r = |q: &[f64], qd: &[f64]| {
+            let mut m = DMatrix::zeros(n, n);
+            let mut b = vec![0.0; n];
+            t.mass_bias(q, qd, &mut m, &mut b);
+            m * DVector::from_column_slice(&a) + DVector::from_column_slice(&b)
+        };
+        let (mut kt, mut c) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        t.tangent(q, qd, &a, &mut kt, &mut c);
+        let step = 1e-6;
+        let (mut kd, mut cd) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        for j in 0..n {
+            let (mut up, mut down) = (q.to_vec(), q.to_vec());
+            up[j] += step;
+            down[j] -= step;
+            kd.set_column(j, &((r(&up, qd) - r(&down, qd)) / (2.0 * step)));
+            let (mut up, mut down) = (qd.to_vec(), qd.to_vec());
+            up[j] += step;
+            down[j] -= step;
+            cd.set_column(j, &((r(q, &up) - r(q, &down)) / (2.0 * step)));
+        }
+        for (name, got, want) in [("K_t", &kt, &kd), ("C", &c, &cd)] {
+            let scale = want.amax().max(1e-300);
+            assert!(
+                (got - want).amax() <= 1e-7 * scale,
+                "{file}: {name} {got} vs differences {want}"
+            );
         }
     }
 }

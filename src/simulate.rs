@@ -673,6 +673,21 @@ impl Mechanics for TapeMechanics {
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
         self.outputs.eval(&self.env(q, qd), y);
     }
+    fn tangent(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        a: &[f64],
+        _u: &[f64],
+        kt: &mut DMatrix<f64>,
+        c: &mut DMatrix<f64>,
+    ) -> bool {
+        // r = M a + h + g + K q + D q̇ − B u: the structure's tangents plus K and D.
+        self.terms.tangent(q, qd, a, kt, c);
+        *kt += &self.k;
+        *c += &self.d;
+        true
+    }
     fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
         Some((&self.k, &self.d))
     }

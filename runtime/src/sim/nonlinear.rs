@@ -57,6 +57,21 @@ pub trait Mechanics {
     }
     /// The outputs at `(q, q̇)` into `y`.
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]);
+    /// The tangents of the residual r(q, q̇) = M(q) a − f(q, q̇, u) at fixed a and u:
+    /// `kt` = ∂r/∂q and `c` = ∂r/∂q̇ = −∂f/∂q̇ (n × n each), if the model knows them from
+    /// its terms; false (the default) to have them by finite differences. SDIRK4's Newton
+    /// iteration matrix is M + hγ C + (hγ)² K_t.
+    fn tangent(
+        &self,
+        _q: &[f64],
+        _qd: &[f64],
+        _a: &[f64],
+        _u: &[f64],
+        _kt: &mut DMatrix<f64>,
+        _c: &mut DMatrix<f64>,
+    ) -> bool {
+        false
+    }
     /// The constant stiffness and damping matrices (K, D), if known: they give the
     /// integrator an approximate Jacobian [[0, I], [−M⁻¹K, −M⁻¹D]] instead of finite
     /// differences (the configuration dependence of M and h is left out; it only slows
@@ -87,14 +102,17 @@ pub enum Contact {
 /// Which stiff integrator a nonlinear run uses.
 ///
 /// SDIRK4 is the default. Measured on the two-link swings of `benches/nonlinear.rs`
-/// (release build, the model's terms bound to their parameters by `flexdyn_dsl::sym::Program`)
-/// against a run at 100× tighter tolerance, largest joint-angle error:
+/// (release build) against a run at 100× tighter tolerance, largest joint-angle error. The
+/// first two columns are from before the lumped chains' terms were evaluated from their
+/// structure (`flexdyn`'s `lumped_terms`, with analytic tangents), when the terms were bound
+/// expression programs (`flexdyn_dsl::sym::Program`) and 80 % of a run; the last is now:
 ///
-/// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6, state norm | SDIRK4, rtol 1e-6, position norm |
+/// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6 (programs) | SDIRK4, rtol 1e-6 (structure) |
 /// |---|---|---|---|
-/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad | — |
-/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad | 0.63 s, 3.1e-6 rad |
-/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad | — |
+/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad | 0.046 s, 8.8e-8 rad |
+/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad | 0.19 s, 2.1e-7 rad |
+/// | 20 joints/link, 42 dof | — | 9.0 s, 1.9e-7 rad | 0.59 s, 1.9e-7 rad |
+/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad | 0.52 s, 2.6e-9 rad |
 ///
 /// The crate's Radau5 barely responds to its tolerance here (the same step count at 1e-6 and
 /// 1e-8), so it cannot be asked for the accuracy that SDIRK4 delivers at a similar or lower
@@ -187,6 +205,8 @@ struct Reduced<'a, M: Mechanics> {
     stuck: Vec<usize>,
     /// q̇_P = R q̇_F (ns × nf).
     r: DMatrix<f64>,
+    /// The rows of R, contiguous (the projections read them at every evaluation).
+    r_rows: Vec<Vec<f64>>,
     /// W_PS (ns × ns), for the constraint torques.
     wps: DMatrix<f64>,
     /// Positions when the mode began.
@@ -277,6 +297,9 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             free,
             piv,
             stuck,
+            r_rows: (0..r.nrows())
+                .map(|k| r.row(k).iter().copied().collect())
+                .collect(),
             r,
             wps,
             anchor: q.to_vec(),
@@ -333,6 +356,36 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         }
     }
 
+    /// Full rates (or accelerations) of reduced ones: N ξ̇.
+    fn expand_rates(&self, yv: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.mech.dof()];
+        for (j, &c) in self.free.iter().enumerate() {
+            out[c] = yv[j];
+        }
+        for (k, &p) in self.piv.iter().enumerate() {
+            out[p] = self
+                .free
+                .iter()
+                .enumerate()
+                .map(|(j, _)| self.r[(k, j)] * yv[j])
+                .sum();
+        }
+        out
+    }
+
+    /// N = [I on F; R on P] (n × nf): q̇ = N ξ̇.
+    fn basis(&self) -> DMatrix<f64> {
+        let n = self.mech.dof();
+        let mut nb = DMatrix::zeros(n, self.nf());
+        for (jj, &c) in self.free.iter().enumerate() {
+            nb[(c, jj)] = 1.0;
+            for (kk, &p) in self.piv.iter().enumerate() {
+                nb[(p, jj)] = self.r[(kk, jj)];
+            }
+        }
+        nb
+    }
+
     /// `M N`, with `N = [I on F; R on P]` the basis of the stuck elements' constraints: the
     /// free columns of M plus the pivot columns weighted by R.
     fn mass_times_n(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
@@ -345,8 +398,8 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         for (j, &c) in self.free.iter().enumerate() {
             let out = &mut dst[j * n..(j + 1) * n];
             out.copy_from_slice(&src[c * n..(c + 1) * n]);
-            for (k, &p) in self.piv.iter().enumerate() {
-                let rkj = self.r[(k, j)];
+            for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+                let rkj = row[j];
                 if rkj != 0.0 {
                     for (o, x) in out.iter_mut().zip(&src[p * n..(p + 1) * n]) {
                         *o += rkj * x;
@@ -381,15 +434,16 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
 
     /// Nᵀ f of the full forces in `s.f`.
     fn project_force(&self, s: &Scratch, fr: &mut [f64]) {
-        for (i, &ci) in self.free.iter().enumerate() {
-            let mut v = s.f[ci];
-            for (k, &p) in self.piv.iter().enumerate() {
-                let rki = self.r[(k, i)];
-                if rki != 0.0 {
-                    v += rki * s.f[p];
+        for (o, &ci) in fr.iter_mut().zip(&self.free) {
+            *o = s.f[ci];
+        }
+        for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+            let fp = s.f[p];
+            if fp != 0.0 {
+                for (o, &rki) in fr.iter_mut().zip(row) {
+                    *o += rki * fp;
                 }
             }
-            fr[i] = v;
         }
     }
 
@@ -407,15 +461,16 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         for j in 0..nf {
             let col = &src[j * n..(j + 1) * n];
             let out = &mut dst[j * nf..(j + 1) * nf];
-            for (i, &ci) in self.free.iter().enumerate() {
-                let mut v = col[ci];
-                for (k, &p) in self.piv.iter().enumerate() {
-                    let rki = self.r[(k, i)];
-                    if rki != 0.0 {
-                        v += rki * col[p];
+            for (o, &ci) in out.iter_mut().zip(&self.free) {
+                *o = col[ci];
+            }
+            for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+                let cp = col[p];
+                if cp != 0.0 {
+                    for (o, &rki) in out.iter_mut().zip(row) {
+                        *o += rki * cp;
                     }
                 }
-                out[i] = v;
             }
         }
     }
@@ -526,19 +581,11 @@ impl<M: Mechanics> System for Reduced<'_, M> {
             return false;
         };
         let nf = self.nf();
-        let n = self.mech.dof();
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
         self.expand(y, &mut s.q, &mut s.qd);
         self.mech.mass(&s.q, &mut s.m);
-        // N (n × nf): q̇ = N ξ̇.
-        let mut nb = DMatrix::zeros(n, nf);
-        for (jj, &c) in self.free.iter().enumerate() {
-            nb[(c, jj)] = 1.0;
-            for (kk, &p) in self.piv.iter().enumerate() {
-                nb[(p, jj)] = self.r[(kk, jj)];
-            }
-        }
+        let nb = self.basis();
         let nt = nb.transpose();
         let Some(ch) = (&nt * &s.m * &nb).cholesky() else {
             return false;
@@ -602,6 +649,45 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         self.forces_at(t, s, false);
         self.project_force(s, f);
         f.iter().all(|x| x.is_finite())
+    }
+    fn tangent(
+        &self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        kt: &mut DMatrix<f64>,
+        c: &mut DMatrix<f64>,
+    ) -> bool {
+        // A feedback law makes u a function of the state, which the model's tangents do not
+        // include: differences then.
+        if self.inputs.reads_outputs() {
+            return false;
+        }
+        let n = self.mech.dof();
+        let mut s = self.scratch.borrow_mut();
+        let s = &mut *s;
+        self.expand_qv(q, v, &mut s.q, &mut s.qd);
+        let tc = t.clamp(self.window.0, self.window.1);
+        self.inputs.eval(tc, &mut s.u);
+        // The stuck elements' coordinates move as q = anchor + N ξ with N constant, so the
+        // full acceleration is N a and the reduced tangents are Nᵀ (·) N.
+        let af = self.expand_rates(a);
+        let (mut ktf, mut cf) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        if !self.mech.tangent(&s.q, &s.qd, &af, &s.u, &mut ktf, &mut cf) {
+            return false;
+        }
+        if self.stuck.is_empty() {
+            kt.copy_from(&ktf);
+            c.copy_from(&cf);
+        } else {
+            let nb = self.basis();
+            let nt = nb.transpose();
+            kt.copy_from(&(&nt * &ktf * &nb));
+            c.copy_from(&(&nt * &cf * &nb));
+        }
+        let finite = |x: &[f64]| x.iter().fold(true, |acc, v| acc & v.is_finite());
+        finite(kt.as_slice()) && finite(c.as_slice())
     }
 }
 
