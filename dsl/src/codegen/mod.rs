@@ -335,6 +335,33 @@ fn str_array(items: &[String]) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// `state_space(&p)` from the module's own `mass_matrix`, `damping_matrix`, … at rest, its doc
+/// saying when it `fails`; `first` runs before (a check that returns early with an error).
+fn state_space_of_functions(fails: &str, first: TokenStream) -> TokenStream {
+    let doc = doc_lines(&format!(
+        "The linearisation about rest, x = [q, q̇]: A = [[0, I], [−M⁻¹K, −M⁻¹D]],\n\
+         B = [0; M⁻¹B], C = [Cq, Cv], D = 0, with K including gravity's stiffness.\n{fails}"
+    ));
+    quote! {
+        #doc
+        pub fn state_space(
+            p: &Params,
+        ) -> ::core::result::Result<StateSpace, ::flexdyn::runtime::model::ModelError> {
+            #first
+            let q0 = ::flexdyn::nalgebra::SVector::<f64, DOF>::zeros();
+            ::flexdyn::runtime::model::fixed_state_space(
+                &mass_matrix(p, &q0),
+                &damping_matrix(p),
+                &(stiffness_matrix(p) + gravity_stiffness_matrix(p)),
+                &input_matrix(p),
+                &output_position_matrix(p),
+                &output_rate_matrix(p),
+                &gravity(p, &q0),
+            )
+        }
+    }
+}
+
 /// What differs between the modules of the derivations; [`module`] wraps it in the items
 /// every generated module has.
 struct Parts {
@@ -605,26 +632,11 @@ fn lumped(
         source.name,
         d.coords.join(", ")
     );
-    let state_space = quote! {
-        /// The linearisation about rest, x = [q, q̇]: A = [[0, I], [−M⁻¹K, −M⁻¹D]],
-        /// B = [0; M⁻¹B], C = [Cq, Cv], D = 0, with K including gravity's stiffness.
-        /// Fails when M(0) is not positive definite or gravity holds the rest position
-        /// out of equilibrium.
-        pub fn state_space(
-            p: &Params,
-        ) -> ::core::result::Result<StateSpace, ::flexdyn::runtime::model::ModelError> {
-            let q0 = ::flexdyn::nalgebra::SVector::<f64, DOF>::zeros();
-            ::flexdyn::runtime::model::fixed_state_space(
-                &mass_matrix(p, &q0),
-                &damping_matrix(p),
-                &(stiffness_matrix(p) + gravity_stiffness_matrix(p)),
-                &input_matrix(p),
-                &output_position_matrix(p),
-                &output_rate_matrix(p),
-                &gravity(p, &q0),
-            )
-        }
-    };
+    let state_space = state_space_of_functions(
+        "Fails when M(0) is not positive definite or gravity holds the rest position\n\
+         out of equilibrium.",
+        TokenStream::new(),
+    );
     let tokens = module(
         model,
         source,
