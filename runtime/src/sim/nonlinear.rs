@@ -489,25 +489,11 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             s.qdd.copy_from_slice(x.as_slice());
             return true;
         }
-        // N = [I on F; R on P]: MN, NᵀMN and Nᵀf.
-        let mn = self.mass_times_n(&s.m);
+        // N = [I on F; R on P]: NᵀMN and Nᵀf.
         let mut mr = DMatrix::zeros(nf, nf);
         let mut rhs = DVector::zeros(nf);
-        for (i, &ci) in self.free.iter().enumerate() {
-            rhs[i] = s.f[ci];
-            for j in 0..nf {
-                mr[(i, j)] = mn[(ci, j)];
-            }
-            for (k, &p) in self.piv.iter().enumerate() {
-                let rki = self.r[(k, i)];
-                if rki != 0.0 {
-                    rhs[i] += rki * s.f[p];
-                    for j in 0..nf {
-                        mr[(i, j)] += rki * mn[(p, j)];
-                    }
-                }
-            }
-        }
+        self.project_mass(s, &mut mr);
+        self.project_force(s, rhs.as_mut_slice());
         let xi = if nf == 0 {
             DVector::zeros(0)
         } else {
@@ -519,11 +505,8 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         for (j, &c) in self.free.iter().enumerate() {
             s.qdd[c] = xi[j];
         }
-        for (k, &p) in self.piv.iter().enumerate() {
-            s.qdd[p] = (0..nf)
-                .filter(|&j| self.r[(k, j)] != 0.0)
-                .map(|j| self.r[(k, j)] * xi[j])
-                .sum();
+        for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+            s.qdd[p] = row.iter().zip(xi.iter()).map(|(r, x)| r * x).sum();
         }
         // λ = W_PS⁻¹ (M q̈ − f)_P.
         let resid = DVector::from_fn(self.piv.len(), |k, _| {
