@@ -32,6 +32,27 @@ pub struct NumericModel {
     pub cv: DMatrix<f64>,
 }
 
+/// The modes of K φ = ω² M φ (M symmetric positive definite, K symmetric): ω² ascending is
+/// not promised; the eigenvalues λ and mass-normalised modes Φ (ΦᵀMΦ = I) as columns, by
+/// Cholesky M = LLᵀ and the symmetric eigenproblem of L⁻¹KL⁻ᵀ. Eigenvalue signs are those of
+/// K (Sylvester), and their sizes are frequencies², which a threshold can be relative to.
+pub(crate) fn mass_normalised_modes(
+    m: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+) -> Result<(nalgebra::DVector<f64>, DMatrix<f64>), Failure> {
+    use flexdyn_runtime::linalg;
+    let numeric = |e: linalg::DecompError| Failure::Numeric(e.to_string());
+    let l = linalg::cholesky("the mass matrix", m.clone())
+        .map_err(numeric)?
+        .l();
+    let li = linalg::inverse("the mass matrix's Cholesky factor", l).map_err(numeric)?;
+    let a = &li * k * li.transpose();
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = linalg::symmetric_eigen("K in the mass metric", a).map_err(numeric)?;
+    let phi = li.transpose() * &eig.eigenvectors;
+    Ok((eig.eigenvalues, phi))
+}
+
 /// The method label of a model: its flexible links' labels in the file's order, one per link when
 /// they differ (`lumped:3 + lumped:2`), once when they agree, `rigid` if there are none.
 pub fn method_label(model: &Model) -> String {

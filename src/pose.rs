@@ -372,16 +372,19 @@ pub fn linear_model_at(
     pose: &Pose,
 ) -> Result<(NumericModel, OperatingPoint), Failure> {
     let (nm, op) = equilibrium(model, pose)?;
+    // In the mass metric (generalised eigenvalues ω²): the signs are those of K + ∂g/∂q, and
+    // the sizes comparable with the stiff modes'. A plain eigenvalue of K + ∂g/∂q would be
+    // judged against ‖K‖ in units that mix coordinates (a −9 s⁻² gravity mode of the
+    // two-link arm's elements had an eigenvalue below 1e-9 ‖K‖ and passed as stable).
     let sym = (&nm.k + nm.k.transpose()) * 0.5;
-    let lowest = flexdyn_runtime::linalg::symmetric_eigen("K + ∂g/∂q", sym)
-        .map_err(|e| Failure::Numeric(e.to_string()))?
-        .eigenvalues
-        .min();
-    if lowest < -1e-9 * nm.k.amax() {
+    let (w2, _) = crate::pipeline::mass_normalised_modes(&nm.m, &sym)?;
+    let lowest = w2.min();
+    if lowest < -1e-9 * w2.amax() {
         return Err(Failure::Numeric(format!(
             "the pose is an unstable equilibrium: with gravity's stiffness, K + ∂g/∂q has the \
-             negative eigenvalue {lowest:.4e} (the arm is held above its pivots and would fall); \
-             the linear analysis needs a stable operating point (simulate it instead)"
+             negative generalised eigenvalue ω² = {lowest:.4e} s⁻² (the arm is held above its \
+             pivots and would fall); the linear analysis needs a stable operating point \
+             (simulate it instead)"
         )));
     }
     Ok((nm, op))

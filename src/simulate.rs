@@ -526,19 +526,10 @@ fn lightly_damped_mode(
     k: &DMatrix<f64>,
     d: &DMatrix<f64>,
 ) -> Result<Option<(f64, f64)>, Failure> {
-    use flexdyn_runtime::linalg;
-    let numeric = |e: linalg::DecompError| Failure::Numeric(e.to_string());
-    let l = linalg::cholesky("the mass matrix at rest", m.clone())
-        .map_err(numeric)?
-        .l();
-    let li = linalg::inverse("the mass matrix's Cholesky factor", l).map_err(numeric)?;
-    let a = &li * k * li.transpose();
-    let a = (&a + a.transpose()) * 0.5;
-    let eig = linalg::symmetric_eigen("K in the mass metric", a).map_err(numeric)?;
-    let top = eig.eigenvalues.amax();
-    let phi = li.transpose() * &eig.eigenvectors;
+    let (w2s, phi) = pipeline::mass_normalised_modes(m, k)?;
+    let top = w2s.amax();
     let mut worst: Option<(f64, f64)> = None;
-    for (j, &w2) in eig.eigenvalues.iter().enumerate() {
+    for (j, &w2) in w2s.iter().enumerate() {
         if w2 <= 1e-9 * top {
             continue;
         }

@@ -241,6 +241,20 @@ fn analyze_at_on_the_command_line() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("lumped:N"));
+    // Held with the forearm above the elbow (upper arm 45° down, elbow +90°: the forearm
+    // points 45° up), the two-link arm of elements is an unstable equilibrium, and says so:
+    // its gravity mode has ω² ≈ −9 s⁻², far below ‖K‖ in plain eigenvalues (an earlier test
+    // there let it through to the modal analysis's "not positive semidefinite").
+    let out = flexdyn(&[
+        "analyze",
+        "examples/two_link_arm.flex",
+        "--at",
+        "shoulder=-45 [deg], elbow=90 [deg]",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("unstable equilibrium"), "{err}");
+    assert!(err.contains("ω² = -9.0"), "{err}");
 }
 
 fn two_link_under_gravity(pulse: f64) -> flexdyn::dsl::Model {
