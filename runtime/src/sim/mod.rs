@@ -13,6 +13,7 @@
 //! experiment's expressions); the runtime never parses text.
 
 pub mod adapter;
+mod dense;
 pub mod experiment;
 pub mod expm;
 pub mod linear;

@@ -34,6 +34,7 @@ use std::cell::RefCell;
 
 use nalgebra::{DMatrix, DVector};
 
+use super::dense::DenseCholesky;
 use super::ode::{Frozen, Stepper, System, Tolerances, radau5};
 use super::sdirk::{ErrorNorm, MassForce, sdirk4};
 use super::{Grid, Inputs, Observer, Progress, Record, Result, SimError, Stats, check_inputs};
@@ -482,11 +483,11 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         self.forces_at(t, s, true);
         let nf = self.nf();
         if self.stuck.is_empty() {
-            let Some(ch) = s.m.clone().cholesky() else {
+            let Some(ch) = DenseCholesky::new(&s.m) else {
                 return false;
             };
-            let x = ch.solve(&DVector::from_column_slice(&s.f));
-            s.qdd.copy_from_slice(x.as_slice());
+            s.qdd.copy_from_slice(&s.f);
+            ch.solve(&mut s.qdd);
             return true;
         }
         // N = [I on F; R on P]: NᵀMN and Nᵀf.
@@ -497,10 +498,11 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         let xi = if nf == 0 {
             DVector::zeros(0)
         } else {
-            let Some(ch) = mr.cholesky() else {
+            let Some(ch) = DenseCholesky::new(&mr) else {
                 return false;
             };
-            ch.solve(&rhs)
+            ch.solve(rhs.as_mut_slice());
+            rhs
         };
         for (j, &c) in self.free.iter().enumerate() {
             s.qdd[c] = xi[j];

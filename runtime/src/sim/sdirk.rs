@@ -26,6 +26,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::dense::{DenseCholesky, DenseLu};
 use super::ode::{Stepper, Tolerances};
 use super::{Result, SimError};
 
@@ -174,87 +175,6 @@ pub struct Sdirk<'a, S: MassForce> {
     as_: Vec<Vec<f64>>,
 }
 
-/// The iteration matrix G's LU factors with partial pivoting (LAPACK's getrf convention: L
-/// unit lower and U in one column-major array, row interchanges in order). Why not
-/// nalgebra's `LU`: G is solved about 11 times a step, and its generic `solve_mut` (a view
-/// and an axpy per column) was a sixth of a 22-coordinate run; these loops run on
-/// contiguous slices. Backward stable as any partial-pivoting LU: growth-factor times ε.
-#[derive(Clone, Debug)]
-struct DenseLu {
-    n: usize,
-    a: Vec<f64>,
-    piv: Vec<usize>,
-}
-
-impl DenseLu {
-    /// The factors of `g`; `None` if a pivot is zero or not finite (G singular).
-    fn new(g: &DMatrix<f64>) -> Option<DenseLu> {
-        let n = g.nrows();
-        let mut a = g.as_slice().to_vec();
-        let mut piv = vec![0; n];
-        for k in 0..n {
-            let col = k * n;
-            let (mut p, mut best) = (k, a[col + k].abs());
-            for i in k + 1..n {
-                if a[col + i].abs() > best {
-                    (p, best) = (i, a[col + i].abs());
-                }
-            }
-            if !(best > 0.0 && best.is_finite()) {
-                return None;
-            }
-            piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(j * n + k, j * n + p);
-                }
-            }
-            let d = 1.0 / a[col + k];
-            for x in &mut a[col + k + 1..col + n] {
-                *x *= d;
-            }
-            for j in k + 1..n {
-                let akj = a[j * n + k];
-                if akj != 0.0 {
-                    let (left, right) = a.split_at_mut(j * n);
-                    for (x, l) in right[k + 1..n].iter_mut().zip(&left[col + k + 1..col + n]) {
-                        *x -= akj * l;
-                    }
-                }
-            }
-        }
-        Some(DenseLu { n, a, piv })
-    }
-
-    /// b ← G⁻¹ b.
-    fn solve(&self, b: &mut [f64]) {
-        let n = self.n;
-        for (k, &p) in self.piv.iter().enumerate() {
-            b.swap(k, p);
-        }
-        for k in 0..n {
-            let bk = b[k];
-            if bk != 0.0 {
-                for (x, l) in b[k + 1..]
-                    .iter_mut()
-                    .zip(&self.a[k * n + k + 1..(k + 1) * n])
-                {
-                    *x -= bk * l;
-                }
-            }
-        }
-        for k in (0..n).rev() {
-            b[k] /= self.a[k * n + k];
-            let bk = b[k];
-            if bk != 0.0 {
-                for (x, u) in b[..k].iter_mut().zip(&self.a[k * n..k * n + k]) {
-                    *x -= bk * u;
-                }
-            }
-        }
-    }
-}
-
 impl<S: MassForce> std::fmt::Debug for Sdirk<'_, S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Sdirk")
@@ -362,11 +282,11 @@ impl<S: MassForce> Sdirk<'_, S> {
         if !self.sys.mass_force(t, q, v, &mut self.m, &mut self.f) {
             return false;
         }
-        let Some(ch) = self.m.clone().cholesky() else {
+        let Some(ch) = DenseCholesky::new(&self.m) else {
             return false;
         };
-        let x = ch.solve(&DVector::from_column_slice(&self.f));
-        out.copy_from_slice(x.as_slice());
+        out.copy_from_slice(&self.f);
+        ch.solve(out);
         out.iter().all(|x| x.is_finite())
     }
 
@@ -754,53 +674,6 @@ impl<S: MassForce> Stepper for Sdirk<'_, S> {
 
 #[cfg(test)]
 mod tests {
-    /// The dense LU against a residual check on random and badly scaled matrices, and a
-    /// permutation that needs every interchange: ‖G x − b‖ ≤ 1e-12 ‖G‖ ‖x‖; singular G is
-    /// refused.
-    #[test]
-    fn dense_lu_solves_to_a_backward_stable_residual() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut unit = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        };
-        for n in [1, 2, 7, 22, 43] {
-            for scaled in [false, true] {
-                let g = DMatrix::from_fn(n, n, |i, j| {
-                    let x = unit();
-                    if scaled {
-                        x * 10f64.powi((i as i32 - j as i32) * 2)
-                    } else {
-                        x
-                    }
-                });
-                let b: Vec<f64> = (0..n).map(|_| unit()).collect();
-                let lu = super::DenseLu::new(&g).expect("regular");
-                let mut x = b.clone();
-                lu.solve(&mut x);
-                let xv = DVector::from_column_slice(&x);
-                let r = &g * &xv - DVector::from_column_slice(&b);
-                let bound = 1e-12 * g.norm() * xv.norm().max(1.0);
-                assert!(r.norm() <= bound, "n {n}: residual {} > {bound}", r.norm());
-            }
-        }
-        // Anti-diagonal: every step swaps.
-        let n = 6;
-        let g = DMatrix::from_fn(
-            n,
-            n,
-            |i, j| if i + j == n - 1 { (i + 1) as f64 } else { 0.0 },
-        );
-        let lu = super::DenseLu::new(&g).expect("regular");
-        let mut x = vec![1.0; n];
-        lu.solve(&mut x);
-        for (i, xi) in x.iter().enumerate() {
-            assert!((xi - 1.0 / (n - i) as f64).abs() < 1e-15, "{x:?}");
-        }
-        assert!(super::DenseLu::new(&DMatrix::zeros(3, 3)).is_none());
-    }
 
     use super::*;
 
