@@ -387,30 +387,6 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         nb
     }
 
-    /// `M N`, with `N = [I on F; R on P]` the basis of the stuck elements' constraints: the
-    /// free columns of M plus the pivot columns weighted by R.
-    fn mass_times_n(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
-        // Column by column on the contiguous storage: this runs at every evaluation while an
-        // element sticks (the indexed version was a fifth of a stick-slip run).
-        let n = m.nrows();
-        let mut mn = DMatrix::zeros(n, self.nf());
-        let src = m.as_slice();
-        let dst = mn.as_mut_slice();
-        for (j, &c) in self.free.iter().enumerate() {
-            let out = &mut dst[j * n..(j + 1) * n];
-            out.copy_from_slice(&src[c * n..(c + 1) * n]);
-            for (row, &p) in self.r_rows.iter().zip(&self.piv) {
-                let rkj = row[j];
-                if rkj != 0.0 {
-                    for (o, x) in out.iter_mut().zip(&src[p * n..(p + 1) * n]) {
-                        *o += rkj * x;
-                    }
-                }
-            }
-        }
-        mn
-    }
-
     /// The inputs (closed through the outputs if the law reads them) and the full forces
     /// with the slipping elements' friction at `(t, s.q, s.q̇)`, into `s.u` and `s.f`, and
     /// the full mass matrix into `s.m` if asked (in one call of the model).
@@ -454,22 +430,33 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             mr.copy_from(&s.m);
             return;
         }
+        // Column j of NᵀMN from column j of MN (the free column of M plus the pivot columns
+        // weighted by R), one at a time on the contiguous storage: this runs at every
+        // evaluation while an element sticks.
         let nf = self.nf();
         let n = s.m.nrows();
-        let mn = self.mass_times_n(&s.m);
-        let src = mn.as_slice();
+        let src = s.m.as_slice();
         let dst = mr.as_mut_slice();
-        for j in 0..nf {
-            let col = &src[j * n..(j + 1) * n];
+        let mut v = vec![0.0; n];
+        for (j, &c) in self.free.iter().enumerate() {
+            v.copy_from_slice(&src[c * n..(c + 1) * n]);
+            for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+                let rkj = row[j];
+                if rkj != 0.0 {
+                    for (o, x) in v.iter_mut().zip(&src[p * n..(p + 1) * n]) {
+                        *o += rkj * x;
+                    }
+                }
+            }
             let out = &mut dst[j * nf..(j + 1) * nf];
             for (o, &ci) in out.iter_mut().zip(&self.free) {
-                *o = col[ci];
+                *o = v[ci];
             }
             for (row, &p) in self.r_rows.iter().zip(&self.piv) {
-                let cp = col[p];
-                if cp != 0.0 {
+                let vp = v[p];
+                if vp != 0.0 {
                     for (o, &rki) in out.iter_mut().zip(row) {
-                        *o += rki * cp;
+                        *o += rki * vp;
                     }
                 }
             }
