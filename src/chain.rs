@@ -99,6 +99,8 @@ struct Flexible {
     /// The foreshortening integrals (module docs): C = ∫ρH, D = ∫ρxH and H(l), with
     /// H(x) = ∫₀ˣ φ'φ'ᵀ dξ.
     axial: Axial,
+    /// C, M_ee − D and H(l) by their diagonals, for the products with η and η̇.
+    by_diagonals: [Diagonals; 3],
     l: f64,
 }
 
@@ -278,6 +280,8 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
         // docs).
         _ => Axial::zeros(e),
     };
+    // M_ee − D: the frame's centrifugal softening (module docs).
+    let by_diagonals = Diagonals::of([&axial.c, &(&mee - &axial.d), &axial.hl]);
     Ok(Flexible {
         m: mass,
         sx: grav[0] / gv,
@@ -289,6 +293,7 @@ fn flexible(model: &Model, a: usize, li: usize) -> Result<Flexible, Failure> {
         dee,
         tip_w: DVector::from_fn(e, |i, _| cq[(0, 1 + i)]),
         tip_s: DVector::from_fn(e, |i, _| cq[(1, 1 + i)]),
+        by_diagonals,
         axial,
         l,
     })
@@ -387,6 +392,8 @@ fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure
     let ratios: Vec<f64> = link.modal_damping.iter().map(|q| q.value).collect();
     let dee = flexdyn_runtime::modal::modal_damping(&mee, &kee, &DMatrix::zeros(n, n), &ratios)
         .map_err(|err| Failure::Numeric(err.to_string()))?;
+    // M_ee − D: the frame's centrifugal softening (module docs).
+    let by_diagonals = Diagonals::of([&axial.c, &(&mee - &axial.d), &axial.hl]);
     Ok(Flexible {
         m: mass,
         sx: 0.5 * mass * l,
@@ -398,6 +405,7 @@ fn clamped_modes(model: &Model, li: usize, n: usize) -> Result<Flexible, Failure
         dee,
         tip_w: DVector::from_iterator(n, modes.iter().map(|m| m.tip_displacement)),
         tip_s: DVector::from_iterator(n, modes.iter().map(|m| m.tip_slope)),
+        by_diagonals,
         axial,
         l,
     })
@@ -427,6 +435,8 @@ pub struct Chain {
     rotor_of: Vec<Option<usize>>,
     first_of: Vec<usize>,
     parts_of: Vec<Vec<f64>>,
+    /// M's constant part (n × n, column-major), for [`Chain::equations`].
+    m_const: Vec<f64>,
 }
 
 /// The chain's equations at one (q, q̇): M(q) q̈ + h(q, q̇) + D q̇ + K q = B u.
@@ -537,13 +547,27 @@ impl Chain {
         if !missing.0.is_empty() {
             return Err(missing.into());
         }
-        Ok(Chain {
+        let n = coords.len();
+        let mut chain = Chain {
             coords,
             flex,
             rotor_of,
             first_of,
             parts_of,
-        })
+            m_const: Vec::new(),
+        };
+        let mut m_const = vec![0.0; n * n];
+        chain.assemble(
+            model,
+            &vec![0.0; n],
+            None,
+            &mut Work::default(),
+            &mut m_const,
+            &mut [],
+            true,
+        );
+        chain.m_const = m_const;
+        Ok(chain)
     }
 
     /// Number of coordinates n.
@@ -588,6 +612,7 @@ impl Chain {
             rotor_of,
             first_of,
             parts_of,
+            ..
         } = self;
         let n = coords.len();
         if q.len() != n || qd.len() != n {
@@ -928,6 +953,474 @@ impl Chain {
     }
 }
 
+/// Preallocated storage for [`Chain::equations`], sized on first use: the tip's position
+/// Jacobian (its two rows), its slope's form, a joint's form and a link's η-sized products.
+#[derive(Clone, Debug, Default)]
+pub struct Work {
+    jx: Vec<f64>,
+    jy: Vec<f64>,
+    js: Vec<f64>,
+    form: Vec<f64>,
+    /// C η, (M_ee − D) η, H(l) η, C η̇, H(l) η̇ and the columns R a_η(k) (x and y).
+    c_eta: Vec<f64>,
+    soft_eta: Vec<f64>,
+    hl_eta: Vec<f64>,
+    c_etad: Vec<f64>,
+    hl_etad: Vec<f64>,
+    col_x: Vec<f64>,
+    col_y: Vec<f64>,
+}
+
+impl Work {
+    fn size(&mut self, n: usize) {
+        for v in [
+            &mut self.jx,
+            &mut self.jy,
+            &mut self.js,
+            &mut self.form,
+            &mut self.c_eta,
+            &mut self.soft_eta,
+            &mut self.hl_eta,
+            &mut self.c_etad,
+            &mut self.hl_etad,
+            &mut self.col_x,
+            &mut self.col_y,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+/// A square symmetric-or-not matrix by its diagonals A[i, i + d], d = −b, …, b (the band
+/// holding its nonzeros; zero-padded to length e each). Why: a link's element matrices are
+/// banded (b = 3 for Hermite elements), a shape basis's dense (b = e − 1), and the product
+/// by diagonals runs a few long contiguous loops where a banded column loop runs many short
+/// ones.
+#[derive(Clone, Debug)]
+struct Diagonals {
+    e: usize,
+    b: usize,
+    /// Diagonal d at [(d + b) e, (d + b + 1) e).
+    diag: Vec<f64>,
+}
+
+impl Diagonals {
+    /// The diagonals of each of `a` (square, the same size) over their common band.
+    fn of<const K: usize>(a: [&DMatrix<f64>; K]) -> [Diagonals; K] {
+        let e = a.first().map_or(0, |a| a.nrows());
+        let mut b = 0;
+        for a in &a {
+            for j in 0..e {
+                for i in 0..e {
+                    if a[(i, j)] != 0.0 {
+                        b = b.max(i.abs_diff(j));
+                    }
+                }
+            }
+        }
+        a.map(|a| {
+            let mut diag = vec![0.0; (2 * b + 1) * e];
+            for (k, d) in (-(b as isize)..=b as isize).enumerate() {
+                for i in 0..e {
+                    let j = i as isize + d;
+                    if (0..e as isize).contains(&j) {
+                        diag[k * e + i] = a[(i, j as usize)];
+                    }
+                }
+            }
+            Diagonals { e, b, diag }
+        })
+    }
+}
+
+/// yₖ = Aₖ x for matrices of the same band (the first e entries of x and of each yₖ).
+fn mat_vecs<const K: usize>(a: [&Diagonals; K], x: &[f64], y: [&mut [f64]; K]) {
+    let Some(first) = a.first() else {
+        return;
+    };
+    let (e, b) = (first.e, first.b);
+    let x = &x[..e];
+    let mut y = y.map(|y| &mut y[..e]);
+    for y in &mut y {
+        y.fill(0.0);
+    }
+    for k in 0..=2 * b {
+        // Rows i with i + d inside: y[i] += A[i, i + d] x[i + d].
+        let (rows, cols) = if k >= b {
+            let d = k - b;
+            (0..e.saturating_sub(d), d..e)
+        } else {
+            let d = b - k;
+            (d.min(e)..e, 0..e.saturating_sub(d))
+        };
+        for (a, y) in a.iter().zip(&mut y) {
+            let diag = &a.diag[k * e..(k + 1) * e][rows.clone()];
+            for ((yi, aii), xj) in y[rows.clone()].iter_mut().zip(diag).zip(&x[cols.clone()]) {
+                *yi += aii * xj;
+            }
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The masses gathered at the current tip, whose Jacobian (jx, jy) is the same for all of
+/// them until the chain moves on: μ Jᵀ J into M and Jᵀ F into h + ∂V_g/∂q at once, one
+/// rank-2 update for the actuator housing, the next link's frame and the payload at a tip.
+#[derive(Default)]
+struct AtTip {
+    mass: f64,
+    force: Vector2<f64>,
+}
+
+impl AtTip {
+    /// M[..hi, ..hi] += μ (jx jxᵀ + jy jyᵀ), hg[..hi] += jx F_x + jy F_y.
+    fn flush(
+        &mut self,
+        n: usize,
+        hi: usize,
+        jx: &[f64],
+        jy: &[f64],
+        m: &mut [f64],
+        hg: &mut [f64],
+    ) {
+        let (mu, f) = (self.mass, self.force);
+        if mu != 0.0 {
+            let (jx, jy) = (&jx[..hi], &jy[..hi]);
+            for j in 0..hi {
+                let (ax, ay) = (mu * jx[j], mu * jy[j]);
+                if ax == 0.0 && ay == 0.0 {
+                    continue;
+                }
+                for ((mij, xi), yi) in m[j * n..j * n + hi].iter_mut().zip(jx).zip(jy) {
+                    *mij += xi * ax + yi * ay;
+                }
+            }
+        }
+        if f != Vector2::zeros() {
+            for ((h, xi), yi) in hg[..hi].iter_mut().zip(&jx[..hi]).zip(&jy[..hi]) {
+                *h += xi * f[0] + yi * f[1];
+            }
+        }
+        *self = AtTip::default();
+    }
+}
+
+/// M[lo..hi, lo..hi] += c f fᵀ (f zero outside [lo, hi)).
+fn add_form(m: &mut [f64], n: usize, c: f64, f: &[f64], (lo, hi): (usize, usize)) {
+    if c == 0.0 {
+        return;
+    }
+    for j in lo..hi {
+        let cf = c * f[j];
+        if cf != 0.0 {
+            for (mij, fi) in m[j * n + lo..j * n + hi].iter_mut().zip(&f[lo..hi]) {
+                *mij += fi * cf;
+            }
+        }
+    }
+}
+
+/// The smallest range holding [lo, hi) and i.
+fn with(lo: usize, hi: usize, i: usize) -> (usize, usize) {
+    if lo == hi {
+        (i, i + 1)
+    } else {
+        (lo.min(i), hi.max(i + 1))
+    }
+}
+
+impl Chain {
+    /// The nonlinear integrator's part of [`Chain::at`], without allocating: M(q) into `m`
+    /// (n × n, column-major) and, given q̇, h(q, q̇) + ∂V_g/∂q into `hg` (left alone without
+    /// it). What is constant (K, D, B), the outputs and the potential are not formed, and M's
+    /// constant part (the rotors' and payloads' inertias on their constant forms, each
+    /// link's M_ee and S_xk, the parts' own inertias) is copied, assembled once by
+    /// [`Chain::new`]. Each body's G is used by its blocks: a body's position Jacobian has
+    /// entries only in the columns of the coordinates inboard of it, its frame's rows are
+    /// unit rows, so Gᵀ𝕄G is a rank-2 update of the inboard block, two strips and the link's
+    /// own (1 + e)² block; the masses sharing a tip (housing, the next frame's m, a payload)
+    /// are summed first. `model` is the one the chain was made of; `q`, `qd` have n entries.
+    pub fn equations(
+        &self,
+        model: &Model,
+        q: &[f64],
+        qd: Option<&[f64]>,
+        w: &mut Work,
+        m: &mut [f64],
+        hg: &mut [f64],
+    ) {
+        m.copy_from_slice(&self.m_const);
+        self.assemble(model, q, qd, w, m, hg, false);
+    }
+
+    /// [`Chain::equations`]' sums into `m` (and `hg`): M's constant part alone if `constant`
+    /// (q̇ ignored), else the rest.
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        &self,
+        model: &Model,
+        q: &[f64],
+        qd: Option<&[f64]>,
+        w: &mut Work,
+        m: &mut [f64],
+        hg: &mut [f64],
+        constant: bool,
+    ) {
+        let qd = if constant { None } else { qd };
+        let n = self.dof();
+        assert!(q.len() == n && m.len() == n * n && qd.is_none_or(|v| v.len() == n));
+        if w.jx.len() != n {
+            w.size(n);
+        }
+        let Work {
+            jx,
+            jy,
+            js,
+            form,
+            c_eta,
+            soft_eta,
+            hl_eta,
+            c_etad,
+            hl_etad,
+            col_x,
+            col_y,
+        } = w;
+        jx.fill(0.0);
+        jy.fill(0.0);
+        js.fill(0.0);
+        if qd.is_some() {
+            hg[..n].fill(0.0);
+        }
+        let grav = model.gravity_value();
+        // Gravity's force on a mass at the tip is m g ∂y/∂q: F = (0, m g) in the tip's frame.
+        let weight = |mass: f64| Vector2::new(0.0, mass * grav);
+        // The tip so far: (jx, jy) vanish from column `hi` on, js outside [s_lo, s_hi); its
+        // bias acceleration (only with q̇).
+        let (mut hi, mut s_lo, mut s_hi) = (0usize, 0usize, 0usize);
+        let mut bias = Vector2::zeros();
+        let mut tip = AtTip::default();
+        let mut pending: Option<usize> = None;
+        for item in &model.chain {
+            match *item {
+                ChainItem::Actuator(a) => {
+                    if let Some(mass) = &model.actuators[a].mass
+                        && !constant
+                    {
+                        tip.mass += mass.value;
+                        if qd.is_some() {
+                            tip.force += bias * mass.value + weight(mass.value);
+                        }
+                    }
+                    pending = Some(a);
+                }
+                ChainItem::Payload(pl) => {
+                    let pl = &model.payloads[pl];
+                    if !constant {
+                        tip.mass += pl.mass.value;
+                    }
+                    if qd.is_some() {
+                        tip.force += bias * pl.mass.value + weight(pl.mass.value);
+                    }
+                    if let Some(i) = &pl.inertia
+                        && constant
+                    {
+                        add_form(m, n, i.value, js, (s_lo, s_hi));
+                    }
+                }
+                ChainItem::Link(li) => {
+                    let link = &model.links[li];
+                    let a = pending.take().unwrap_or_default();
+                    let act = &model.actuators[a];
+                    let root = self.first_of[li];
+                    debug_assert!(hi <= root && s_hi <= root);
+                    // The rotor's inertia on its angular velocity's form (constant: no h).
+                    let ir = act.inertia.value;
+                    let range = match (self.rotor_of[a], &act.stiffness) {
+                        (Some(r), Some(_)) => {
+                            let range = with(s_lo, s_hi, r);
+                            form[range.0..range.1].fill(0.0);
+                            form[s_lo..s_hi].copy_from_slice(&js[s_lo..s_hi]);
+                            form[r] += 1.0;
+                            range
+                        }
+                        _ => {
+                            // js + gear (e_root − js), as `at` forms it.
+                            let gear = act.gear_ratio();
+                            let range = with(s_lo, s_hi, root);
+                            for i in range.0..range.1 {
+                                let e_i = if i == root { 1.0 } else { 0.0 };
+                                form[i] = js[i] + (e_i - js[i]) * gear;
+                            }
+                            range
+                        }
+                    };
+                    if constant {
+                        add_form(m, n, ir, form, range);
+                    }
+                    if let Some(f) = &self.flex[li] {
+                        let e = f.s.len();
+                        let (eta, etas) = (&q[root + 1..root + 1 + e], root + 1..root + 1 + e);
+                        let (sin, cos) = q[root].sin_cos();
+                        let r = Matrix2::new(cos, -sin, sin, cos);
+                        let [dc, dsoft, dhl] = &f.by_diagonals;
+                        mat_vecs([dc, dsoft, dhl], eta, [c_eta, soft_eta, hl_eta]);
+                        let a_vec = Vector2::new(
+                            f.sx - 0.5 * dot(eta, &c_eta[..e]),
+                            dot(f.s.as_slice(), eta),
+                        );
+                        let rtheta = r * perp(a_vec);
+                        for k in 0..e {
+                            let c = r * Vector2::new(-c_eta[k], f.s[k]);
+                            col_x[k] = c[0];
+                            col_y[k] = c[1];
+                        }
+                        // The frame's m at the root (the tip so far): its share of 𝕄_rr.
+                        if !constant {
+                            tip.mass += f.m;
+                        }
+                        // The strips 𝕄_rθ, 𝕄_rη through the inboard Jacobian, and the link's
+                        // own block.
+                        if constant {
+                            m[root * n + root] += f.ixx;
+                            for k in 0..e {
+                                m[(root + 1 + k) * n + root] += f.sxk[k];
+                                m[root * n + root + 1 + k] += f.sxk[k];
+                                let col = &mut m[(root + 1 + k) * n + root + 1..][..e];
+                                for (mij, v) in col.iter_mut().zip(&f.mee.as_slice()[k * e..][..e])
+                                {
+                                    *mij += v;
+                                }
+                            }
+                        } else {
+                            for (k, (cx, cy)) in std::iter::once((rtheta[0], rtheta[1]))
+                                .chain(col_x[..e].iter().copied().zip(col_y[..e].iter().copied()))
+                                .enumerate()
+                            {
+                                let c = root + k;
+                                let strip = &mut m[c * n..c * n + hi];
+                                for ((mij, x), y) in strip.iter_mut().zip(&jx[..hi]).zip(&jy[..hi])
+                                {
+                                    *mij += x * cx + y * cy;
+                                }
+                                // Its mirror, row c (strided).
+                                for j in 0..hi {
+                                    m[j * n + c] += jx[j] * cx + jy[j] * cy;
+                                }
+                            }
+                            m[root * n + root] += dot(eta, &soft_eta[..e]);
+                        }
+                        // The tip, foreshortened: L = [l − ½ηᵀH(l)η; w(l)].
+                        let local = Vector2::new(
+                            f.l - 0.5 * dot(eta, &hl_eta[..e]),
+                            dot(f.tip_w.as_slice(), eta),
+                        );
+                        if let Some(qd) = qd {
+                            // Gᵀ(𝕄 Ġq̇ + the quadratic velocity terms), Ġq̇ = (bias, 0, 0), and
+                            // gravity's Gᵀ g (0, m, [R S a]_y, [R a_η]_y) (as `at`).
+                            let wr = qd[root];
+                            let etad = &qd[etas.clone()];
+                            mat_vecs([dc, dhl], etad, [c_etad, hl_etad]);
+                            let a_dot =
+                                Vector2::new(-dot(&c_eta[..e], etad), dot(f.s.as_slice(), etad));
+                            let on_r = -(r * a_vec) * (wr * wr)
+                                + r * perp(a_dot) * (2.0 * wr)
+                                + r * Vector2::new(-dot(etad, &c_etad[..e]), 0.0);
+                            tip.force += bias * f.m + on_r + weight(f.m);
+                            hg[root] += rtheta.dot(&bias)
+                                + 2.0 * wr * dot(&soft_eta[..e], etad)
+                                + grav * rtheta[1];
+                            for k in 0..e {
+                                hg[root + 1 + k] += col_x[k] * bias[0]
+                                    + col_y[k] * bias[1]
+                                    + soft_eta[k] * (-wr * wr)
+                                    + grav * col_y[k];
+                            }
+                            // The foreshortened tip's bias: −θ̇² R L + 2θ̇ R S L_η η̇ +
+                            // R (−η̇ᵀH(l)η̇, 0).
+                            let local_dot = Vector2::new(
+                                -dot(&hl_eta[..e], etad),
+                                dot(f.tip_w.as_slice(), etad),
+                            );
+                            bias += -(r * local) * (wr * wr)
+                                + r * perp(local_dot) * (2.0 * wr)
+                                + r * Vector2::new(-dot(etad, &hl_etad[..e]), 0.0);
+                        }
+                        // The chain moves on to the tip: flush what sat at the root.
+                        tip.flush(n, hi, jx, jy, m, hg);
+                        let dtheta = r * perp(local);
+                        jx[root] += dtheta[0];
+                        jy[root] += dtheta[1];
+                        for k in 0..e {
+                            let dk = r * Vector2::new(-hl_eta[k], f.tip_w[k]);
+                            jx[root + 1 + k] += dk[0];
+                            jy[root + 1 + k] += dk[1];
+                        }
+                        hi = root + 1 + e;
+                        js[s_lo..s_hi].fill(0.0);
+                        js[root] = 1.0;
+                        js[etas.clone()].copy_from_slice(f.tip_s.as_slice());
+                        (s_lo, s_hi) = (root, root + 1 + e);
+                    } else {
+                        let lengths = &self.parts_of[li];
+                        let mass = link.total_mass();
+                        let l = link.length.value;
+                        let rotary = matches!(
+                            link.method,
+                            Discretization::Lumped {
+                                rotary_inertia: true,
+                                ..
+                            }
+                        );
+                        tip.flush(n, hi, jx, jy, m, hg);
+                        for (k, lk) in lengths.iter().enumerate() {
+                            let c = root + k;
+                            let mk = mass * lk / l;
+                            let (sin, cos) = q[c].sin_cos();
+                            let along = Vector2::new(cos, sin);
+                            let e_perp = perp(along);
+                            // The part's centre: the root's Jacobian plus (l_k/2) e⊥ in column c.
+                            let (x0, y0) = (jx[c], jy[c]);
+                            jx[c] = x0 + 0.5 * lk * e_perp[0];
+                            jy[c] = y0 + 0.5 * lk * e_perp[1];
+                            if !constant {
+                                tip.mass = mk;
+                            }
+                            if let Some(qd) = qd {
+                                // The centre's bias: the root's, minus q̇_c² (l_k/2) e(q_c).
+                                let centre = bias - along * (0.5 * lk * qd[c] * qd[c]);
+                                tip.force = centre * mk + weight(mk);
+                                bias -= along * (lk * qd[c] * qd[c]);
+                            }
+                            tip.flush(n, c + 1, jx, jy, m, hg);
+                            jx[c] = x0 + lk * e_perp[0];
+                            jy[c] = y0 + lk * e_perp[1];
+                            let own = match (&link.method, &link.inertia) {
+                                (Discretization::Rigid, Some(i)) => i.value,
+                                (Discretization::Rigid, None) => mk * lk * lk / 12.0,
+                                _ if rotary => mk * lk * lk / 12.0,
+                                _ => 0.0,
+                            };
+                            if constant {
+                                m[c * n + c] += own;
+                            }
+                            hi = c + 1;
+                        }
+                        js[s_lo..s_hi].fill(0.0);
+                        let last = root + lengths.len() - 1;
+                        js[last] = 1.0;
+                        (s_lo, s_hi) = (last, last + 1);
+                    }
+                }
+            }
+        }
+        tip.flush(n, hi, jx, jy, m, hg);
+    }
+}
+
 /// The linear model of a chain with continuous links at `q` (absolute coordinates, the order
 /// of the module docs; `None`: rest): M(q), K, D, B and the outputs' Jacobians, without
 /// gravity's stiffness (`crate::pose` adds it at an equilibrium).
@@ -938,47 +1431,90 @@ pub fn linear_model(model: &Model, q: Option<&[f64]>) -> Result<NumericModel, Fa
 }
 
 /// A chain with continuous links as the nonlinear integrator's mechanics: M(q) and
-/// f = B u − h(q, q̇) − ∂V_g/∂q − D q̇ − K q from [`Chain::at`] (K, D and B are constant).
+/// f = B u − h(q, q̇) − ∂V_g/∂q − D q̇ − K q from [`Chain::equations`] (K, D and B are
+/// constant: taken once from [`Chain::at`], applied by their nonzeros), in storage kept from
+/// call to call.
 #[derive(Debug)]
 pub struct ChainMechanics<'a> {
     chain: Chain,
     model: &'a Model,
     k: DMatrix<f64>,
     d: DMatrix<f64>,
-    b: DMatrix<f64>,
+    /// The nonzeros (row, column, value) of K, D and B.
+    k_nz: Vec<(usize, usize, f64)>,
+    d_nz: Vec<(usize, usize, f64)>,
+    b_nz: Vec<(usize, usize, f64)>,
+    scratch: std::cell::RefCell<Scratch>,
+}
+
+/// [`ChainMechanics`]' storage: the assembly's, h + ∂V_g/∂q, and an M for `forces` alone.
+#[derive(Debug, Default)]
+struct Scratch {
+    work: Work,
+    hg: Vec<f64>,
+    m: Vec<f64>,
+}
+
+fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
+    let mut nz = Vec::new();
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            if a[(i, j)] != 0.0 {
+                nz.push((i, j, a[(i, j)]));
+            }
+        }
+    }
+    nz
 }
 
 impl<'a> ChainMechanics<'a> {
     /// The mechanics of `model`'s chain.
     pub fn new(model: &'a Model) -> Result<Self, Failure> {
         let chain = Chain::new(model)?;
-        let rest = vec![0.0; chain.dof()];
+        let n = chain.dof();
+        let rest = vec![0.0; n];
         let lin = chain.at(model, &rest, &rest)?.linear;
         Ok(ChainMechanics {
+            k_nz: nonzeros(&lin.k),
+            d_nz: nonzeros(&lin.d),
+            b_nz: nonzeros(&lin.b),
             chain,
             model,
             k: lin.k,
             d: lin.d,
-            b: lin.b,
+            scratch: std::cell::RefCell::new(Scratch {
+                work: Work::default(),
+                hg: vec![0.0; n],
+                m: vec![0.0; n * n],
+            }),
         })
     }
 
-    /// `f = B u − h − ∂V_g/∂q − D q̇ − K q` from a snapshot at `(q, q̇)`.
-    fn forces_of(&self, s: &Snapshot, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
+    /// `f = B u − (h + ∂V_g/∂q) − D q̇ − K q` of the assembled `hg`.
+    fn forces_of(&self, hg: &[f64], q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
         let n = self.chain.dof();
-        let (qv, qdv) = (
-            DVector::from_column_slice(q),
-            DVector::from_column_slice(qd),
-        );
-        let uv = DVector::from_fn(self.b.ncols(), |j, _| u.get(j).copied().unwrap_or(f64::NAN));
-        let r = &self.b * uv - &s.h - &s.gravity - &self.d * qdv - &self.k * qv;
-        f[..n].copy_from_slice(r.as_slice());
+        for (fi, h) in f[..n].iter_mut().zip(hg) {
+            *fi = -h;
+        }
+        for &(i, j, v) in &self.b_nz {
+            f[i] += v * u.get(j).copied().unwrap_or(f64::NAN);
+        }
+        for &(i, j, v) in &self.d_nz {
+            f[i] -= v * qd[j];
+        }
+        for &(i, j, v) in &self.k_nz {
+            f[i] -= v * q[j];
+        }
+    }
+
+    /// Slices of the wrong length read as NaN (the trait's contract), never a panic.
+    fn fits(&self, q: &[f64], qd: Option<&[f64]>) -> bool {
+        let n = self.chain.dof();
+        q.len() == n && qd.is_none_or(|v| v.len() == n)
     }
 
     fn snapshot(&self, q: &[f64], qd: &[f64]) -> Option<Snapshot> {
-        // Slices of the wrong length read as NaN (the trait's contract), never a panic.
-        let n = self.chain.dof();
-        if q.len() != n || qd.len() != n {
+        if !self.fits(q, Some(qd)) {
             return None;
         }
         self.chain.at(self.model, q, qd).ok()
@@ -993,28 +1529,41 @@ impl flexdyn_runtime::sim::nonlinear::Mechanics for ChainMechanics<'_> {
         self.model.outputs.len()
     }
     fn mass(&self, q: &[f64], m: &mut DMatrix<f64>) {
-        let zero = vec![0.0; self.chain.dof()];
-        match self.snapshot(q, &zero) {
-            Some(s) => m.copy_from(&s.linear.m),
-            None => m.fill(f64::NAN),
+        if !self.fits(q, None) || m.len() != q.len() * q.len() {
+            m.fill(f64::NAN);
+            return;
         }
+        let s = &mut *self.scratch.borrow_mut();
+        self.chain
+            .equations(self.model, q, None, &mut s.work, m.as_mut_slice(), &mut []);
     }
     fn forces(&self, q: &[f64], qd: &[f64], u: &[f64], f: &mut [f64]) {
-        let Some(s) = self.snapshot(q, qd) else {
+        if !self.fits(q, Some(qd)) {
             f.fill(f64::NAN);
             return;
-        };
-        self.forces_of(&s, q, qd, u, f);
+        }
+        let s = &mut *self.scratch.borrow_mut();
+        self.chain
+            .equations(self.model, q, Some(qd), &mut s.work, &mut s.m, &mut s.hg);
+        self.forces_of(&s.hg, q, qd, u, f);
     }
     fn mass_forces(&self, q: &[f64], qd: &[f64], u: &[f64], m: &mut DMatrix<f64>, f: &mut [f64]) {
         // One assembly for both (the default would assemble the chain twice).
-        let Some(s) = self.snapshot(q, qd) else {
+        if !self.fits(q, Some(qd)) || m.len() != q.len() * q.len() {
             m.fill(f64::NAN);
             f.fill(f64::NAN);
             return;
-        };
-        m.copy_from(&s.linear.m);
-        self.forces_of(&s, q, qd, u, f);
+        }
+        let s = &mut *self.scratch.borrow_mut();
+        self.chain.equations(
+            self.model,
+            q,
+            Some(qd),
+            &mut s.work,
+            m.as_mut_slice(),
+            &mut s.hg,
+        );
+        self.forces_of(&s.hg, q, qd, u, f);
     }
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
         match self.snapshot(q, qd) {

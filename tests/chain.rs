@@ -1166,3 +1166,90 @@ fn a_hanging_link_is_stiffened_by_its_weight() {
         }
     }
 }
+
+/// The nonlinear integrator's assembly (`ChainMechanics` through `Chain::equations`: no
+/// allocation, each body's Jacobian by its nonzero columns, the masses at a tip summed before
+/// their rank-2 update, K, D, B by their nonzeros) against the full snapshot `Chain::at`, a
+/// second implementation of the same equations, at 20 random states of each model: M(q),
+/// h + ∂V_g/∂q and f = B u − h − ∂V_g/∂q − D q̇ − K q within 1e-13 of their largest
+/// entries (rounding of sums taken in another order), and `mass` alone the same M. The models:
+/// the elements(8) swing (no gravity), the two-link arm example (a lumped upper link, an
+/// elastic reducer's rotor coordinate, a payload's inertia, gravity, modal damping), and the
+/// swing under gravity with a modes(4) upper link and a ritz(degree = 5) forearm.
+#[test]
+fn the_integrators_assembly_is_the_snapshots() {
+    use flexdyn::runtime::sim::nonlinear::Mechanics;
+    let swing = include_str!("models/two_link_swing_elements.flex");
+    let mixed =
+        swing
+            .replacen("elements(8)", "modes(4)", 1)
+            .replacen("elements(8)", "ritz(degree = 5)", 1)
+            + "gravity = 9.81 [m/s^2]\n";
+    let models = [
+        load(swing),
+        load(include_str!("../examples/two_link_arm.flex")),
+        load(&mixed),
+    ];
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for m in &models {
+        let c = chain::Chain::new(m).expect("chain");
+        let mech = chain::ChainMechanics::new(m).expect("chain");
+        let n = c.dof();
+        let angle = |i: usize| {
+            let name = &c.coords[i];
+            name.ends_with(".angle") || name.ends_with(".rotor") || name.contains(".part")
+        };
+        let mut work = chain::Work::default();
+        for _ in 0..20 {
+            let q: Vec<f64> = (0..n)
+                .map(|i| if angle(i) { 3.0 * rnd() } else { 0.02 * rnd() })
+                .collect();
+            let qd: Vec<f64> = (0..n)
+                .map(|i| if angle(i) { 5.0 * rnd() } else { 0.5 * rnd() })
+                .collect();
+            let u: Vec<f64> = (0..m.inputs.len()).map(|_| 4.0 * rnd()).collect();
+            let s = c.at(m, &q, &qd).expect("at");
+            let lin = &s.linear;
+            let mut mm = DMatrix::zeros(n, n);
+            let mut hg = vec![0.0; n];
+            c.equations(m, &q, Some(&qd), &mut work, mm.as_mut_slice(), &mut hg);
+            close("M", &mm, &lin.m, 1e-13);
+            let want_hg = &s.h + &s.gravity;
+            close(
+                "h + ∂V_g/∂q",
+                &DMatrix::from_column_slice(n, 1, &hg),
+                &DMatrix::from_column_slice(n, 1, want_hg.as_slice()),
+                1e-13,
+            );
+            let (qv, qdv) = (
+                nalgebra::DVector::from_column_slice(&q),
+                nalgebra::DVector::from_column_slice(&qd),
+            );
+            let want_f = &lin.b * nalgebra::DVector::from_column_slice(&u)
+                - want_hg
+                - &lin.d * qdv
+                - &lin.k * qv;
+            let mut f = vec![0.0; n];
+            mech.mass_forces(&q, &qd, &u, &mut mm, &mut f);
+            close("M", &mm, &lin.m, 1e-13);
+            close(
+                "f",
+                &DMatrix::from_column_slice(n, 1, &f),
+                &DMatrix::from_column_slice(n, 1, want_f.as_slice()),
+                1e-13,
+            );
+            let mut f_alone = vec![0.0; n];
+            mech.forces(&q, &qd, &u, &mut f_alone);
+            assert_eq!(f, f_alone, "forces alone");
+            let mut m_alone = DMatrix::zeros(n, n);
+            mech.mass(&q, &mut m_alone);
+            assert_eq!(mm, m_alone, "mass alone");
+        }
+    }
+}

@@ -509,11 +509,25 @@ impl<S: MassForce> Sdirk<'_, S> {
                     return None;
                 }
                 // r = hγ f − M (V − V_h), M by one matrix-vector product (the indexed double
-                // loop checked bounds on every entry).
+                // loop checked bounds on every entry): column by column on the contiguous
+                // storage, with the products and the order of sums of nalgebra's
+                // `gemv(-1, M, δV, 0)` (the same bits), whose strided loop did not vectorise.
                 for i in 0..n {
                     dv[i] = vcur[i] - vh[i];
                 }
-                r.gemv(-1.0, &m, &dv, 0.0);
+                let rs = r.as_mut_slice();
+                for (j, col) in m.as_slice().chunks_exact(n.max(1)).enumerate() {
+                    let x = dv[j];
+                    if j == 0 {
+                        for (ri, mij) in rs.iter_mut().zip(col) {
+                            *ri = -mij * x;
+                        }
+                    } else {
+                        for (ri, mij) in rs.iter_mut().zip(col) {
+                            *ri += -mij * x;
+                        }
+                    }
+                }
                 for i in 0..n {
                     r[i] += hg * f[i];
                 }
