@@ -423,7 +423,7 @@ pub fn run(
                 // Several links with continuous ones: the floating-frame chain's full
                 // equations, by SDIRK4 with the position error norm: the state norm would
                 // resolve the undamped beams' top element modes (issue 17's elements(8)
-                // swing did not finish in 60 s; 7-9 s with this one).
+                // swing did not finish in 60 s; 1.3 s with this one).
                 start.options.norm = sim::sdirk::ErrorNorm::Positions;
                 let nm = crate::chain::linear_model(model, None)?;
                 let mech = crate::chain::ChainMechanics::new(model)?;

@@ -1027,7 +1027,7 @@ fn swing_against_exudyn(elements: usize) -> (f64, f64) {
 /// foreshortening 2.2e-3 and 5.0e-3). The chain's own mechanics (`ChainMechanics`) as
 /// `simulate` runs chains with continuous links: SDIRK4 with the position error norm (Radau5
 /// at rtol 1e-5 … 1e-7 gives the same figures to 1e-7 rad). It is the criterion
-/// itself, so it runs with the suite although it takes some 20 s in the test profile.
+/// itself, so it runs with the suite although it takes some 4 s in the test profile.
 #[test]
 fn the_swing_by_elements_8_agrees_with_exudyn() {
     let (d1, d2) = swing_against_exudyn(8);
@@ -1035,7 +1035,7 @@ fn the_swing_by_elements_8_agrees_with_exudyn() {
     assert!(d1 < 3e-4 && d2 < 3e-4, "off by {d1:.2e} / {d2:.2e} rad");
 }
 
-/// The same swing with elements(4) per link (5 s): 5.3e-5 rad on the shoulder and 5.8e-4 on
+/// The same swing with elements(4) per link (1 s): 5.3e-5 rad on the shoulder and 5.8e-4 on
 /// the elbow from Exudyn (the elbow, measured from the upper link's tip tangent, carries the
 /// coarser discretisation); without foreshortening 2.2e-3 and 5.2e-3 (measured).
 #[test]

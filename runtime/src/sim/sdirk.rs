@@ -66,7 +66,7 @@ pub enum ErrorNorm {
     /// positions it moves are tiny; the state norm then resolves those modes (steps of
     /// 5e-6 s on issue 17's elements(8) swing, which never finished in 60 s), the position
     /// norm steps over them with the L-stable method's damping of what it cannot follow
-    /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
+    /// (1.3 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
     /// fare the same (the 10-joint-per-link swing without joint damping spends the
     /// 200,000-step budget under the state norm), but the rates are then controlled only
     /// through the positions; the facade's `simulate` chooses this norm for chains with
