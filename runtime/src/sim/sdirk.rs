@@ -67,7 +67,7 @@ pub enum ErrorNorm {
     /// positions it moves are tiny; the state norm then resolves those modes (steps of
     /// 5e-6 s on issue 17's elements(8) swing, which never finished in 60 s), the position
     /// norm steps over them with the L-stable method's damping of what it cannot follow
-    /// (7 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
+    /// (1.3 s, joint angles within 2e-6 rad of Radau5 at rtol 1e-8). Undamped lumped chains
     /// fare the same (the 10-joint-per-link swing without joint damping spends the
     /// 200,000-step budget under the state norm), but the rates are then controlled only
     /// through the positions; the facade's `simulate` chooses this norm for chains with
@@ -429,11 +429,25 @@ impl<S: MassForce> Sdirk<'_, S> {
                     return None;
                 }
                 // r = hγ f − M (V − V_h), M by one matrix-vector product (the indexed double
-                // loop checked bounds on every entry).
+                // loop checked bounds on every entry): column by column on the contiguous
+                // storage, with the products and the order of sums of nalgebra's
+                // `gemv(-1, M, δV, 0)` (the same bits), whose strided loop did not vectorise.
                 for i in 0..n {
                     dv[i] = vcur[i] - vh[i];
                 }
-                r.gemv(-1.0, &m, &dv, 0.0);
+                let rs = r.as_mut_slice();
+                for (j, col) in m.as_slice().chunks_exact(n.max(1)).enumerate() {
+                    let x = dv[j];
+                    if j == 0 {
+                        for (ri, mij) in rs.iter_mut().zip(col) {
+                            *ri = -mij * x;
+                        }
+                    } else {
+                        for (ri, mij) in rs.iter_mut().zip(col) {
+                            *ri += -mij * x;
+                        }
+                    }
+                }
                 for i in 0..n {
                     r[i] += hg * f[i];
                 }
