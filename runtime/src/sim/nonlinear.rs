@@ -427,7 +427,9 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// Nᵀ M N of the full mass matrix in `s.m`.
     fn project_mass(&self, s: &Scratch, mr: &mut DMatrix<f64>) {
         if self.stuck.is_empty() {
-            mr.copy_from(&s.m);
+            // A slice copy: nalgebra's `copy_from` walks the entries through its strided
+            // iterator (a tenth of a run of the elements chain).
+            mr.as_mut_slice().copy_from_slice(s.m.as_slice());
             return;
         }
         // Column j of NᵀMN from column j of MN (the free column of M plus the pivot columns
