@@ -110,10 +110,10 @@ pub enum Contact {
 ///
 /// | case | Radau5, rtol 1e-8 | SDIRK4, rtol 1e-6 (programs) | SDIRK4, rtol 1e-6 (structure) |
 /// |---|---|---|---|
-/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad | 0.046 s, 8.8e-8 rad |
-/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad | 0.19 s, 2.1e-7 rad |
+/// | 4 joints/link, 10 dof | 0.124 s, 8.2e-6 rad | 0.177 s, 9.1e-8 rad | 0.046 s, 8.9e-8 rad |
+/// | 10 joints/link, 22 dof | 1.31 s, 1.6e-5 rad | 1.21 s, 2.1e-7 rad | 0.183 s, 2.1e-7 rad |
 /// | 20 joints/link, 42 dof | — | 9.0 s, 1.9e-7 rad | 0.59 s, 1.9e-7 rad |
-/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad | 0.52 s, 2.6e-9 rad |
+/// | 25-joint stick-slip, 26 dof | 3.98 s, 1.1e-8 rad | 3.23 s, 2.7e-9 rad | 0.54 s, 2.6e-9 rad |
 ///
 /// The crate's Radau5 barely responds to its tolerance here (the same step count at 1e-6 and
 /// 1e-8), so it cannot be asked for the accuracy that SDIRK4 delivers at a similar or lower
