@@ -1455,18 +1455,6 @@ struct Scratch {
     m: Vec<f64>,
 }
 
-fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
-    let mut nz = Vec::new();
-    for j in 0..a.ncols() {
-        for i in 0..a.nrows() {
-            if a[(i, j)] != 0.0 {
-                nz.push((i, j, a[(i, j)]));
-            }
-        }
-    }
-    nz
-}
-
 impl<'a> ChainMechanics<'a> {
     /// The mechanics of `model`'s chain.
     pub fn new(model: &'a Model) -> Result<Self, Failure> {
@@ -1475,9 +1463,9 @@ impl<'a> ChainMechanics<'a> {
         let rest = vec![0.0; n];
         let lin = chain.at(model, &rest, &rest)?.linear;
         Ok(ChainMechanics {
-            k_nz: nonzeros(&lin.k),
-            d_nz: nonzeros(&lin.d),
-            b_nz: nonzeros(&lin.b),
+            k_nz: crate::simulate::nonzeros(&lin.k),
+            d_nz: crate::simulate::nonzeros(&lin.d),
+            b_nz: crate::simulate::nonzeros(&lin.b),
             chain,
             model,
             k: lin.k,

@@ -543,7 +543,7 @@ fn lightly_damped_mode(
 }
 
 /// The nonzero entries of `a`, row and column with the value.
-fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
+pub(crate) fn nonzeros(a: &DMatrix<f64>) -> Vec<(usize, usize, f64)> {
     let mut nz = Vec::new();
     for j in 0..a.ncols() {
         for i in 0..a.nrows() {
