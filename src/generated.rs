@@ -20,11 +20,13 @@
 //!
 //! **Cost and caching.** Building the chain (parsing the embedded file, the links'
 //! invariants) costs milliseconds; it is done once per parameter values and thread: the
-//! last few are kept in a thread-local cache keyed by the bit pattern of every value. Each
-//! assembled chain keeps its last two snapshots keyed by the bits of (q, q̇), so `mass`,
-//! `gravity` and `velocity_terms` at the same pose assemble it once (`mass` and `gravity`
-//! at q̇ = 0, `velocity_terms` at q̇). Nothing is shared between threads; errors are not
-//! cached.
+//! last few are kept in a thread-local cache keyed by the bit pattern of every value.
+//! `mass`, `gravity` and `velocity_terms` use the nonlinear integrator's allocation-free
+//! assembly (`Chain::equations`, M and h + ∂V_g/∂q), whose last two results are kept by the
+//! bits of (q, q̇): `mass` and `gravity` at q̇ = 0, `velocity_terms` the difference of q̇ and
+//! rest, so one evaluation of the equations costs two assemblies. The outputs come from a
+//! snapshot ([`Chain::at`]), the last two kept likewise. Nothing is shared between threads;
+//! errors are not cached.
 
 use std::cell::{OnceCell, RefCell};
 use std::rc::Rc;
@@ -49,8 +51,17 @@ pub struct Assembled {
     rest: NumericModel,
     /// ∂²V_g/∂q² at rest, computed when first asked for.
     gravity_stiffness: OnceCell<Result<DMatrix<f64>, ModelError>>,
-    /// The last snapshots, with the bits of the (q, q̇) they were taken at.
+    /// The last snapshots, with the bits of the (q, q̇) they were taken at (outputs).
     last: RefCell<Vec<(Vec<u64>, Rc<Snapshot>)>>,
+    /// The integrator's assembly ([`Chain::equations`]): its storage and its last two
+    /// results (M, h + ∂V_g/∂q) with the bits of their (q, q̇).
+    fast: RefCell<Fast>,
+}
+
+#[derive(Debug, Default)]
+struct Fast {
+    work: crate::chain::Work,
+    last: Vec<(Vec<u64>, Rc<(Vec<f64>, Vec<f64>)>)>,
 }
 
 fn assembly(e: Error) -> ModelError {
@@ -87,6 +98,7 @@ impl Assembled {
             rest,
             gravity_stiffness: OnceCell::new(),
             last: RefCell::new(Vec::new()),
+            fast: RefCell::new(Fast::default()),
         })
     }
 
@@ -120,21 +132,54 @@ impl Assembled {
         Ok(s)
     }
 
+    /// M(q) and h(q, q̇) + ∂V_g/∂q by the integrator's allocation-free assembly
+    /// ([`Chain::equations`], the command line's `ChainMechanics`), the last two kept.
+    fn equations(&self, q: &[f64], qd: &[f64]) -> Result<Rc<(Vec<f64>, Vec<f64>)>, ModelError> {
+        let n = self.dof();
+        for (what, x) in [("q", q), ("qd", qd)] {
+            if x.len() != n {
+                return Err(ModelError::Length {
+                    what,
+                    expected: n,
+                    found: x.len(),
+                });
+            }
+        }
+        let key: Vec<u64> = q.iter().chain(qd).map(|v| v.to_bits()).collect();
+        let mut fast = self.fast.borrow_mut();
+        if let Some((_, e)) = fast.last.iter().find(|(k, _)| *k == key) {
+            return Ok(Rc::clone(e));
+        }
+        let (mut m, mut hg) = (vec![0.0; n * n], vec![0.0; n]);
+        self.chain
+            .equations(&self.model, q, Some(qd), &mut fast.work, &mut m, &mut hg);
+        let e = Rc::new((m, hg));
+        if fast.last.len() == 2 {
+            fast.last.remove(0);
+        }
+        fast.last.push((key, Rc::clone(&e)));
+        Ok(e)
+    }
+
     /// M(q).
     pub fn mass(&self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         let zero = vec![0.0; q.len()];
-        Ok(self.snapshot(q, &zero)?.linear.m.clone())
+        let e = self.equations(q, &zero)?;
+        Ok(DMatrix::from_column_slice(q.len(), q.len(), &e.0))
     }
 
-    /// h(q, q̇), one column.
+    /// h(q, q̇), one column: h + ∂V_g/∂q at q̇ less its value at rest (h is quadratic in q̇).
     pub fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, ModelError> {
-        Ok(column(self.snapshot(q, qd)?.h.as_slice()))
+        let zero = vec![0.0; q.len()];
+        let (moving, still) = (self.equations(q, qd)?, self.equations(q, &zero)?);
+        let h: Vec<f64> = moving.1.iter().zip(&still.1).map(|(a, b)| a - b).collect();
+        Ok(column(&h))
     }
 
     /// ∂V_g/∂q at q, one column.
     pub fn gravity(&self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         let zero = vec![0.0; q.len()];
-        Ok(column(self.snapshot(q, &zero)?.gravity.as_slice()))
+        Ok(column(&self.equations(q, &zero)?.1))
     }
 
     /// y(q, q̇), one column.
