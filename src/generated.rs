@@ -61,7 +61,14 @@ pub struct Assembled {
 #[derive(Debug, Default)]
 struct Fast {
     work: crate::chain::Work,
-    last: Vec<(Vec<u64>, Rc<(Vec<f64>, Vec<f64>)>)>,
+    last: Vec<(Vec<u64>, Rc<Equations>)>,
+}
+
+/// M (column-major) and h + ∂V_g/∂q at one (q, q̇).
+#[derive(Debug)]
+struct Equations {
+    m: Vec<f64>,
+    hg: Vec<f64>,
 }
 
 fn assembly(e: Error) -> ModelError {
@@ -134,7 +141,7 @@ impl Assembled {
 
     /// M(q) and h(q, q̇) + ∂V_g/∂q by the integrator's allocation-free assembly
     /// ([`Chain::equations`], the command line's `ChainMechanics`), the last two kept.
-    fn equations(&self, q: &[f64], qd: &[f64]) -> Result<Rc<(Vec<f64>, Vec<f64>)>, ModelError> {
+    fn equations(&self, q: &[f64], qd: &[f64]) -> Result<Rc<Equations>, ModelError> {
         let n = self.dof();
         for (what, x) in [("q", q), ("qd", qd)] {
             if x.len() != n {
@@ -153,7 +160,7 @@ impl Assembled {
         let (mut m, mut hg) = (vec![0.0; n * n], vec![0.0; n]);
         self.chain
             .equations(&self.model, q, Some(qd), &mut fast.work, &mut m, &mut hg);
-        let e = Rc::new((m, hg));
+        let e = Rc::new(Equations { m, hg });
         if fast.last.len() == 2 {
             fast.last.remove(0);
         }
@@ -165,21 +172,26 @@ impl Assembled {
     pub fn mass(&self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         let zero = vec![0.0; q.len()];
         let e = self.equations(q, &zero)?;
-        Ok(DMatrix::from_column_slice(q.len(), q.len(), &e.0))
+        Ok(DMatrix::from_column_slice(q.len(), q.len(), &e.m))
     }
 
     /// h(q, q̇), one column: h + ∂V_g/∂q at q̇ less its value at rest (h is quadratic in q̇).
     pub fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         let zero = vec![0.0; q.len()];
         let (moving, still) = (self.equations(q, qd)?, self.equations(q, &zero)?);
-        let h: Vec<f64> = moving.1.iter().zip(&still.1).map(|(a, b)| a - b).collect();
+        let h: Vec<f64> = moving
+            .hg
+            .iter()
+            .zip(&still.hg)
+            .map(|(a, b)| a - b)
+            .collect();
         Ok(column(&h))
     }
 
     /// ∂V_g/∂q at q, one column.
     pub fn gravity(&self, q: &[f64]) -> Result<DMatrix<f64>, ModelError> {
         let zero = vec![0.0; q.len()];
-        Ok(column(&self.equations(q, &zero)?.1))
+        Ok(column(&self.equations(q, &zero)?.hg))
     }
 
     /// y(q, q̇), one column.
