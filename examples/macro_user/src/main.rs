@@ -149,12 +149,15 @@ fn report() {
     }
 }
 
-/// The pole with the smallest positive imaginary part (the first flexible mode).
+/// The pole with the smallest positive imaginary part (the first flexible mode). A free
+/// rigid-body motion's double pole at 0 comes out of the eigensolver at rounding level
+/// (√ε times the frequencies, ~1e-6 rad/s here): imaginary parts below 1e-3 rad/s are
+/// not modes.
 fn lowest_flexible_pole(a: &flexdyn::nalgebra::DMatrix<f64>) -> String {
     match flexdyn::runtime::linear::eig::eigenvalues(a, "A") {
         Ok(poles) => poles
             .iter()
-            .filter(|s| s.im > 1e-9)
+            .filter(|s| s.im > 1e-3)
             .min_by(|x, y| x.im.total_cmp(&y.im))
             .map_or_else(|| "none".to_string(), |s| format!("{:.6} {:+.6}i", s.re, s.im)),
         Err(e) => format!("none ({e})"),
