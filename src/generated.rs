@@ -51,17 +51,47 @@ pub struct Assembled {
     rest: NumericModel,
     /// ∂²V_g/∂q² at rest, computed when first asked for.
     gravity_stiffness: OnceCell<Result<DMatrix<f64>, ModelError>>,
-    /// The last snapshots, with the bits of the (q, q̇) they were taken at (outputs).
-    last: RefCell<Vec<(Vec<u64>, Rc<Snapshot>)>>,
+    /// The last two snapshots, by the bits of the (q, q̇) they were taken at (outputs).
+    last: RefCell<Recent<Vec<u64>, Snapshot>>,
     /// The integrator's assembly ([`Chain::equations`]): its storage and its last two
     /// results (M, h + ∂V_g/∂q) with the bits of their (q, q̇).
     fast: RefCell<Fast>,
 }
 
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Fast {
     work: crate::chain::Work,
-    last: Vec<(Vec<u64>, Rc<Equations>)>,
+    last: Recent<Vec<u64>, Equations>,
+}
+
+/// The last `cap` values computed, each with its key; the oldest goes first.
+#[derive(Debug)]
+struct Recent<K, T> {
+    cap: usize,
+    items: Vec<(K, Rc<T>)>,
+}
+
+impl<K: PartialEq, T> Recent<K, T> {
+    const fn new(cap: usize) -> Self {
+        Recent {
+            cap,
+            items: Vec::new(),
+        }
+    }
+
+    fn get(&self, key: &K) -> Option<Rc<T>> {
+        self.items
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| Rc::clone(v))
+    }
+
+    fn put(&mut self, key: K, value: &Rc<T>) {
+        if self.items.len() == self.cap {
+            self.items.remove(0);
+        }
+        self.items.push((key, Rc::clone(value)));
+    }
 }
 
 /// M (column-major) and h + ∂V_g/∂q at one (q, q̇).
@@ -104,8 +134,11 @@ impl Assembled {
             chain,
             rest,
             gravity_stiffness: OnceCell::new(),
-            last: RefCell::new(Vec::new()),
-            fast: RefCell::new(Fast::default()),
+            last: RefCell::new(Recent::new(2)),
+            fast: RefCell::new(Fast {
+                work: crate::chain::Work::default(),
+                last: Recent::new(2),
+            }),
         })
     }
 
@@ -114,8 +147,8 @@ impl Assembled {
         self.chain.dof()
     }
 
-    /// The equations at (q, q̇) (module docs: the last two are kept).
-    pub fn snapshot(&self, q: &[f64], qd: &[f64]) -> Result<Rc<Snapshot>, ModelError> {
+    /// The bits of (q, q̇), the key of the caches; an error if a length is not n.
+    fn state_key(&self, q: &[f64], qd: &[f64]) -> Result<Vec<u64>, ModelError> {
         let n = self.dof();
         for (what, x) in [("q", q), ("qd", qd)] {
             if x.len() != n {
@@ -126,45 +159,34 @@ impl Assembled {
                 });
             }
         }
-        let key: Vec<u64> = q.iter().chain(qd).map(|v| v.to_bits()).collect();
-        if let Some((_, s)) = self.last.borrow().iter().find(|(k, _)| *k == key) {
-            return Ok(Rc::clone(s));
+        Ok(q.iter().chain(qd).map(|v| v.to_bits()).collect())
+    }
+
+    /// The equations at (q, q̇) (module docs: the last two are kept).
+    pub fn snapshot(&self, q: &[f64], qd: &[f64]) -> Result<Rc<Snapshot>, ModelError> {
+        let key = self.state_key(q, qd)?;
+        if let Some(s) = self.last.borrow().get(&key) {
+            return Ok(s);
         }
         let s = Rc::new(self.chain.at(&self.model, q, qd).map_err(assembly)?);
-        let mut last = self.last.borrow_mut();
-        if last.len() == 2 {
-            last.remove(0);
-        }
-        last.push((key, Rc::clone(&s)));
+        self.last.borrow_mut().put(key, &s);
         Ok(s)
     }
 
     /// M(q) and h(q, q̇) + ∂V_g/∂q by the integrator's allocation-free assembly
     /// ([`Chain::equations`], the command line's `ChainMechanics`), the last two kept.
     fn equations(&self, q: &[f64], qd: &[f64]) -> Result<Rc<Equations>, ModelError> {
-        let n = self.dof();
-        for (what, x) in [("q", q), ("qd", qd)] {
-            if x.len() != n {
-                return Err(ModelError::Length {
-                    what,
-                    expected: n,
-                    found: x.len(),
-                });
-            }
-        }
-        let key: Vec<u64> = q.iter().chain(qd).map(|v| v.to_bits()).collect();
+        let key = self.state_key(q, qd)?;
         let mut fast = self.fast.borrow_mut();
-        if let Some((_, e)) = fast.last.iter().find(|(k, _)| *k == key) {
-            return Ok(Rc::clone(e));
+        if let Some(e) = fast.last.get(&key) {
+            return Ok(e);
         }
+        let n = self.dof();
         let (mut m, mut hg) = (vec![0.0; n * n], vec![0.0; n]);
         self.chain
             .equations(&self.model, q, Some(qd), &mut fast.work, &mut m, &mut hg);
         let e = Rc::new(Equations { m, hg });
-        if fast.last.len() == 2 {
-            fast.last.remove(0);
-        }
-        fast.last.push((key, Rc::clone(&e)));
+        fast.last.put(key, &e);
         Ok(e)
     }
 
@@ -239,10 +261,10 @@ fn column(x: &[f64]) -> DMatrix<f64> {
     DMatrix::from_column_slice(x.len(), 1, x)
 }
 
-type Cache = Vec<(usize, Vec<u64>, Rc<Assembled>)>;
-
 thread_local! {
-    static CACHE: RefCell<Cache> = const { RefCell::new(Vec::new()) };
+    /// By (the embedded file's address, the bits of the parameter values).
+    static CACHE: RefCell<Recent<(usize, Vec<u64>), Assembled>> =
+        const { RefCell::new(Recent::new(CACHED)) };
 }
 
 /// The chain of the embedded file `source` at `params` (module docs), from this thread's
@@ -252,29 +274,16 @@ pub fn assembled(
     source: &'static str,
     params: &[f64],
 ) -> Result<Rc<Assembled>, ModelError> {
-    let id = source.as_ptr() as usize;
-    let key: Vec<u64> = params.iter().map(|v| v.to_bits()).collect();
-    let hit = CACHE
-        .try_with(|c| {
-            c.borrow()
-                .iter()
-                .find(|(i, k, _)| *i == id && *k == key)
-                .map(|(_, _, a)| Rc::clone(a))
-        })
-        .ok()
-        .flatten();
-    if let Some(a) = hit {
+    let key = (
+        source.as_ptr() as usize,
+        params.iter().map(|v| v.to_bits()).collect::<Vec<u64>>(),
+    );
+    if let Some(a) = CACHE.try_with(|c| c.borrow().get(&key)).ok().flatten() {
         return Ok(a);
     }
     let a = Rc::new(Assembled::new(name, source, params)?);
     // During thread teardown the cache is gone: the chain is just not kept.
-    let _ = CACHE.try_with(|c| {
-        let mut c = c.borrow_mut();
-        if c.len() == CACHED {
-            c.remove(0);
-        }
-        c.push((id, key, Rc::clone(&a)));
-    });
+    let _ = CACHE.try_with(|c| c.borrow_mut().put(key, &a));
     Ok(a)
 }
 
