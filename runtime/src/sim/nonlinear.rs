@@ -340,38 +340,27 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     fn expand_qv(&self, yq: &[f64], yv: &[f64], q: &mut [f64], qd: &mut [f64]) {
         for (j, &c) in self.free.iter().enumerate() {
             q[c] = yq[j];
-            qd[c] = yv[j];
         }
-        for (k, &p) in self.piv.iter().enumerate() {
-            let mut dq = 0.0;
-            let mut v = 0.0;
-            for (j, &c) in self.free.iter().enumerate() {
-                let rkj = self.r[(k, j)];
-                if rkj != 0.0 {
-                    dq += rkj * (yq[j] - self.anchor[c]);
-                    v += rkj * yv[j];
-                }
-            }
+        for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+            let dq: f64 = row
+                .iter()
+                .zip(yq)
+                .zip(&self.free)
+                .map(|((r, y), &c)| r * (y - self.anchor[c]))
+                .sum();
             q[p] = self.anchor[p] + dq;
-            qd[p] = v;
         }
+        self.expand_rates(yv, qd);
     }
 
-    /// Full rates (or accelerations) of reduced ones: N ξ̇.
-    fn expand_rates(&self, yv: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.mech.dof()];
+    /// Full rates (or accelerations) of reduced ones, N ξ̇, into `out`.
+    fn expand_rates(&self, yv: &[f64], out: &mut [f64]) {
         for (j, &c) in self.free.iter().enumerate() {
             out[c] = yv[j];
         }
-        for (k, &p) in self.piv.iter().enumerate() {
-            out[p] = self
-                .free
-                .iter()
-                .enumerate()
-                .map(|(j, _)| self.r[(k, j)] * yv[j])
-                .sum();
+        for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+            out[p] = row.iter().zip(yv).map(|(r, y)| r * y).sum();
         }
-        out
     }
 
     /// N = [I on F; R on P] (n × nf): q̇ = N ξ̇.
@@ -646,7 +635,8 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         self.inputs.eval(tc, &mut s.u);
         // The stuck elements' coordinates move as q = anchor + N ξ with N constant, so the
         // full acceleration is N a and the reduced tangents are Nᵀ (·) N.
-        let af = self.expand_rates(a);
+        let mut af = vec![0.0; n];
+        self.expand_rates(a, &mut af);
         let (mut ktf, mut cf) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
         if !self.mech.tangent(&s.q, &s.qd, &af, &s.u, &mut ktf, &mut cf) {
             return false;
