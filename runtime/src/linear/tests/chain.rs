@@ -265,15 +265,7 @@ fn structural_zeros_at_the_origin_are_exact() {
     let mut cq = DMatrix::zeros(1, n);
     cq[(0, 0)] = -1.0;
     cq[(0, 1)] = 1.0;
-    let sys = SecondOrder::new(
-        sys.m().clone(),
-        sys.d().clone(),
-        sys.k().clone(),
-        sys.b().clone(),
-        cq,
-        DMatrix::zeros(1, n),
-    )
-    .unwrap();
+    let sys = super::models::with_position_output(&sys, cq);
     let an = Analysis::new(sys).unwrap();
     let z = an.zeros(0, 0).unwrap();
     let z = z.zero_set().unwrap();

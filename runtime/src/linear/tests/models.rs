@@ -108,3 +108,17 @@ pub fn uniform_chain(parts: usize, damped: bool) -> SecondOrder {
     let lp = L / parts as f64;
     chain(&vec![lp; parts], &vec![EI / lp; parts - 1], damped)
 }
+
+/// `sys` with one position output `cq` (a 1 × n row) in place of its outputs.
+pub fn with_position_output(sys: &SecondOrder, cq: DMatrix<f64>) -> SecondOrder {
+    let n = sys.dof();
+    SecondOrder::new(
+        sys.m().clone(),
+        sys.d().clone(),
+        sys.k().clone(),
+        sys.b().clone(),
+        cq,
+        DMatrix::zeros(1, n),
+    )
+    .unwrap()
+}

@@ -242,15 +242,7 @@ fn orthogonal_output(damped: bool) -> (SecondOrder, f64) {
     let mut cq = DMatrix::zeros(1, n);
     cq.set_row(0, &c.transpose());
     let rel = c.norm() * x.norm();
-    let sys = SecondOrder::new(
-        sys.m().clone(),
-        sys.d().clone(),
-        sys.k().clone(),
-        sys.b().clone(),
-        cq,
-        DMatrix::zeros(1, n),
-    )
-    .unwrap();
+    let sys = super::models::with_position_output(&sys, cq);
     (sys, rel)
 }
 
