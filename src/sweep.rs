@@ -333,6 +333,24 @@ fn fields(m: &Model) -> Vec<(Loc, String, Rule)> {
     out
 }
 
+/// A field, its description and rule, and its expression lowered to the symbolic layer (an
+/// error where it cannot be: an `if` written in the field itself).
+type Lowered = (Loc, String, Rule, Result<Expr, flexdyn_dsl::Diagnostic>);
+
+/// Every field of `model` that is present ([`fields`]), lowered.
+fn lowered_fields(model: &Model) -> Vec<Lowered> {
+    // One copy to reach each field through `quantity_mut`, which needs it mutable.
+    let mut m = model.clone();
+    let mut out = Vec::new();
+    for (loc, what, rule) in fields(model) {
+        let Some(q) = quantity_mut(&mut m, loc) else {
+            continue;
+        };
+        out.push((loc, what, rule, lower(model, &q.expr, &Bindings::default())));
+    }
+    out
+}
+
 /// The values of `fields` at parameters `p`, each checked by the check stage's rule.
 fn checked_fields(model: &Model, fields: &[Field], p: &[f64]) -> Result<Vec<f64>, Failure> {
     let env = Env {
@@ -412,12 +430,8 @@ pub(crate) fn model_with_params(model: &Model, p: &[f64]) -> Result<Model, Strin
         return Err(format!("parameter `{}` is not finite ({v})", par.name));
     }
     let mut fields = Vec::new();
-    for (loc, what, rule) in self::fields(model) {
-        let mut m = model.clone();
-        let Some(q) = quantity_mut(&mut m, loc) else {
-            continue;
-        };
-        let Ok(expr) = lower(model, &q.expr, &Bindings::default()) else {
+    for (loc, what, rule, expr) in lowered_fields(model) {
+        let Ok(expr) = expr else {
             continue;
         };
         if expr.free_vars().iter().any(|v| matches!(v, Var::Param(_))) {
@@ -511,12 +525,8 @@ impl Prepared {
             }
         }
         let mut fs = Vec::new();
-        for (loc, what, rule) in fields(model) {
-            let mut m = model.clone();
-            let Some(q) = quantity_mut(&mut m, loc) else {
-                continue;
-            };
-            let e = lower(model, &q.expr, &Bindings::default()).map_err(Error::from)?;
+        for (loc, what, rule, expr) in lowered_fields(model) {
+            let e = expr.map_err(Error::from)?;
             let reads = e
                 .free_vars()
                 .iter()
