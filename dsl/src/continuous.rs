@@ -383,7 +383,6 @@ pub(crate) fn symbols(model: &Model, sl: SingleLink) -> Result<Sym, Diagnostic> 
 /// (ρ, EI) included; the payload and the rotor are added by [`assemble`].
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Elastic {
-    pub names: Vec<String>,
     /// ∫ρ x φₖ dx.
     pub coupling: Vec<Expr>,
     /// ∫ρ φⱼ φₖ dx.
@@ -411,7 +410,7 @@ fn q(r: &BigRational) -> Expr {
 ///
 /// Formula (ξ = x/l, everything exact): ∫ρxφ = ρl²∫ξφ dξ, ∫ρφφ = ρl∫φφ dξ,
 /// ∫EIφ''φ'' = (EI/l³)∫φ_ξξ φ_ξξ dξ, φ'(l) = φ_ξ(1)/l.
-fn ritz_degree(link: &str, degree: usize, moment_free_tip: bool, s: &Sym) -> Elastic {
+fn ritz_degree(degree: usize, moment_free_tip: bool, s: &Sym) -> Elastic {
     let basis = poly::ritz_basis(degree, moment_free_tip);
     let scaled: Vec<poly::Scaled> = basis.iter().map(poly::Scaled::new).collect();
     let d2: Vec<poly::Scaled> = basis
@@ -423,10 +422,7 @@ fn ritz_degree(link: &str, degree: usize, moment_free_tip: bool, s: &Sym) -> Ela
     let rho_l2 = &rho_l * &s.l;
     let ei_l3 = &s.ei / s.l.powi(3);
     let n = basis.len();
-    let mut e = Elastic {
-        names: (1..=n).map(|k| format!("{link}.q{k}")).collect(),
-        ..Elastic::default()
-    };
+    let mut e = Elastic::default();
     for (j, pj) in basis.iter().enumerate() {
         e.coupling.push(&rho_l2 * q(&scaled[j].inner(&one, 1)));
         e.area.push(&rho_l * q(&pj.integral()));
@@ -469,7 +465,7 @@ pub fn element_matrices(rho: &Expr, ei: &Expr, h: &Expr) -> ([[Expr; 4]; 4], [[E
 /// ∫ρxφₐ = ρh^{2+σₐ}((e−1)∫Hₐ + ∫ξHₐ). The power of h depends only on the kinds of the two
 /// global coordinates, so the exact rational sums are assembled first and multiplied by the
 /// symbolic factor once.
-fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
+fn elements(n: usize, s: &Sym) -> Elastic {
     let hi = poly::hermite_integrals();
     let dofs = 2 * n;
     // Banded sums (|i − j| ≤ 3): a dense rational matrix of 4000² entries would not fit.
@@ -500,10 +496,6 @@ fn elements(link: &str, n: usize, s: &Sym) -> Elastic {
     let hp = |k: i64| h.powi(k);
     let sigma = |g: usize| (g % 2) as i64;
     let mut el = Elastic::default();
-    for node in 1..=n {
-        el.names.push(format!("{link}.w{node}"));
-        el.names.push(format!("{link}.s{node}"));
-    }
     for g in 0..dofs {
         el.coupling
             .push(&s.rho * hp(2 + sigma(g)) * q(&coupling[g]));
@@ -543,7 +535,20 @@ fn assemble(
     let outputs = beam_outputs(model, sl)?;
     let link = &model.links[sl.link];
     let act = &model.actuators[sl.actuator];
-    let ne = el.names.len();
+    // The coordinates' names by the rule every chain shares (`Discretization::elastic_names`).
+    let names = link.method.elastic_names(&link.name);
+    let ne = el.tip.len();
+    if names.len() != ne {
+        return Err(Diagnostic::error(
+            link.span,
+            format!(
+                "internal error: {} shape functions and {} coordinate names",
+                ne,
+                names.len()
+            ),
+            "while assembling this link",
+        ));
+    }
     let n = ne + 1;
     let zeros = |r: usize, c: usize| vec![vec![Expr::zero(); c]; r];
     let (l, mc, jc) = (&s.l, &s.mc, &s.jc);
@@ -623,7 +628,7 @@ fn assemble(
     Ok(Continuous {
         method: link.method.clone(),
         coords: std::iter::once(format!("{}.angle", act.name))
-            .chain(el.names)
+            .chain(names)
             .collect(),
         inputs: model.inputs.iter().map(|i| i.name.clone()).collect(),
         output_names: model.outputs.iter().map(|o| o.name.clone()).collect(),
@@ -654,8 +659,8 @@ pub fn linear_continuous(model: &Model) -> Result<Continuous, Diagnostic> {
         Discretization::RitzDegree {
             degree,
             moment_free_tip,
-        } => (ritz_degree(&link.name, *degree, *moment_free_tip, &s), None),
-        Discretization::Elements(n) => (elements(&link.name, *n, &s), None),
+        } => (ritz_degree(*degree, *moment_free_tip, &s), None),
+        Discretization::Elements(n) => (elements(*n, &s), None),
         Discretization::RitzShapes(shapes) => shapes::shapes(model, link, shapes, &s)?,
         Discretization::Modes(_) => {
             return Err(Diagnostic::error(

@@ -436,7 +436,6 @@ pub(super) fn shapes(
     }
 
     let mut el = Elastic {
-        names: (1..=n).map(|k| format!("{}.q{k}", link.name)).collect(),
         ..Elastic::default()
     };
     let sl = &s.l;
