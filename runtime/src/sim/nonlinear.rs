@@ -503,10 +503,17 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// Event functions at a reduced state: σ·s for slipping elements, a − |λ| for stuck
     /// ones; `None` if the dynamics cannot be evaluated.
     fn events(&self, t: f64, y: &[f64]) -> Option<Vec<f64>> {
+        self.events_with(t, y, true)
+    }
+
+    /// [`Self::events`], with the stuck elements' functions left NaN (neither triggering nor
+    /// arming) unless `stuck` is set: they need an evaluation of the dynamics and a
+    /// factorization, the slipping ones only the rates.
+    fn events_with(&self, t: f64, y: &[f64], stuck: bool) -> Option<Vec<f64>> {
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
         self.expand(y, &mut s.q, &mut s.qd);
-        let need_lambda = !self.stuck.is_empty();
+        let need_lambda = stuck && !self.stuck.is_empty();
         if need_lambda && !self.dynamics(t, s) {
             return None;
         }
@@ -516,6 +523,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
                 Contact::Slip(sigma) => {
                     sigma * d.w.iter().zip(&s.qd).map(|(a, b)| a * b).sum::<f64>()
                 }
+                Contact::Stuck if !need_lambda => f64::NAN,
                 Contact::Stuck => {
                     let k = self.stuck.iter().position(|&x| x == e).unwrap_or(0);
                     d.level - s.lambda.get(k).copied().unwrap_or(0.0).abs()
@@ -933,6 +941,10 @@ fn run_inner<M: Mechanics>(
                 })
                 .collect();
             let mut yb = vec![0.0; y0.len()];
+            // The event functions at the last two step ends of this mode (time, values), for
+            // the stuck elements' skip test ([`stuck_far_from_release`]).
+            let mut g_last: (f64, Vec<f64>) = (t, g0);
+            let mut g_before: Option<(f64, Vec<f64>)> = None;
             loop {
                 if stepper.t() >= sb || near(stepper.t(), sb) {
                     let (a, b, r) = stepper.counts();
@@ -982,8 +994,17 @@ fn run_inner<M: Mechanics>(
                 }
                 stepper.step(target)?;
                 let (tp, tn) = (stepper.t_prev(), stepper.t());
-                // Event search over the checkpoints of this step.
+                // Event search over the checkpoints of this step. The step end first: the
+                // stuck elements are checked inside the step only if it, with the two step
+                // ends before, does not show them far from their release.
                 let k = options.checks + 1;
+                let g_end = red
+                    .events(tn, stepper.y())
+                    .ok_or(SimError::NonFiniteState { time: tn })?;
+                // (Not with every coordinate stuck: that stepper's steps follow no dynamics,
+                // only the sample spacing, so the inputs alone shape λ between its ends.)
+                let inside_stuck = red.nf() == 0
+                    || !stuck_far_from_release(&modes, g_before.as_ref(), &g_last, (tn, &g_end));
                 let mut event: Option<(f64, f64)> = None;
                 let mut lo = tp;
                 for i in 1..=k {
@@ -992,14 +1013,14 @@ fn run_inner<M: Mechanics>(
                     } else {
                         tp + (tn - tp) * i as f64 / k as f64
                     };
-                    if i == k {
+                    let g = if i == k {
                         yb.copy_from_slice(stepper.y());
+                        g_end.clone()
                     } else {
                         stepper.interpolate(tau, &mut yb)?;
-                    }
-                    let g = red
-                        .events(tau, &yb)
-                        .ok_or(SimError::NonFiniteState { time: tau })?;
+                        red.events_with(tau, &yb, inside_stuck)
+                            .ok_or(SimError::NonFiniteState { time: tau })?
+                    };
                     if (0..dry.len()).any(|e| triggers(modes[e], armed[e], g[e])) {
                         event = Some((lo, tau));
                         break;
@@ -1040,6 +1061,7 @@ fn run_inner<M: Mechanics>(
                     }
                     None => {
                         yb.copy_from_slice(stepper.y());
+                        g_before = Some(std::mem::replace(&mut g_last, (tn, g_end)));
                         None
                     }
                 };
@@ -1105,6 +1127,39 @@ fn run_inner<M: Mechanics>(
     Ok(rec)
 }
 
+/// Whether every stuck element stays stuck over the step `(t_a, t_b]` by a local quadratic
+/// model of its event function g = level − |λ| through the step ends `a`, `b` and the step
+/// end before, `p`: the model's least value on the step is at least min(g_a, g_b) − |g''| h²/8,
+/// and the step counts as safe when min(g_a, g_b) exceeds twice that dip plus the change
+/// |g_b − g_a|. Why: each interior check of a stuck element is an evaluation of the dynamics
+/// and a factorization, and while the holding torque is far from its level (most of a
+/// stick phase) they can only confirm what the ends say. Without a step before in this mode,
+/// or near the level, the interior points are checked as before.
+fn stuck_far_from_release(
+    modes: &[Contact],
+    p: Option<&(f64, Vec<f64>)>,
+    a: &(f64, Vec<f64>),
+    b: (f64, &[f64]),
+) -> bool {
+    let Some(p) = p else {
+        return !modes.contains(&Contact::Stuck);
+    };
+    let (h0, h1) = (a.0 - p.0, b.0 - a.0);
+    if !(h0 > 0.0 && h1 > 0.0) {
+        return !modes.contains(&Contact::Stuck);
+    }
+    modes.iter().enumerate().all(|(e, &mode)| {
+        if mode != Contact::Stuck {
+            return true;
+        }
+        let (gp, ga, gb) = (p.1[e], a.1[e], b.1[e]);
+        let curvature = 2.0 * ((gb - ga) / h1 - (ga - gp) / h0) / (h0 + h1);
+        let dip = curvature.abs() * h1 * h1 / 8.0;
+        // NaN (an unevaluated value) fails the comparison: checked.
+        ga.min(gb) > 2.0 * (dip + (gb - ga).abs())
+    })
+}
+
 /// Whether an element's event function says its mode ends: a slipping element whose rate
 /// has fallen to zero (after being positive) or turned against its direction, a stuck one
 /// whose holding torque has reached its level.
@@ -1145,4 +1200,202 @@ fn locate<M: Mechanics>(
         }
     }
     Ok((b, gb))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// g sampled at 0, 1, 2 (the step is (1, 2]).
+    fn far(g: impl Fn(f64) -> f64) -> bool {
+        let modes = [Contact::Stuck];
+        let p = (0.0, vec![g(0.0)]);
+        let a = (1.0, vec![g(1.0)]);
+        stuck_far_from_release(&modes, Some(&p), &a, (2.0, &[g(2.0)]))
+    }
+
+    #[test]
+    fn interior_checks_are_skipped_only_far_from_the_release() {
+        // Far and slowly varying: skipped.
+        assert!(far(|t| 10.0 + 0.1 * t));
+        assert!(far(|t| 10.0 - 0.5 * (t - 1.5).powi(2)));
+        // Both ends positive, the quadratic through the three dips below zero inside.
+        assert!(!far(|t| (t - 1.5).powi(2) - 0.01));
+        // Positive but close to the level relative to the change over the step.
+        assert!(!far(|t| 1.0 - 0.4 * t));
+        // An unevaluated (NaN) or already released value: checked.
+        assert!(!far(|_| f64::NAN));
+        assert!(!far(|t| 1.0 - t));
+        // No step before in this mode: checked; nothing stuck: nothing to check.
+        let a = (1.0, vec![5.0]);
+        assert!(!stuck_far_from_release(
+            &[Contact::Stuck],
+            None,
+            &a,
+            (2.0, &[5.0])
+        ));
+        assert!(stuck_far_from_release(
+            &[Contact::Slip(1.0)],
+            None,
+            &a,
+            (2.0, &[5.0])
+        ));
+    }
+
+    /// A rotor J θ̈ = c t + k (x − θ) − λ holding a spring-mass m ẍ = −k (x − θ) that
+    /// oscillates from x(0) = A: while stuck, x = A cos ωt and the holding torque is
+    /// λ = c t + k A cos ωt, which swings towards the level a for many steps before it
+    /// reaches it.
+    struct Held;
+    const J: f64 = 0.5;
+    const K: f64 = 40.0;
+    const MASS: f64 = 0.1;
+    const C: f64 = 2.0;
+    const A0: f64 = 0.01;
+    const LEVEL: f64 = 1.0;
+
+    impl Mechanics for Held {
+        fn dof(&self) -> usize {
+            2
+        }
+        fn outputs(&self) -> usize {
+            2
+        }
+        fn mass(&self, _q: &[f64], m: &mut DMatrix<f64>) {
+            m.fill(0.0);
+            m[(0, 0)] = J;
+            m[(1, 1)] = MASS;
+        }
+        fn forces(&self, q: &[f64], _qd: &[f64], u: &[f64], f: &mut [f64]) {
+            let spring = K * (q[1] - q[0]);
+            f[0] = u[0] + spring;
+            f[1] = -spring;
+        }
+        fn output(&self, q: &[f64], _qd: &[f64], y: &mut [f64]) {
+            y.copy_from_slice(q);
+        }
+    }
+
+    struct Ramp;
+    impl Inputs for Ramp {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&self, t: f64, out: &mut [f64]) {
+            out[0] = C * t;
+        }
+        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
+            Vec::new()
+        }
+        fn constant_near(&self, _: f64) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn a_release_after_a_long_stick_is_located_where_the_holding_torque_reaches_the_level() {
+        let omega = (K / MASS).sqrt();
+        let lambda = |t: f64| C * t + K * A0 * (omega * t).cos();
+        // The release: the first root of λ(t) = a, bracketed on a fine grid, then bisected.
+        let mut t0 = 0.0;
+        while lambda(t0 + 1e-4) < LEVEL {
+            t0 += 1e-4;
+        }
+        let (mut lo, mut hi) = (t0, t0 + 1e-4);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if lambda(mid) < LEVEL {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let release = hi;
+        assert!(release > 0.3, "many steps stuck first ({release})");
+        // The slip after it by RK4 at 1e-6 s from the closed-form state at the release.
+        let rhs = |t: f64, y: [f64; 4]| {
+            let spring = K * (y[1] - y[0]);
+            [y[2], y[3], (C * t + spring - LEVEL) / J, -spring / MASS]
+        };
+        let end = release + 0.05;
+        let mut y = [
+            0.0,
+            A0 * (omega * release).cos(),
+            0.0,
+            -A0 * omega * (omega * release).sin(),
+        ];
+        let mut t = release;
+        let mut reference = Vec::new();
+        let dt = 1e-3;
+        let mut next = (release / dt).ceil() * dt;
+        let h = 1e-6;
+        while next <= end {
+            while t + h < next {
+                let k1 = rhs(t, y);
+                let add =
+                    |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
+                let k2 = rhs(t + h / 2.0, add(y, k1, h / 2.0));
+                let k3 = rhs(t + h / 2.0, add(y, k2, h / 2.0));
+                let k4 = rhs(t + h, add(y, k3, h));
+                y = std::array::from_fn(|i| {
+                    y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                });
+                t += h;
+            }
+            // The last partial step onto the sample.
+            let hh = next - t;
+            let k1 = rhs(t, y);
+            let add = |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
+            let k2 = rhs(t + hh / 2.0, add(y, k1, hh / 2.0));
+            let k3 = rhs(t + hh / 2.0, add(y, k2, hh / 2.0));
+            let k4 = rhs(t + hh, add(y, k3, hh));
+            y = std::array::from_fn(|i| {
+                y[i] + hh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+            t = next;
+            reference.push((t, y[0]));
+            next += dt;
+        }
+        let count = (end / dt).floor() as usize + 1;
+        let options = NonlinearOptions {
+            tol: Tolerances {
+                rtol: 1e-10,
+                atol: 1e-12,
+            },
+            ..NonlinearOptions::default()
+        };
+        let rec = run(
+            &Held,
+            &[Dry {
+                w: vec![1.0, 0.0],
+                level: LEVEL,
+            }],
+            &Ramp,
+            &[0.0, A0],
+            &[0.0, 0.0],
+            Grid { dt, count },
+            options,
+            &mut |_| {},
+            None,
+        )
+        .expect("runs");
+        // Stuck exactly until the release.
+        for (k, &ts) in rec.t.iter().enumerate() {
+            if ts < release {
+                assert_eq!(rec.y[0][k], 0.0, "stuck at {ts}");
+            }
+        }
+        // Then θ as the reference: θ ≈ λ̇ (t − t*)³/(6J) after the release t*, so one found
+        // Δt late leaves θ off by about λ̇ (t − t*)² Δt/(2J), 1e-8 rad already at Δt = 1e-6 s.
+        for &(ts, theta) in &reference {
+            let k = (ts / dt).round() as usize;
+            assert!((rec.t[k] - ts).abs() < 1e-12);
+            assert!(
+                (rec.y[0][k] - theta).abs() < 1e-11,
+                "t = {ts}: θ = {:e}, reference {theta:e}",
+                rec.y[0][k]
+            );
+        }
+        assert!(rec.y[0][count - 1] > 1e-6, "it slipped");
+    }
 }
