@@ -2,8 +2,10 @@
 //! integrator's M(q) and f(q, q̇, u) by `ChainMechanics` (the allocation-free assembly
 //! `Chain::equations`) against the full snapshot `Chain::at`, and the whole 1.2 s swing of
 //! `tests/models/two_link_swing_elements.flex` (elements(8) per link, 34 dof) as `simulate`
-//! runs it: SDIRK4 at its default tolerances, position error norm. Exudyn's geometrically
-//! exact equivalent takes 6.2 s on the 2-core machine the issue measured.
+//! runs it: SDIRK4 at its default tolerance and at rtol 1e-5 (`simulate --rtol 1e-5`), position
+//! error norm, each with its accuracy against a run at 100× tighter tolerance. Exudyn's
+//! geometrically exact equivalent takes 6.2 s on the 2-core machine the issue measured, at an
+//! accuracy rtol 1e-5 matches.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
@@ -58,34 +60,64 @@ fn bench(cr: &mut Criterion) {
         ..Default::default()
     };
     let z = vec![0.0; n];
-    let run = || {
-        sim::nonlinear::run(
-            &mech,
-            &[],
-            &inputs,
-            &z,
-            &z,
-            grid,
-            options,
-            &mut |_| {},
-            None,
-        )
-        .expect("run")
+    // One run at relative tolerance `rtol` (atol rtol/100, as `--rtol`), and its wall time.
+    let run = |rtol: f64| {
+        let o = sim::nonlinear::NonlinearOptions {
+            tol: sim::ode::Tolerances {
+                rtol,
+                atol: rtol * 1e-2,
+            },
+            ..options
+        };
+        let t0 = Instant::now();
+        let r = sim::nonlinear::run(&mech, &[], &inputs, &z, &z, grid, o, &mut |_| {}, None)
+            .expect("run");
+        (r, t0.elapsed().as_secs_f64())
     };
-    let t0 = Instant::now();
-    let r = run();
-    eprintln!(
-        "elements(8) swing ({n} dof): {:.3} s, {} steps, {} rejected, {} evaluations",
-        t0.elapsed().as_secs_f64(),
-        r.stats.steps,
-        r.stats.rejected,
-        r.stats.evaluations
-    );
+    // Largest difference of output i (q1, q2) from a reference run.
+    let diff = |a: &sim::Record, b: &sim::Record, i: usize| {
+        a.y[i]
+            .iter()
+            .zip(&b.y[i])
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    // The default tolerance, and 1e-5: the accuracy of Exudyn's run (step 1e-4 s against
+    // 5e-5 s: 2.5e-6 rad in q1, 1.5e-4 rad in q2; tests/reference/two_link_swing_exudyn.py)
+    // is matched there. `FLEXDYN_BENCH_QUICK=1e-4,1e-5`: only the accuracy reports, at those.
+    let quick = std::env::var_os("FLEXDYN_BENCH_QUICK");
+    let rtols: Vec<f64> = match &quick {
+        Some(q) => q
+            .to_string_lossy()
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect(),
+        None => vec![sim::nonlinear::NONLINEAR_TOLERANCES.rtol, 1e-5],
+    };
+    let tightest = rtols.iter().fold(f64::INFINITY, |a, &b| a.min(b)) * 1e-2;
+    let (reference, _) = run(tightest);
+    for &rtol in &rtols {
+        let (r, wall) = run(rtol);
+        eprintln!(
+            "elements(8) swing ({n} dof), rtol {rtol:e}: {wall:.3} s, {} steps, {} rejected, {} evaluations; max |dq1| {:.2e}, |dq2| {:.2e} rad from rtol {tightest:e}",
+            r.stats.steps,
+            r.stats.rejected,
+            r.stats.evaluations,
+            diff(&r, &reference, 0),
+            diff(&r, &reference, 1),
+        );
+    }
+    if quick.is_some() {
+        return;
+    }
     g.sample_size(10);
     g.measurement_time(Duration::from_secs(10));
-    g.bench_function("elements(8) swing, 1.2 s, sdirk4", |b| {
-        b.iter(|| black_box(run()).t.len())
-    });
+    for &rtol in &rtols {
+        g.bench_function(
+            format!("elements(8) swing, 1.2 s, sdirk4, rtol {rtol:e}"),
+            |b| b.iter(|| black_box(run(rtol)).0.t.len()),
+        );
+    }
     g.finish();
 }
 

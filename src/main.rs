@@ -84,6 +84,11 @@ enum Command {
         /// [deg]"`): the experiment's inputs are added to the holding torques.
         #[arg(long)]
         at: Option<String>,
+        /// Relative tolerance of the stiff integrator (default 1e-6; the absolute one is a
+        /// hundredth of it), between 1e-12 and 1e-2. Linear runs without friction are exact
+        /// and ignore it.
+        #[arg(long)]
+        rtol: Option<f64>,
     },
     /// Every discretisation method at rising orders against the exact solution: errors of the
     /// free frequencies and colocated zeros, degrees of freedom, time; --plot DIR writes a
@@ -235,10 +240,12 @@ fn dispatch(command: Command) -> Result<(), Error> {
             linear,
             nonlinear,
             at,
+            rtol,
         } => {
             let l = load(&file)?;
             let args = cli::simulate::Args {
                 at,
+                rtol,
                 experiment,
                 method,
                 csv,

@@ -414,6 +414,11 @@ fn cli_argument_errors_exit_2() {
         vec!["--experiment", "nope"],
         vec!["--method", "exact"],
         vec!["--linear", "--nonlinear"],
+        vec!["--rtol", "0.5"],
+        vec!["--rtol", "0"],
+        vec!["--rtol", "NaN"],
+        vec!["--rtol", "1e-13"],
+        vec!["--rtol", "tight"],
     ] {
         let out = bin()
             .args(["simulate", "examples/seed_arm.flex"])
@@ -421,6 +426,62 @@ fn cli_argument_errors_exit_2() {
             .output()
             .unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
+    }
+}
+
+/// `--rtol` reaches the integrator: on the two-link swing (nonlinear by default) a looser
+/// tolerance takes fewer steps and a tighter one more, and each run is within its tolerance's
+/// reach of the tightest (measured against rtol 1e-9, worst output relative to its peak:
+/// 1.3e-6 at rtol 1e-5, 1.1e-7 at the default 1e-6; bounds 1e-4 and 1e-5).
+#[test]
+fn cli_rtol_sets_the_integrator_tolerance() {
+    let run = |rtol: Option<&str>| -> serde_json::Value {
+        let mut cmd = bin();
+        cmd.args(["simulate", "examples/two_link.flex", "--json"]);
+        if let Some(r) = rtol {
+            cmd.args(["--rtol", r]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (loose, default, tight) = (run(Some("1e-5")), run(None), run(Some("1e-9")));
+    let steps = |v: &serde_json::Value| v["stats"]["steps"].as_u64().unwrap();
+    assert!(
+        steps(&loose) < steps(&default) && steps(&default) < steps(&tight),
+        "steps {} / {} / {}",
+        steps(&loose),
+        steps(&default),
+        steps(&tight)
+    );
+    let series = |v: &serde_json::Value, name: &str| -> Vec<f64> {
+        v["outputs"][name]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let names: Vec<String> = tight["outputs"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    for (v, bound) in [(&loose, 1e-4), (&default, 1e-5)] {
+        for name in &names {
+            let (a, b) = (series(v, name), series(&tight, name));
+            let peak = b.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+            let d = a
+                .iter()
+                .zip(&b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(d <= bound * peak, "{name}: {:e} of its peak", d / peak);
+        }
     }
 }
 

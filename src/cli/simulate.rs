@@ -136,6 +136,8 @@ pub struct Args {
     pub linear: bool,
     pub nonlinear: bool,
     pub at: Option<String>,
+    /// The integrator's relative tolerance (`--rtol`; atol is rtol/100).
+    pub rtol: Option<f64>,
 }
 
 /// `flexdyn simulate`: run, then write what was asked: every file rendered first and all
@@ -174,10 +176,11 @@ pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
         .as_deref()
         .map(|t| flexdyn::pose::Pose::parse(t, &model))
         .transpose()?;
+    let tolerances = args.rtol.map(tolerances).transpose()?;
     let settings = Settings {
         experiment: args.experiment.clone(),
         mode,
-        tolerances: None,
+        tolerances,
         at,
     };
     let bar = super::sim_plot::progress_bar();
@@ -215,6 +218,22 @@ pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
         super::output::stdout(&summary(&run))?;
     }
     Ok(())
+}
+
+/// `--rtol R`: rtol R, atol R/100 (the default's ratio, so that a coordinate at rest is held
+/// to what a unit-sized one is). Why the bounds: below 1e-12 the steps' own rounding is
+/// larger than the tolerance; above 1e-2 the step-size control and the Newton stopping test
+/// no longer mean anything.
+fn tolerances(rtol: f64) -> Result<flexdyn::runtime::sim::ode::Tolerances, Error> {
+    if !(1e-12..=1e-2).contains(&rtol) {
+        return Err(Error::Usage(format!(
+            "--rtol {rtol}: expected a relative tolerance between 1e-12 and 1e-2"
+        )));
+    }
+    Ok(flexdyn::runtime::sim::ode::Tolerances {
+        rtol,
+        atol: rtol * 1e-2,
+    })
 }
 
 /// A few lines about a run: samples, extremes of every output.
