@@ -127,7 +127,128 @@ fn check_model(path: &str, model: &dyn MechanicalModel) {
         let ny = d.outputs.len();
         let yv = DMatrix::from_column_slice(ny, 1, model.output(&q, &qd).as_slice());
         assert_close("y(q, qd)", &yv, &eval(&m, &y, &q, &qd), tol);
+        let a = rng.vec(n, 50.0);
+        check_tangent(path, model, &q, &qd, &a);
     }
+}
+
+/// The generated `nonlinear_tangent` against central differences of the generated M, h and
+/// gravity (themselves checked against the derivation above): ∂(M a + h + g)/∂q and ∂h/∂q̇,
+/// step 1e-5, to 1e-7 of the largest entry (the differences' truncation, ~1e-10, and
+/// rounding, ~1e-11, are far below).
+fn check_tangent(path: &str, model: &dyn MechanicalModel, q: &[f64], qd: &[f64], a: &[f64]) {
+    let n = q.len();
+    let (kq, kv) = model
+        .nonlinear_tangent(q, qd, a)
+        .unwrap_or_else(|| panic!("{path}: a lumped chain's module has its tangents"));
+    let r = |q: &[f64], qd: &[f64]| {
+        model.mass(q) * flexdyn::nalgebra::DVector::from_column_slice(a)
+            + model.velocity_terms(q, qd)
+            + model.gravity(q)
+    };
+    let step = 1e-5;
+    let mut want_q = DMatrix::zeros(n, n);
+    let mut want_v = DMatrix::zeros(n, n);
+    for k in 0..n {
+        let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+        qp[k] += step;
+        qm[k] -= step;
+        want_q.set_column(k, &((r(&qp, qd) - r(&qm, qd)) / (2.0 * step)));
+        let (mut vp, mut vm) = (qd.to_vec(), qd.to_vec());
+        vp[k] += step;
+        vm[k] -= step;
+        let dh = (model.velocity_terms(q, &vp) - model.velocity_terms(q, &vm)) / (2.0 * step);
+        want_v.set_column(k, &dh);
+    }
+    assert_close(&format!("{path}: ∂r/∂q"), &kq, &want_q, 1e-7);
+    assert_close(&format!("{path}: ∂h/∂q̇"), &kv, &want_v, 1e-7);
+}
+
+/// The stiff integrator takes a generated module's tangents: the two-link swing from the
+/// generated module against the same module with `nonlinear_tangent` hidden (its Newton
+/// matrix then by differences) — the same motion to the tolerance, in fewer evaluations (a
+/// refresh costs one tangent instead of 2n + 1 evaluations).
+#[test]
+fn generated_tangents_drive_the_nonlinear_integrator() {
+    use flexdyn::runtime::sim::experiment::{Experiment, Laws};
+    use flexdyn::simulate::{Mode, run_mechanical};
+
+    /// Every method of the module but its tangents.
+    struct Differenced(two_link::Params);
+    impl MechanicalModel for Differenced {
+        fn name(&self) -> &str {
+            self.0.name()
+        }
+        fn dof(&self) -> usize {
+            self.0.dof()
+        }
+        fn coordinates(&self) -> &[&str] {
+            self.0.coordinates()
+        }
+        fn inputs(&self) -> &[&str] {
+            self.0.inputs()
+        }
+        fn outputs(&self) -> &[&str] {
+            MechanicalModel::outputs(&self.0)
+        }
+        fn mass(&self, q: &[f64]) -> DMatrix<f64> {
+            self.0.mass(q)
+        }
+        fn velocity_terms(&self, q: &[f64], qd: &[f64]) -> flexdyn::nalgebra::DVector<f64> {
+            self.0.velocity_terms(q, qd)
+        }
+        fn gravity(&self, q: &[f64]) -> flexdyn::nalgebra::DVector<f64> {
+            MechanicalModel::gravity(&self.0, q)
+        }
+        fn stiffness(&self) -> DMatrix<f64> {
+            self.0.stiffness()
+        }
+        fn gravity_stiffness(&self) -> DMatrix<f64> {
+            self.0.gravity_stiffness()
+        }
+        fn damping(&self) -> DMatrix<f64> {
+            self.0.damping()
+        }
+        fn input(&self) -> DMatrix<f64> {
+            self.0.input()
+        }
+        fn output_position(&self) -> DMatrix<f64> {
+            self.0.output_position()
+        }
+        fn output_rate(&self) -> DMatrix<f64> {
+            self.0.output_rate()
+        }
+        fn output(&self, q: &[f64], qd: &[f64]) -> flexdyn::nalgebra::DVector<f64> {
+            self.0.output(q, qd)
+        }
+    }
+
+    let p = two_link::Params::default();
+    let swing = two_link::experiments::Swing(p);
+    let run = |model: &dyn MechanicalModel| {
+        run_mechanical(
+            model,
+            &Laws(&swing),
+            swing.grid(),
+            Mode::Nonlinear,
+            None,
+            None,
+            &mut |_| {},
+            None,
+        )
+        .expect("swing")
+    };
+    let with = run(&p);
+    let without = run(&Differenced(p));
+    let d = record_difference(&with, &without);
+    assert!(d <= 1e-5, "the runs differ by {d:e} of each output's peak");
+    let n = p.dof();
+    assert!(
+        with.stats.evaluations + 2 * n <= without.stats.evaluations,
+        "evaluations with the tangents {} against {} by differences",
+        with.stats.evaluations,
+        without.stats.evaluations
+    );
 }
 
 #[test]

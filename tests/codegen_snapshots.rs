@@ -315,7 +315,36 @@ fn generated_code_of_the_seed_arm() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let l = load(&root.join("examples/seed_arm.flex"));
     let code = flexdyn::dsl::codegen::generate_pretty(&l.model, &l.source).expect("generates");
-    insta::assert_snapshot!(code);
+    insta::assert_snapshot!(elide_tangent_temporaries(&code));
+}
+
+/// The generated code with the `let tN = …;` lines of `nonlinear_tangent` counted instead of
+/// shown: some 250 lines of products that tests/codegen.rs checks numerically (against
+/// central differences), where the snapshot keeps what a reviewer reads, the signature and
+/// which entry accumulates what.
+fn elide_tangent_temporaries(code: &str) -> String {
+    let mut out = String::new();
+    let (mut inside, mut elided) = (false, 0usize);
+    for line in code.lines() {
+        let t = line.trim_start();
+        if t.starts_with("pub fn nonlinear_tangent(") {
+            inside = true;
+        }
+        if inside && t.starts_with("let t") && t.ends_with(';') {
+            elided += 1;
+            continue;
+        }
+        if inside && elided > 0 && t.starts_with("let mut kq") {
+            let indent = &line[..line.len() - t.len()];
+            out.push_str(&format!(
+                "{indent}// … {elided} temporaries `let tN = …;` elided\n"
+            ));
+            inside = false;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
 
 #[test]

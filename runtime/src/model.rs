@@ -169,6 +169,20 @@ pub trait MechanicalModel {
         Vec::new()
     }
 
+    /// The tangents of the nonlinear terms at `(q, q̇)` with the acceleration `a`:
+    /// `(∂(M(q) a + h(q, q̇) + g(q))/∂q, ∂h/∂q̇)`, n × n each, if the model has them in
+    /// closed form (the generated module of a lumped chain differentiates them
+    /// symbolically). The stiff integrator's Newton matrix is built from them plus K and D;
+    /// `None` (the default) has it difference M, h and g instead.
+    fn nonlinear_tangent(
+        &self,
+        _q: &[f64],
+        _qd: &[f64],
+        _a: &[f64],
+    ) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+        None
+    }
+
     /// What the nonlinear integrator's step-size control measures for this model: the state
     /// by default; the positions for a chain with continuous links, as on the command line
     /// (see [`crate::sim::sdirk::ErrorNorm`]).

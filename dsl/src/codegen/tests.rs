@@ -287,12 +287,15 @@ fn stats_count_each_function() {
             .map(|s| s.ops)
             .unwrap_or_else(|| panic!("{n}"))
     };
-    assert_eq!(g.stats.len(), 10);
+    assert_eq!(g.stats.len(), 11);
     // K = (EI/l)·[3, −3, 6]: one division and three products.
     assert_eq!(get("stiffness_matrix"), 4);
     // No gravity in the file: nothing to compute.
     assert_eq!(get("gravity"), 0);
     assert!(get("mass_matrix") > 0);
+    // The tangent differentiates M, h and gravity: more work than M alone, but of its order.
+    assert!(get("nonlinear_tangent") > get("mass_matrix"));
+    assert!(get("nonlinear_tangent") < 10 * (get("mass_matrix") + get("h")));
 }
 
 #[test]

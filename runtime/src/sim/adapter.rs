@@ -55,6 +55,26 @@ impl<T: MechanicalModel + ?Sized> Mechanics for ModelMechanics<'_, T> {
     fn output(&self, q: &[f64], qd: &[f64], y: &mut [f64]) {
         y.copy_from_slice(self.model.output(q, qd).as_slice());
     }
+    fn tangent(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        a: &[f64],
+        _u: &[f64],
+        kt: &mut DMatrix<f64>,
+        c: &mut DMatrix<f64>,
+    ) -> bool {
+        // r = M a + h + g + K q + D q̇ − B u: the model's tangents plus K and D.
+        let n = self.model.dof();
+        match self.model.nonlinear_tangent(q, qd, a) {
+            Some((kq, kv)) if kq.shape() == (n, n) && kv.shape() == (n, n) => {
+                kt.copy_from(&(kq + &self.k));
+                c.copy_from(&(kv + &self.d));
+                true
+            }
+            _ => false,
+        }
+    }
     fn linear_terms(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
         Some((&self.k, &self.d))
     }
