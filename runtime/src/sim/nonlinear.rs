@@ -1324,6 +1324,14 @@ mod tests {
             0.0,
             -A0 * omega * (omega * release).sin(),
         ];
+        let rk4 = |t: f64, y: [f64; 4], h: f64| -> [f64; 4] {
+            let add = |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
+            let k1 = rhs(t, y);
+            let k2 = rhs(t + h / 2.0, add(y, k1, h / 2.0));
+            let k3 = rhs(t + h / 2.0, add(y, k2, h / 2.0));
+            let k4 = rhs(t + h, add(y, k3, h));
+            std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+        };
         let mut t = release;
         let mut reference = Vec::new();
         let dt = 1e-3;
@@ -1331,27 +1339,11 @@ mod tests {
         let h = 1e-6;
         while next <= end {
             while t + h < next {
-                let k1 = rhs(t, y);
-                let add =
-                    |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
-                let k2 = rhs(t + h / 2.0, add(y, k1, h / 2.0));
-                let k3 = rhs(t + h / 2.0, add(y, k2, h / 2.0));
-                let k4 = rhs(t + h, add(y, k3, h));
-                y = std::array::from_fn(|i| {
-                    y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                });
+                y = rk4(t, y, h);
                 t += h;
             }
             // The last partial step onto the sample.
-            let hh = next - t;
-            let k1 = rhs(t, y);
-            let add = |y: [f64; 4], k: [f64; 4], s: f64| std::array::from_fn(|i| y[i] + s * k[i]);
-            let k2 = rhs(t + hh / 2.0, add(y, k1, hh / 2.0));
-            let k3 = rhs(t + hh / 2.0, add(y, k2, hh / 2.0));
-            let k4 = rhs(t + hh, add(y, k3, hh));
-            y = std::array::from_fn(|i| {
-                y[i] + hh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
+            y = rk4(t, y, next - t);
             t = next;
             reference.push((t, y[0]));
             next += dt;
