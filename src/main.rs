@@ -85,8 +85,8 @@ enum Command {
         #[arg(long)]
         at: Option<String>,
         /// Relative tolerance of the stiff integrator (default 1e-6; the absolute one is a
-        /// hundredth of it), between 1e-12 and 1e-2. Linear runs without friction are exact
-        /// and ignore it.
+        /// hundredth of it), between 1e-12 and 1e-2. Exact linear runs ignore it; a linear
+        /// run with a feedback law that is not affine in the outputs uses it.
         #[arg(long)]
         rtol: Option<f64>,
     },

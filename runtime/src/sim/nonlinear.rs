@@ -28,7 +28,11 @@
 //! **Events** are checked at the end of every step and at [`NonlinearOptions::checks`]
 //! interior points of the dense output, and located by bisection to adjacent floating-point
 //! times; the integrator restarts at each event. Input switches are segment boundaries, so
-//! every step sees a smooth input.
+//! every step sees a smooth input. A stuck element's interior checks (each a solve of the
+//! dynamics) are skipped when its step ends show it far from release and the inputs are
+//! straight lines over the step (a quadratic model through the last three step ends, see
+//! `stuck_far_from_release`); the bracket handed to the bisection then starts at the last
+//! interior point, which that test vouches for.
 
 use std::cell::RefCell;
 
@@ -146,7 +150,9 @@ pub const NONLINEAR_TOLERANCES: Tolerances = Tolerances {
 pub struct NonlinearOptions {
     /// Integrator tolerances (default [`NONLINEAR_TOLERANCES`]).
     pub tol: Tolerances,
-    /// Interior points of each step at which events are checked (default 4).
+    /// Interior points of each step at which events are checked (default 4; a stuck
+    /// element's are skipped where the step ends show it far from release, see the module
+    /// documentation).
     pub checks: usize,
     /// Most friction events in a run (default 100 000).
     pub max_events: usize,
@@ -531,6 +537,36 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             });
         }
         Some(g)
+    }
+
+    /// Whether every input is a straight line in time over `[t_a, t_b]`, to rounding, at the
+    /// `k − 1` interior checkpoints of the event search: constant or linear pieces (a
+    /// bang-bang, a ramp), over which λ's dependence on the inputs is what its values at the
+    /// step ends show. False for a law that reads the outputs (judged by the state instead,
+    /// which this does not evaluate). Cheap: inputs only, no dynamics.
+    fn inputs_straight(&self, t_a: f64, t_b: f64, k: usize) -> bool {
+        if self.inputs.reads_outputs() {
+            return false;
+        }
+        let m = self.inputs.count();
+        if m == 0 {
+            return true;
+        }
+        let at = |t: f64, u: &mut [f64]| {
+            self.inputs.eval(t.clamp(self.window.0, self.window.1), u);
+        };
+        let (mut ua, mut ub, mut u) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        at(t_a, &mut ua);
+        at(t_b, &mut ub);
+        (1..k).all(|i| {
+            let s = i as f64 / k as f64;
+            at(t_a + (t_b - t_a) * s, &mut u);
+            (0..m).all(|j| {
+                let chord = ua[j] + s * (ub[j] - ua[j]);
+                let size = ua[j].abs().max(ub[j].abs()).max(u[j].abs());
+                (u[j] - chord).abs() <= 1e-12 * size
+            })
+        })
     }
 
     /// Constraint torques of the stuck elements at full `(q, q̇)` (already projected).
@@ -1002,9 +1038,12 @@ fn run_inner<M: Mechanics>(
                     .events(tn, stepper.y())
                     .ok_or(SimError::NonFiniteState { time: tn })?;
                 // (Not with every coordinate stuck: that stepper's steps follow no dynamics,
-                // only the sample spacing, so the inputs alone shape λ between its ends.)
+                // only the sample spacing. Nor when the inputs bend inside the step: an input
+                // on a stuck rotor enters λ directly but not the free coordinates' equations,
+                // so nothing else limits the step to its time scale.)
                 let inside_stuck = red.nf() == 0
-                    || !stuck_far_from_release(&modes, g_before.as_ref(), &g_last, (tn, &g_end));
+                    || !stuck_far_from_release(&modes, g_before.as_ref(), &g_last, (tn, &g_end))
+                    || !red.inputs_straight(tp, tn, k);
                 let mut event: Option<(f64, f64)> = None;
                 let mut lo = tp;
                 for i in 1..=k {
@@ -1290,6 +1329,58 @@ mod tests {
         fn constant_near(&self, _: f64) -> bool {
             false
         }
+    }
+
+    /// u = 0.5 + exp(−((t − 30.5 ms)/0.15 ms)²/2): a pulse between two 1 ms samples, above
+    /// the level for 0.35 ms (wider than the 0.2 ms between event checkpoints) and invisible
+    /// at the samples (4e-3 there).
+    struct Pulse;
+    impl Inputs for Pulse {
+        fn count(&self) -> usize {
+            1
+        }
+        fn eval(&self, t: f64, out: &mut [f64]) {
+            out[0] = 0.5 + (-0.5 * ((t - 0.0305) / 1.5e-4).powi(2)).exp();
+        }
+        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
+            Vec::new()
+        }
+        fn constant_near(&self, _: f64) -> bool {
+            false
+        }
+    }
+
+    #[test]
+    fn an_input_that_bends_within_a_step_is_checked_inside_it() {
+        // The oscillator at rest: while stuck λ = u(t), which the free coordinate's equation
+        // never sees, so SDIRK's steps follow the 1 ms samples and the three step ends say
+        // "far from release" just before the pulse. The release is where u first reaches
+        // the level, 30.5 ms − 0.15 ms·√(2 ln 2).
+        let release = 0.0305 - 1.5e-4 * (2.0 * 2f64.ln()).sqrt();
+        let dt = 1e-3;
+        let rec = run(
+            &Held,
+            &[Dry {
+                w: vec![1.0, 0.0],
+                level: LEVEL,
+            }],
+            &Pulse,
+            &[0.0, 0.0],
+            &[0.0, 0.0],
+            Grid { dt, count: 41 },
+            NonlinearOptions::default(),
+            &mut |_| {},
+            None,
+        )
+        .expect("runs");
+        assert!(rec.stats.events >= 1, "no release found");
+        // Exactly still before the release, moved at the first sample after it.
+        let first = rec.y[0].iter().position(|&x| x != 0.0).expect("it moves");
+        assert!(
+            rec.t[first] > release && rec.t[first] < release + dt,
+            "first motion at {}, release {release}",
+            rec.t[first]
+        );
     }
 
     #[test]

@@ -305,6 +305,10 @@ impl<S: MassForce> Sdirk<'_, S> {
     fn refresh_jacobian(&mut self) -> bool {
         let n = self.n;
         let (t, q, v) = (self.t, self.y[..n].to_vec(), self.y[n..].to_vec());
+        // Both factorizations go first: a refresh that fails half-way has overwritten M, K_t
+        // or C, and neither may then pass for G of the new matrices.
+        self.lu = None;
+        self.lu_spare = None;
         self.jacobians += 1;
         self.evals += 1;
         if !self.sys.mass_force(t, &q, &v, &mut self.mj, &mut self.f) {
