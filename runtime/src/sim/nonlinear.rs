@@ -387,13 +387,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// the full mass matrix into `s.m` if asked (in one call of the model).
     fn forces_at(&self, t: f64, s: &mut Scratch, with_mass: bool) {
         let n = s.q.len();
-        let tc = t.clamp(self.window.0, self.window.1);
-        if self.inputs.reads_outputs() {
-            self.mech.output(&s.q, &s.qd, &mut s.y);
-            self.inputs.eval_closed(tc, &s.y, &mut s.u);
-        } else {
-            self.inputs.eval(tc, &mut s.u);
-        }
+        self.inputs_at(t, &s.q, &s.qd, &mut s.y, &mut s.u);
         if with_mass {
             self.mech.mass_forces(&s.q, &s.qd, &s.u, &mut s.m, &mut s.f);
         } else {
@@ -401,6 +395,18 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         }
         for c in 0..n {
             s.f[c] += self.slip[c];
+        }
+    }
+
+    /// The inputs at `(t, q, q̇)` into `u` (closed through the outputs, into `y`, if the law
+    /// reads them), at `t` clamped into the segment's window.
+    fn inputs_at(&self, t: f64, q: &[f64], qd: &[f64], y: &mut [f64], u: &mut [f64]) {
+        let tc = t.clamp(self.window.0, self.window.1);
+        if self.inputs.reads_outputs() {
+            self.mech.output(q, qd, y);
+            self.inputs.eval_closed(tc, y, u);
+        } else {
+            self.inputs.eval(tc, u);
         }
     }
 
@@ -640,13 +646,23 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
     ) -> bool {
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
+        // Over the contiguous storage without an early exit, which vectorises (nalgebra's
+        // strided iterator took a quarter of a 22-dof run here).
+        let finite = |x: &[f64]| x.iter().fold(true, |a, v| a & v.is_finite());
+        if self.stuck.is_empty() {
+            // Nothing stuck: q, q̇ are the full coordinates and the model writes M and f in
+            // place (the copies through the scratch were a twentieth of a 22-dof swing).
+            self.inputs_at(t, q, v, &mut s.y, &mut s.u);
+            self.mech.mass_forces(q, v, &s.u, m, f);
+            for (fi, si) in f.iter_mut().zip(&self.slip) {
+                *fi += si;
+            }
+            return finite(f) && finite(m.as_slice());
+        }
         self.expand_qv(q, v, &mut s.q, &mut s.qd);
         self.forces_at(t, s, true);
         self.project_force(s, f);
         self.project_mass(s, m);
-        // Over the contiguous storage without an early exit, which vectorises (nalgebra's
-        // strided iterator took a quarter of a 22-dof run here).
-        let finite = |x: &[f64]| x.iter().fold(true, |a, v| a & v.is_finite());
         finite(f) && finite(m.as_slice())
     }
     fn force(&self, t: f64, q: &[f64], v: &[f64], f: &mut [f64]) -> bool {
