@@ -205,13 +205,23 @@ impl LumpedTerms {
 /// Two scratch vectors of length n: on the stack up to [`STACK`] coordinates (these terms
 /// are evaluated ~10⁵ times a run; heap scratch was 6 % of it), else on the heap.
 fn with_buffers(n: usize, f: &mut dyn FnMut(&mut [f64], &mut [f64])) {
-    if n <= STACK {
-        let (mut a, mut b) = ([0.0; STACK], [0.0; STACK]);
-        f(&mut a[..n], &mut b[..n]);
-    } else {
-        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
-        f(&mut a, &mut b);
+    // Arrays of the next size up, not one of the largest: zeroing two 128-entry arrays at
+    // every call was 2 % of a 22-coordinate swing.
+    match n {
+        0..=16 => on_stack::<16>(n, f),
+        17..=32 => on_stack::<32>(n, f),
+        33..=64 => on_stack::<64>(n, f),
+        65..=STACK => on_stack::<STACK>(n, f),
+        _ => {
+            let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+            f(&mut a, &mut b);
+        }
     }
+}
+
+fn on_stack<const N: usize>(n: usize, f: &mut dyn FnMut(&mut [f64], &mut [f64])) {
+    let (mut a, mut b) = ([0.0; N], [0.0; N]);
+    f(&mut a[..n], &mut b[..n]);
 }
 
 /// Coordinates up to which [`with_buffers`] stays on the stack.
