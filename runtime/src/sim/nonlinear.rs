@@ -198,6 +198,9 @@ struct Scratch {
     f: Vec<f64>,
     m: DMatrix<f64>,
     lambda: Vec<f64>,
+    /// NᵀMN and the reduced accelerations, for the constraint torques.
+    mr: DMatrix<f64>,
+    xi: Vec<f64>,
 }
 
 /// The equations in one mode, in reduced coordinates.
@@ -214,8 +217,9 @@ struct Reduced<'a, M: Mechanics> {
     r: DMatrix<f64>,
     /// The rows of R, contiguous (the projections read them at every evaluation).
     r_rows: Vec<Vec<f64>>,
-    /// W_PS (ns × ns), for the constraint torques.
-    wps: DMatrix<f64>,
+    /// The LU of W_PS (ns × ns), for the constraint torques at every event check of a stuck
+    /// element (constant in the mode).
+    wps_lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
     /// Positions when the mode began.
     anchor: Vec<f64>,
     /// Σ over slipping elements of −a σ w.
@@ -308,7 +312,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
                 .map(|k| r.row(k).iter().copied().collect())
                 .collect(),
             r,
-            wps,
+            wps_lu: wps.lu(),
             anchor: q.to_vec(),
             slip,
             window,
@@ -321,6 +325,8 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
                 f: vec![0.0; n],
                 m: DMatrix::zeros(n, n),
                 lambda: vec![0.0; ns],
+                mr: DMatrix::zeros(nf, nf),
+                xi: vec![0.0; nf],
             }),
         })
     }
@@ -480,32 +486,38 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
             ch.solve(&mut s.qdd);
             return true;
         }
-        // N = [I on F; R on P]: NᵀMN and Nᵀf.
-        let mut mr = DMatrix::zeros(nf, nf);
-        let mut rhs = DVector::zeros(nf);
-        self.project_mass(s, &mut mr);
-        self.project_force(s, rhs.as_mut_slice());
-        let xi = if nf == 0 {
-            DVector::zeros(0)
-        } else {
-            let Some(ch) = DenseCholesky::new(&mr) else {
-                return false;
-            };
-            ch.solve(rhs.as_mut_slice());
-            rhs
-        };
-        for (j, &c) in self.free.iter().enumerate() {
-            s.qdd[c] = xi[j];
+        // N = [I on F; R on P]: NᵀMN and Nᵀf, in the scratch's buffers (this runs at every
+        // event check of a stuck element).
+        let mut mr = std::mem::take(&mut s.mr);
+        let mut xi = std::mem::take(&mut s.xi);
+        if mr.nrows() != nf {
+            mr = DMatrix::zeros(nf, nf);
+            xi = vec![0.0; nf];
         }
-        for (row, &p) in self.r_rows.iter().zip(&self.piv) {
-            s.qdd[p] = row.iter().zip(xi.iter()).map(|(r, x)| r * x).sum();
+        self.project_mass(s, &mut mr);
+        self.project_force(s, &mut xi);
+        let solved = nf == 0
+            || DenseCholesky::new(&mr)
+                .map(|ch| ch.solve(&mut xi))
+                .is_some();
+        if solved {
+            for (j, &c) in self.free.iter().enumerate() {
+                s.qdd[c] = xi[j];
+            }
+            for (row, &p) in self.r_rows.iter().zip(&self.piv) {
+                s.qdd[p] = row.iter().zip(xi.iter()).map(|(r, x)| r * x).sum();
+            }
+        }
+        (s.mr, s.xi) = (mr, xi);
+        if !solved {
+            return false;
         }
         // λ = W_PS⁻¹ (M q̈ − f)_P.
         let resid = DVector::from_fn(self.piv.len(), |k, _| {
             let p = self.piv[k];
             (0..n).map(|c| s.m[(p, c)] * s.qdd[c]).sum::<f64>() - s.f[p]
         });
-        match self.wps.clone().lu().solve(&resid) {
+        match self.wps_lu.solve(&resid) {
             Some(l) => s.lambda.copy_from_slice(l.as_slice()),
             None => return false,
         }
