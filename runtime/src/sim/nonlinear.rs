@@ -407,13 +407,18 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
     /// The inputs at `(t, q, q̇)` into `u` (closed through the outputs, into `y`, if the law
     /// reads them), at `t` clamped into the segment's window.
     fn inputs_at(&self, t: f64, q: &[f64], qd: &[f64], y: &mut [f64], u: &mut [f64]) {
-        let tc = t.clamp(self.window.0, self.window.1);
+        let tc = self.input_time(t);
         if self.inputs.reads_outputs() {
             self.mech.output(q, qd, y);
             self.inputs.eval_closed(tc, y, u);
         } else {
             self.inputs.eval(tc, u);
         }
+    }
+
+    /// The time the inputs are read at for `t`: clamped into the segment's window.
+    fn input_time(&self, t: f64) -> f64 {
+        t.clamp(self.window.0, self.window.1)
     }
 
     /// Nᵀ f of the full forces in `s.f`.
@@ -490,10 +495,6 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         // event check of a stuck element).
         let mut mr = std::mem::take(&mut s.mr);
         let mut xi = std::mem::take(&mut s.xi);
-        if mr.nrows() != nf {
-            mr = DMatrix::zeros(nf, nf);
-            xi = vec![0.0; nf];
-        }
         self.project_mass(s, &mut mr);
         self.project_force(s, &mut xi);
         let solved = nf == 0
@@ -570,9 +571,7 @@ impl<'a, M: Mechanics> Reduced<'a, M> {
         if m == 0 {
             return true;
         }
-        let at = |t: f64, u: &mut [f64]| {
-            self.inputs.eval(t.clamp(self.window.0, self.window.1), u);
-        };
+        let at = |t: f64, u: &mut [f64]| self.inputs.eval(self.input_time(t), u);
         let (mut ua, mut ub, mut u) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
         at(t_a, &mut ua);
         at(t_b, &mut ub);
@@ -703,8 +702,7 @@ impl<M: Mechanics> MassForce for Reduced<'_, M> {
         let mut s = self.scratch.borrow_mut();
         let s = &mut *s;
         self.expand_qv(q, v, &mut s.q, &mut s.qd);
-        let tc = t.clamp(self.window.0, self.window.1);
-        self.inputs.eval(tc, &mut s.u);
+        self.inputs_at(t, &s.q, &s.qd, &mut s.y, &mut s.u);
         // The stuck elements' coordinates move as q = anchor + N ξ with N constant, so the
         // full acceleration is N a and the reduced tangents are Nᵀ (·) N.
         let mut af = vec![0.0; n];
@@ -1065,13 +1063,20 @@ fn run_inner<M: Mechanics>(
                 let g_end = red
                     .events(tn, stepper.y())
                     .ok_or(SimError::NonFiniteState { time: tn })?;
-                // (Not with every coordinate stuck: that stepper's steps follow no dynamics,
+                // (Only a mode with a stuck element has anything to skip. Not with every
+                // coordinate stuck: that stepper's steps follow no dynamics,
                 // only the sample spacing. Nor when the inputs bend inside the step: an input
                 // on a stuck rotor enters λ directly but not the free coordinates' equations,
                 // so nothing else limits the step to its time scale.)
-                let inside_stuck = red.nf() == 0
-                    || !stuck_far_from_release(&modes, g_before.as_ref(), &g_last, (tn, &g_end))
-                    || !red.inputs_straight(tp, tn, k);
+                let inside_stuck = !red.stuck.is_empty()
+                    && (red.nf() == 0
+                        || !stuck_far_from_release(
+                            &modes,
+                            g_before.as_ref(),
+                            &g_last,
+                            (tn, &g_end),
+                        )
+                        || !red.inputs_straight(tp, tn, k));
                 let mut event: Option<(f64, f64)> = None;
                 let mut lo = tp;
                 for i in 1..=k {
@@ -1271,6 +1276,7 @@ fn locate<M: Mechanics>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::Law;
     use super::*;
 
     /// g sampled at 0, 1, 2 (the step is (1, 2]).
@@ -1343,39 +1349,32 @@ mod tests {
         }
     }
 
-    struct Ramp;
-    impl Inputs for Ramp {
-        fn count(&self) -> usize {
-            1
-        }
-        fn eval(&self, t: f64, out: &mut [f64]) {
-            out[0] = C * t;
-        }
-        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
-            Vec::new()
-        }
-        fn constant_near(&self, _: f64) -> bool {
-            false
-        }
-    }
+    /// The ramp u = c t.
+    const RAMP: Law = Law(|t| C * t);
 
     /// u = 0.5 + exp(−((t − 30.5 ms)/0.15 ms)²/2): a pulse between two 1 ms samples, above
     /// the level for 0.35 ms (wider than the 0.2 ms between event checkpoints) and invisible
     /// at the samples (4e-3 there).
-    struct Pulse;
-    impl Inputs for Pulse {
-        fn count(&self) -> usize {
-            1
-        }
-        fn eval(&self, t: f64, out: &mut [f64]) {
-            out[0] = 0.5 + (-0.5 * ((t - 0.0305) / 1.5e-4).powi(2)).exp();
-        }
-        fn switches(&self, _: f64, _: f64) -> Vec<f64> {
-            Vec::new()
-        }
-        fn constant_near(&self, _: f64) -> bool {
-            false
-        }
+    const PULSE: Law = Law(|t| 0.5 + (-0.5 * ((t - 0.0305) / 1.5e-4).powi(2)).exp());
+
+    /// `Held` from `(θ, x) = (0, x0)` at rest under `inputs`, the rotor's friction at `LEVEL`.
+    fn run_held(inputs: &Law, x0: f64, grid: Grid, options: NonlinearOptions) -> Record {
+        let dry = [Dry {
+            w: vec![1.0, 0.0],
+            level: LEVEL,
+        }];
+        run(
+            &Held,
+            &dry,
+            inputs,
+            &[0.0, x0],
+            &[0.0, 0.0],
+            grid,
+            options,
+            &mut |_| {},
+            None,
+        )
+        .expect("runs")
     }
 
     #[test]
@@ -1386,21 +1385,12 @@ mod tests {
         // the level, 30.5 ms − 0.15 ms·√(2 ln 2).
         let release = 0.0305 - 1.5e-4 * (2.0 * 2f64.ln()).sqrt();
         let dt = 1e-3;
-        let rec = run(
-            &Held,
-            &[Dry {
-                w: vec![1.0, 0.0],
-                level: LEVEL,
-            }],
-            &Pulse,
-            &[0.0, 0.0],
-            &[0.0, 0.0],
+        let rec = run_held(
+            &PULSE,
+            0.0,
             Grid { dt, count: 41 },
             NonlinearOptions::default(),
-            &mut |_| {},
-            None,
-        )
-        .expect("runs");
+        );
         assert!(rec.stats.events >= 1, "no release found");
         // Exactly still before the release, moved at the first sample after it.
         let first = rec.y[0].iter().position(|&x| x != 0.0).expect("it moves");
@@ -1475,21 +1465,7 @@ mod tests {
             },
             ..NonlinearOptions::default()
         };
-        let rec = run(
-            &Held,
-            &[Dry {
-                w: vec![1.0, 0.0],
-                level: LEVEL,
-            }],
-            &Ramp,
-            &[0.0, A0],
-            &[0.0, 0.0],
-            Grid { dt, count },
-            options,
-            &mut |_| {},
-            None,
-        )
-        .expect("runs");
+        let rec = run_held(&RAMP, A0, Grid { dt, count }, options);
         // Stuck exactly until the release.
         for (k, &ts) in rec.t.iter().enumerate() {
             if ts < release {
