@@ -354,28 +354,23 @@ impl<S: MassForce> Sdirk<'_, S> {
         }
         self.have_jac = true;
         self.jac_fresh = true;
-        self.lu = None;
-        self.lu_spare = None;
         self.eta = 1.0;
         true
     }
 
     /// Factor G = M + hγ C + (hγ)² K_t for step size h.
     fn factor(&mut self, h: f64) -> bool {
-        let same = |a: f64| (h - a).abs() <= 1e-3 * h;
-        if let Some((hs, _)) = &self.lu_spare
-            && same(*hs)
-        {
-            let (hs, lu) = self.lu_spare.take().expect("checked");
-            if let Some(old) = self.lu.take() {
-                self.lu_spare = Some((self.lu_h, old));
+        // The spare serves if its step size is h's (the same 0.1 % as `step`'s test); the
+        // current factorization, if any, becomes the spare.
+        let previous = self.lu.take().map(|lu| (self.lu_h, lu));
+        match self.lu_spare.take() {
+            Some((hs, lu)) if (h - hs).abs() <= 1e-3 * h => {
+                self.lu_spare = previous;
+                self.lu = Some(lu);
+                self.lu_h = hs;
+                return true;
             }
-            self.lu = Some(lu);
-            self.lu_h = hs;
-            return true;
-        }
-        if let Some(old) = self.lu.take() {
-            self.lu_spare = Some((self.lu_h, old));
+            other => self.lu_spare = previous.or(other),
         }
         let hg = h * GAMMA;
         let g = &self.mj + &self.cj * hg + &self.kt * (hg * hg);
