@@ -533,6 +533,8 @@ fn lumped(
     param_names: &[Ident],
 ) -> Result<Generated, Diagnostics> {
     let d = derive(model).map_err(|e| Diagnostics(vec![e]))?;
+    // M(q), h and ∂V_g/∂q once: their functions and the tangent's derivatives both read them.
+    let (mass, h, g) = (d.mass_matrix(), d.velocity_terms(), d.gravity_forces());
     let lin = d.linearize();
     let (p, pq, pqqd) = (Args::P, Args::PQ, Args::PQQD);
     let dof = quote!(DOF);
@@ -544,7 +546,7 @@ fn lumped(
             args: pq,
             rows: dof.clone(),
             cols: dof.clone(),
-            entries: d.mass_matrix(),
+            entries: mass.clone(),
         },
         Function {
             name: "h",
@@ -553,7 +555,7 @@ fn lumped(
             args: pqqd,
             rows: dof.clone(),
             cols: one.clone(),
-            entries: column(d.velocity_terms()),
+            entries: column(h.clone()),
         },
         Function {
             name: "gravity",
@@ -561,7 +563,7 @@ fn lumped(
             args: pq,
             rows: dof.clone(),
             cols: one.clone(),
-            entries: column(d.gravity_forces()),
+            entries: column(g.clone()),
         },
         Function {
             name: "stiffness_matrix",
@@ -624,8 +626,8 @@ fn lumped(
     let mut code = TokenStream::new();
     let mut stats = Vec::new();
     functions(&list, model, &d.coords, param_names, &mut code, &mut stats)?;
-    let (tangent, ops) =
-        nonlinear_tangent(&d, model, param_names).map_err(|e| Diagnostics(vec![e]))?;
+    let (tangent, ops) = nonlinear_tangent(&d, (&mass, &h, &g), model, param_names)
+        .map_err(|e| Diagnostics(vec![e]))?;
     code.extend(tangent);
     stats.push(FunctionStats {
         name: "nonlinear_tangent".into(),
@@ -688,12 +690,13 @@ enum Slot {
 /// integrator refreshes its Newton matrix from it, and a difference quotient costs 2n + 1
 /// evaluations of M, h and gravity where this is one pass. Only the variables an entry reads
 /// are differentiated by (M_ij reads q_i and q_j), so the function is O(n²), like M.
+/// The second argument is the derivation's M(q), h and ∂V_g/∂q, as `lumped` built them.
 fn nonlinear_tangent(
     d: &crate::derive::Derived,
+    (mass, h, g): (&[Vec<Expr>], &[Expr], &[Expr]),
     model: &Model,
     param_names: &[Ident],
 ) -> Result<(TokenStream, usize), Diagnostic> {
-    let (mass, h, g) = (d.mass_matrix(), d.velocity_terms(), d.gravity_forces());
     let mut exprs = Vec::new();
     let mut slots = Vec::new();
     let mut push = |e: Expr, slot: Slot| {
@@ -711,7 +714,7 @@ fn nonlinear_tangent(
             }
         }
     }
-    for (i, (h_i, g_i)) in h.iter().zip(&g).enumerate() {
+    for (i, (h_i, g_i)) in h.iter().zip(g).enumerate() {
         for e in [h_i, g_i] {
             for v in e.free_vars() {
                 match v {
