@@ -220,19 +220,16 @@ pub fn command(model: &Model, args: &Args) -> Result<(), Error> {
     Ok(())
 }
 
-/// `--rtol R`: rtol R, atol R/100 (the default's ratio, so that a coordinate at rest is held
-/// to what a unit-sized one is). Why the bounds: below 1e-12 the steps' own rounding is
-/// larger than the tolerance; above 1e-2 the step-size control and the Newton stopping test
-/// no longer mean anything.
+/// `--rtol R`: the library's rule (`Tolerances::relative`), its range in the error.
 fn tolerances(rtol: f64) -> Result<flexdyn::runtime::sim::ode::Tolerances, Error> {
-    if !(1e-12..=1e-2).contains(&rtol) {
-        return Err(Error::Usage(format!(
-            "--rtol {rtol}: expected a relative tolerance between 1e-12 and 1e-2"
-        )));
-    }
-    Ok(flexdyn::runtime::sim::ode::Tolerances {
-        rtol,
-        atol: rtol * 1e-2,
+    use flexdyn::runtime::sim::ode::Tolerances;
+    Tolerances::relative(rtol).ok_or_else(|| {
+        let range = Tolerances::RTOL_RANGE;
+        Error::Usage(format!(
+            "--rtol {rtol}: expected a relative tolerance between {:e} and {:e}",
+            range.start(),
+            range.end()
+        ))
     })
 }
 

@@ -61,6 +61,23 @@ pub struct Tolerances {
     pub atol: f64,
 }
 
+impl Tolerances {
+    /// The relative tolerances [`Tolerances::relative`] accepts. Why these bounds: below
+    /// 1e-12 the steps' own rounding is larger than the tolerance; above 1e-2 the step-size
+    /// control and the Newton stopping test no longer mean anything.
+    pub const RTOL_RANGE: std::ops::RangeInclusive<f64> = 1e-12..=1e-2;
+
+    /// rtol with atol = rtol/100 (the ratio of the nonlinear default, so that a coordinate
+    /// at rest is held to what a unit-sized one is); `None` outside [`Self::RTOL_RANGE`]
+    /// (NaN included). What `flexdyn simulate --rtol` sets.
+    pub fn relative(rtol: f64) -> Option<Tolerances> {
+        Self::RTOL_RANGE.contains(&rtol).then_some(Tolerances {
+            rtol,
+            atol: rtol * 1e-2,
+        })
+    }
+}
+
 impl Default for Tolerances {
     /// rtol = 1e-8, atol = 1e-10.
     fn default() -> Self {

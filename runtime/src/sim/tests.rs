@@ -285,3 +285,15 @@ fn a_blow_up_stops_the_default_integrator_soon_with_its_time() {
         other => panic!("unexpected error {other:?}"),
     }
 }
+
+#[test]
+fn relative_tolerances_keep_the_default_ratio_and_their_range() {
+    use super::ode::Tolerances;
+    let t = Tolerances::relative(1e-5).expect("in range");
+    assert_eq!(t.rtol, 1e-5);
+    assert!((t.atol - 1e-7).abs() <= 1e-22, "{}", t.atol);
+    assert!(Tolerances::relative(1e-12).is_some() && Tolerances::relative(1e-2).is_some());
+    for bad in [0.0, -1e-6, 0.5, 1e-13, f64::NAN, f64::INFINITY] {
+        assert!(Tolerances::relative(bad).is_none(), "{bad}");
+    }
+}
